@@ -1,0 +1,104 @@
+# recog3d: Lowe-style SIFT recognition with homography and two-plane 3D checks.
+#
+# Two modes share this file:
+#  - inside an OpenCV source build (-DOPENCV_EXTRA_MODULES_PATH=<repo> or
+#    <repo>/modules), where OpenCV's module macros exist;
+#  - standalone, against an installed OpenCV (Debian's 4.6), GoogleTest and
+#    Google Benchmark.
+if(COMMAND ocv_add_module)
+  set(the_description "Object and scene recognition with 3D constraints")
+  ocv_add_module(recog3d opencv_core opencv_imgproc opencv_features2d opencv_flann opencv_calib3d
+                 OPTIONAL opencv_xfeatures2d WRAP python)
+  # modules/recog3d/CMakeLists.txt includes this file; the sources stay at the root.
+  set(OPENCV_MODULE_${the_module}_LOCATION "${CMAKE_CURRENT_LIST_DIR}" CACHE INTERNAL "Location of ${the_module} module sources")
+  ocv_glob_module_sources()
+  ocv_module_include_directories()
+  ocv_create_module()
+  ocv_add_accuracy_tests()
+  ocv_add_samples(opencv_imgcodecs)
+  return()
+endif()
+
+cmake_minimum_required(VERSION 3.16)
+project(recog3d VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/lib")
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/lib")
+
+option(RECOG3D_BUILD_TESTS "Build opencv_test_recog3d" ON)
+option(RECOG3D_BUILD_PERF "Build opencv_perf_recog3d (Google Benchmark)" ON)
+option(RECOG3D_BUILD_SAMPLES "Build example_recog3d_* programs" ON)
+
+find_package(OpenCV 4.2 REQUIRED COMPONENTS core imgproc features2d flann calib3d imgcodecs)
+
+include(GNUInstallDirs)
+file(GLOB RECOG3D_HEADERS CONFIGURE_DEPENDS include/opencv2/recog3d/*.hpp)
+file(GLOB RECOG3D_SOURCES CONFIGURE_DEPENDS src/*.cpp)
+
+add_library(opencv_recog3d SHARED ${RECOG3D_SOURCES})
+target_include_directories(opencv_recog3d
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/opencv4>
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(opencv_recog3d PUBLIC ${OpenCV_LIBS})
+target_include_directories(opencv_recog3d PUBLIC ${OpenCV_INCLUDE_DIRS})
+set_target_properties(opencv_recog3d PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+                      CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+target_compile_definitions(opencv_recog3d PRIVATE CVAPI_EXPORTS)
+target_compile_options(opencv_recog3d PRIVATE -Wall -Wextra)
+
+message(STATUS "recog3d: OpenCV ${OpenCV_VERSION}")
+
+if(RECOG3D_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  file(GLOB RECOG3D_TEST_SOURCES CONFIGURE_DEPENDS test/*.cpp)
+  add_executable(opencv_test_recog3d ${RECOG3D_TEST_SOURCES})
+  target_compile_definitions(opencv_test_recog3d PRIVATE RECOG3D_STANDALONE_TESTS)
+  target_include_directories(opencv_test_recog3d PRIVATE test)
+  target_link_libraries(opencv_test_recog3d PRIVATE opencv_recog3d GTest::gtest)
+  add_test(NAME opencv_test_recog3d COMMAND opencv_test_recog3d)
+  add_test(NAME install_consumer
+           COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DBUILD_DIR=${CMAKE_BINARY_DIR}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/test_install_consumer.cmake)
+endif()
+
+if(RECOG3D_BUILD_PERF)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    file(GLOB RECOG3D_PERF_SOURCES CONFIGURE_DEPENDS perf/*.cpp)
+    if(RECOG3D_PERF_SOURCES)
+      add_executable(opencv_perf_recog3d ${RECOG3D_PERF_SOURCES})
+      target_link_libraries(opencv_perf_recog3d PRIVATE opencv_recog3d benchmark::benchmark)
+    endif()
+  endif()
+endif()
+
+if(RECOG3D_BUILD_SAMPLES)
+  file(GLOB RECOG3D_SAMPLE_SOURCES CONFIGURE_DEPENDS samples/*.cpp)
+  foreach(source ${RECOG3D_SAMPLE_SOURCES})
+    get_filename_component(name "${source}" NAME_WE)
+    add_executable(example_recog3d_${name} "${source}")
+    target_link_libraries(example_recog3d_${name} PRIVATE opencv_recog3d)
+  endforeach()
+endif()
+
+include(CMakePackageConfigHelpers)
+install(TARGETS opencv_recog3d EXPORT recog3dTargets
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(FILES include/opencv2/recog3d.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/opencv4/opencv2)
+install(FILES ${RECOG3D_HEADERS} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/opencv4/opencv2/recog3d)
+install(EXPORT recog3dTargets FILE recog3dTargets.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/recog3d)
+configure_package_config_file(cmake/recog3dConfig.cmake.in ${CMAKE_BINARY_DIR}/recog3dConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/recog3d)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/recog3dConfigVersion.cmake COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/recog3dConfig.cmake ${CMAKE_BINARY_DIR}/recog3dConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/recog3d)

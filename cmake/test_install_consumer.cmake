@@ -1,0 +1,22 @@
+# Installs the built module into a scratch prefix, then configures, builds and
+# runs test/consumer against it with find_package(recog3d).
+set(prefix "${BUILD_DIR}/install-test/prefix")
+set(consumer_build "${BUILD_DIR}/install-test/consumer")
+file(REMOVE_RECURSE "${BUILD_DIR}/install-test")
+execute_process(COMMAND ${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${prefix}" RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "install failed: ${rc}")
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} -S "${SOURCE_DIR}/test/consumer" -B "${consumer_build}"
+                        "-DCMAKE_PREFIX_PATH=${prefix}" RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "consumer configure failed: ${rc}")
+endif()
+execute_process(COMMAND ${CMAKE_COMMAND} --build "${consumer_build}" RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "consumer build failed: ${rc}")
+endif()
+execute_process(COMMAND "${consumer_build}/consumer" RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "consumer run failed: ${rc}")
+endif()

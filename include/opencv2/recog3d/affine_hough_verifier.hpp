@@ -1,0 +1,72 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+#ifndef OPENCV_RECOG3D_AFFINE_HOUGH_VERIFIER_HPP
+#define OPENCV_RECOG3D_AFFINE_HOUGH_VERIFIER_HPP
+
+#include "opencv2/core.hpp"
+#include "opencv2/recog3d/verification.hpp"
+
+namespace cv {
+
+//! @addtogroup recog3d
+//! @{
+
+/** @brief Lowe's verification of a Hough cluster by iterative affine least squares
+@cite Lowe04 (sections 7.4-7.5), the baseline ("SIFT") classifier of @cite Recog3D.
+
+Starting from the cluster's matches, an affinity is fitted by least squares;
+matches that disagree with it by more than half a Hough bin (location: half of
+`locationBin` x view size x scale; orientation: half of `orientationBin`; scale: a
+factor sqrt(`scaleBin`)) are removed, matches of the pool that agree are added
+(top-down matching), and the fit is repeated until the set stops changing.
+Fewer than three matches reject the cluster.
+
+Acceptance follows Lowe's probability model: with n training keypoints mapped
+into the query image, k inliers and p = d l r s the chance that an unrelated
+feature agrees with the pose (d: share of database features from this view,
+l: location tolerance area over the query area, r: orientation tolerance over
+360 degrees, s: scale tolerance over the scale range of one factor `scaleBin`
+each way), P(f|not m) is the binomial tail P(X >= k; n, p) and
+P(m|f) = P(m) / (P(m) + P(f|not m) (1 - P(m))) with P(m) = `priorProbability`.
+score = log10(P(m|f) / (1 - P(m|f))); accepted when P(m|f) >= `minProbability`
+and k >= `minInliers`. Sweeping a threshold on score gives the ROC curve.
+*/
+class CV_EXPORTS_W AffineHoughVerifier : public Algorithm
+{
+public:
+    CV_WRAP static Ptr<AffineHoughVerifier> create(int minInliers = 3, double minProbability = 0.98,
+                                                   double priorProbability = 0.01, int maxIterations = 10,
+                                                   double orientationBin = 30., double scaleBin = 2.,
+                                                   double locationBin = 0.25);
+
+    /** @brief Verifies one cluster.
+    @param queryKeypoints query keypoints (DMatch::queryIdx).
+    @param trainKeypoints keypoints of the cluster's view (DMatch::trainIdx).
+    @param matches the pool: all matches between the query and this view.
+    @param seed indices into `matches` of the cluster's own matches.
+    @param trainSize size of the view image.
+    @param querySize size of the query image (empty: bounds taken from the query keypoints).
+    @param databaseShare share of all database features that belong to this view (d above).
+    @return the verification; `inliers` index `matches`. */
+    CV_WRAP virtual Verification verify(const std::vector<KeyPoint>& queryKeypoints,
+                                        const std::vector<KeyPoint>& trainKeypoints,
+                                        const std::vector<DMatch>& matches, const std::vector<int>& seed,
+                                        Size trainSize, Size querySize, double databaseShare = 1.) const = 0;
+
+    CV_WRAP virtual int getMinInliers() const = 0;
+    CV_WRAP virtual void setMinInliers(int n) = 0;
+    CV_WRAP virtual double getMinProbability() const = 0;
+    CV_WRAP virtual void setMinProbability(double p) = 0;
+    CV_WRAP virtual double getPriorProbability() const = 0;
+    CV_WRAP virtual void setPriorProbability(double p) = 0;
+    CV_WRAP virtual int getMaxIterations() const = 0;
+    CV_WRAP virtual void setMaxIterations(int n) = 0;
+
+    String getDefaultName() const CV_OVERRIDE { return "Recog3D.AffineHoughVerifier"; }
+};
+
+//! @}
+
+} // namespace cv
+
+#endif

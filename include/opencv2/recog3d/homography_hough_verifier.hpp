@@ -1,0 +1,93 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+#ifndef OPENCV_RECOG3D_HOMOGRAPHY_HOUGH_VERIFIER_HPP
+#define OPENCV_RECOG3D_HOMOGRAPHY_HOUGH_VERIFIER_HPP
+
+#include "opencv2/core.hpp"
+#include "opencv2/features2d.hpp"
+#include "opencv2/recog3d/verification.hpp"
+
+namespace cv {
+
+//! @addtogroup recog3d
+//! @{
+
+/** @brief The homography upgrade of a Hough cluster, section 3.2.1 of @cite Recog3D.
+
+The fit starts from a similarity (by default the least-squares similarity of the
+cluster's matches; a caller may give any similarity, affinity or homography) and
+minimises the damped reprojection error of Eq. 2-3,
+@f[ \sum_i \sum_{c \in \{x,y\}} \left(\sigma\, f(e_{ic}/\sigma)\right)^2,\quad
+    f(e) = \mathrm{sgn}(e)\ln(1+|e|),\quad e_i = x_{2i} - \pi(H x_{1i}), @f]
+with Levenberg-Marquardt in Hartley-normalised coordinates (a gradient method,
+as in the paper, that needs far fewer steps than plain gradient descent).
+
+After each fit the inlier set is collected again from the whole pool: a match is
+an inlier when its transfer error is at most `inlierThreshold` pixels, its scale
+ratio agrees with the local scale of H at that point, sqrt|det J_H(x1)|, within
+`scaleTolerance` octaves, and (when `orientationTolerance` > 0) its orientation
+difference agrees with the local rotation of H within that many degrees. The
+loop stops when the set no longer changes or after `maxIterations` rounds; the
+paper reports that two rounds are typical. The returned inliers are those of the
+final H.
+
+A homography is invalid (reject) with fewer than `minInliers` inliers, inlier
+points in either image that are nearly collinear, an orientation flip or a
+singular Jacobian over the training view, a local scale that varies by more than
+`maxScaleChange` over the training view, or non-finite values. A valid one is
+accepted when `inlierFraction` (inliers over the training keypoints H maps into
+the query image) is at least `acceptFraction`, and undecided otherwise.
+score = numInliers.
+*/
+class CV_EXPORTS_W HomographyHoughVerifier : public Algorithm
+{
+public:
+    CV_WRAP static Ptr<HomographyHoughVerifier> create(double sigma = 1.5, double inlierThreshold = 3.,
+                                                       double scaleTolerance = 0.5, double orientationTolerance = 30.,
+                                                       int minInliers = 6, double acceptFraction = 0.3,
+                                                       int maxIterations = 5, int maxFitIterations = 10,
+                                                       double maxScaleChange = 10.);
+
+    /** @brief Fits and verifies one cluster.
+    @param queryKeypoints query keypoints (DMatch::queryIdx).
+    @param trainKeypoints keypoints of the view (DMatch::trainIdx).
+    @param matches the pool: all matches between the query and this view.
+    @param seed indices into `matches` of the cluster's matches (the first inlier set).
+    @param seedTransform starting model, query = T * train. All zeros: the least-squares
+           similarity of the seed matches (default).
+    @param trainSize size of the view image (empty: bounds of the training keypoints).
+    @param querySize size of the query image (empty: bounds of the query keypoints).
+    @return the verification; `inliers` index `matches`. */
+    CV_WRAP virtual Verification verify(const std::vector<KeyPoint>& queryKeypoints,
+                                        const std::vector<KeyPoint>& trainKeypoints,
+                                        const std::vector<DMatch>& matches, const std::vector<int>& seed,
+                                        const Matx33d& seedTransform = Matx33d::zeros(),
+                                        Size trainSize = Size(), Size querySize = Size()) const = 0;
+
+    CV_WRAP virtual double getSigma() const = 0;
+    CV_WRAP virtual void setSigma(double px) = 0;
+    CV_WRAP virtual double getInlierThreshold() const = 0;
+    CV_WRAP virtual void setInlierThreshold(double px) = 0;
+    CV_WRAP virtual double getScaleTolerance() const = 0;
+    CV_WRAP virtual void setScaleTolerance(double octaves) = 0;
+    CV_WRAP virtual double getOrientationTolerance() const = 0;
+    CV_WRAP virtual void setOrientationTolerance(double degrees) = 0;
+    CV_WRAP virtual int getMinInliers() const = 0;
+    CV_WRAP virtual void setMinInliers(int n) = 0;
+    CV_WRAP virtual double getAcceptFraction() const = 0;
+    CV_WRAP virtual void setAcceptFraction(double fraction) = 0;
+    CV_WRAP virtual int getMaxIterations() const = 0;
+    CV_WRAP virtual void setMaxIterations(int n) = 0;
+    CV_WRAP virtual int getMaxFitIterations() const = 0;
+    CV_WRAP virtual void setMaxFitIterations(int n) = 0;
+    CV_WRAP virtual double getMaxScaleChange() const = 0;
+    CV_WRAP virtual void setMaxScaleChange(double factor) = 0;
+
+    String getDefaultName() const CV_OVERRIDE { return "Recog3D.HomographyHoughVerifier"; }
+};
+
+//! @}
+
+} // namespace cv
+
+#endif

@@ -1,0 +1,76 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+#ifndef OPENCV_RECOG3D_SIMILARITY_HOUGH_HPP
+#define OPENCV_RECOG3D_SIMILARITY_HOUGH_HPP
+
+#include "opencv2/core.hpp"
+
+namespace cv {
+
+//! @addtogroup recog3d
+//! @{
+
+/** @brief One Hough bin that collected enough votes.
+
+`bin` = (x, y, log-scale, orientation) bin indices; `similarity` is the bin-centre
+similarity S_b of Eq. 1 of @cite Recog3D (query = S_b * train); `matches` index
+the match list given to SimilarityHough::cluster(), sorted ascending.
+*/
+struct CV_EXPORTS_W_SIMPLE HoughCluster
+{
+    CV_WRAP HoughCluster() : view(-1), similarity(Matx33d::eye()) {}
+    CV_PROP_RW int view;
+    CV_PROP_RW Vec4i bin;
+    CV_PROP_RW Matx33d similarity;
+    CV_PROP_RW std::vector<int> matches;
+};
+
+/** @brief Lowe's 4D Hough transform over similarity transforms @cite Lowe04 (section 7.3).
+
+Each match (query keypoint q, view keypoint t) predicts a similarity: scale
+q.size / t.size, rotation q.angle - t.angle and the position of the view
+image's centre. Bins are `orientationBin` degrees wide (orientation wraps), a
+factor `scaleBin` in scale, and `locationBin` x the view's larger dimension x
+the bin's scale in location. Every match votes into the two nearest bins of
+each dimension (16 bins). Bins with at least `minVotes` distinct matches are
+returned, most votes first (ties broken by view, then bin index, so the order is
+deterministic).
+
+Match convention: DMatch::imgIdx is the view, trainIdx the view keypoint,
+queryIdx the query keypoint (as ViewDatabase::match() produces). Matches whose
+keypoints have a non-positive or non-finite size, angle or position are skipped.
+*/
+class CV_EXPORTS_W SimilarityHough : public Algorithm
+{
+public:
+    CV_WRAP static Ptr<SimilarityHough> create(double orientationBin = 30., double scaleBin = 2.,
+                                               double locationBin = 0.25, int minVotes = 3);
+
+    /** @brief Votes and extracts the clusters.
+    @param queryKeypoints keypoints of the query image.
+    @param matches matches as described above.
+    @param viewKeypoints keypoints of each view, indexed by DMatch::imgIdx.
+    @param viewSizes image size of each view.
+    @param clusters output, most votes first. */
+    CV_WRAP virtual void cluster(const std::vector<KeyPoint>& queryKeypoints, const std::vector<DMatch>& matches,
+                                 const std::vector<std::vector<KeyPoint> >& viewKeypoints,
+                                 const std::vector<Size>& viewSizes,
+                                 CV_OUT std::vector<HoughCluster>& clusters) const = 0;
+
+    CV_WRAP virtual double getOrientationBin() const = 0;
+    CV_WRAP virtual void setOrientationBin(double degrees) = 0;
+    CV_WRAP virtual double getScaleBin() const = 0;
+    CV_WRAP virtual void setScaleBin(double factor) = 0;
+    CV_WRAP virtual double getLocationBin() const = 0;
+    CV_WRAP virtual void setLocationBin(double fraction) = 0;
+    CV_WRAP virtual int getMinVotes() const = 0;
+    CV_WRAP virtual void setMinVotes(int votes) = 0;
+
+    String getDefaultName() const CV_OVERRIDE { return "Recog3D.SimilarityHough"; }
+};
+
+//! @}
+
+} // namespace cv
+
+#endif

@@ -1,0 +1,141 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+#ifndef OPENCV_RECOG3D_TWO_PLANE_EPIPOLAR_CONSISTENCY_HPP
+#define OPENCV_RECOG3D_TWO_PLANE_EPIPOLAR_CONSISTENCY_HPP
+
+#include "opencv2/core.hpp"
+#include "opencv2/features2d.hpp"
+#include "opencv2/recog3d/verification.hpp"
+#include "opencv2/recog3d/homography_hough_verifier.hpp"
+
+namespace cv {
+
+//! @addtogroup recog3d
+//! @{
+
+//! Outcome of the two-plane check.
+enum TwoPlaneDecision
+{
+    TWO_PLANE_NO_3D_EVIDENCE = 0, //!< no valid, distinct, well-conditioned second homography
+    TWO_PLANE_CONSISTENT = 1,     //!< both homographies are induced by one epipolar geometry
+    TWO_PLANE_INCONSISTENT = 2    //!< the homographies contradict each other
+};
+
+//! Why a pair gave no 3D evidence (bits of TwoPlaneResult::flags).
+enum TwoPlaneFlags
+{
+    TWO_PLANE_NONFINITE = 1,      //!< a matrix had NaN or Inf entries
+    TWO_PLANE_SINGULAR = 2,       //!< H1 or H2 is (nearly) singular
+    TWO_PLANE_SAME_PLANE = 4,     //!< H2^-1 H1 is close to a multiple of the identity
+    TWO_PLANE_SMALL_EIGEN_GAP = 8,//!< no eigenvalue of H2^-1 H1 stands apart from the other two
+    TWO_PLANE_NO_SECOND = 16      //!< no second homography was found (verify() only)
+};
+
+/** @brief Two homographies, the epipolar geometry they imply, and its 3D pose.
+
+Matrices map training-view (image 1) points to query (image 2) points.
+`consistencyError` is Eq. 7 of @cite Recog3D computed in Hartley-normalised
+coordinates with det H = 1 and ||F||_F = 1; `sampsonError` is the median Sampson
+distance in pixels of the point pairs given to evaluate() against F.
+*/
+struct CV_EXPORTS_W_SIMPLE TwoPlaneResult
+{
+    CV_WRAP TwoPlaneResult() : decision(TWO_PLANE_NO_3D_EVIDENCE), flags(0), consistencyError(-1.), sampsonError(-1.),
+        eigenGap(0.), H1(Matx33d::eye()), H2(Matx33d::eye()), F(Matx33d::zeros()), hasPose(false),
+        E(Matx33d::zeros()), R(Matx33d::eye()), inverseDistance1(0.), inverseDistance2(0.) {}
+
+    CV_PROP_RW int decision;            //!< a TwoPlaneDecision
+    CV_PROP_RW int flags;               //!< TwoPlaneFlags bits
+    CV_PROP_RW double consistencyError; //!< Eq. 7, dimensionless; -1 when not computed
+    CV_PROP_RW double sampsonError;     //!< median Sampson error (px) of the given points; -1 without points
+    CV_PROP_RW double eigenGap;         //!< distance of the chosen eigenvalue from the other two, relative
+    CV_PROP_RW Matx33d H1;
+    CV_PROP_RW Matx33d H2;
+    CV_PROP_RW Matx33d F;               //!< x2^T F x1 = 0, pixels, ||F||_F = 1
+    CV_PROP_RW Vec3d epipole1;          //!< epipole in the training view (F e1 = 0), unit norm
+    CV_PROP_RW Vec3d epipole2;          //!< epipole in the query (F^T e2 = 0), unit norm
+    CV_PROP_RW std::vector<int> inliers2; //!< verify(): inliers of H2, indices into the match pool
+
+    CV_PROP_RW bool hasPose;            //!< true after a successful computePose()
+    CV_PROP_RW Matx33d E;               //!< essential matrix K2^T F K1
+    CV_PROP_RW Matx33d R;               //!< rotation of the query camera relative to the view camera
+    CV_PROP_RW Vec3d t;                 //!< unit translation direction, X2 = R X1 + t
+    CV_PROP_RW Vec3d normal1;           //!< unit normal of plane 1 in view-camera coordinates
+    CV_PROP_RW Vec3d normal2;           //!< unit normal of plane 2
+    CV_PROP_RW double inverseDistance1; //!< 1/d of plane 1, in units of |t|
+    CV_PROP_RW double inverseDistance2; //!< 1/d of plane 2
+};
+
+/** @brief The 3D constraint of @cite Recog3D (3.2.2): two homographies from different
+Hough bins must be induced by one epipolar geometry.
+
+With e the non-degenerate eigenvector of H2^-1 H1 (the epipole in image 1; the
+other two eigenvalues are equal for an exact pair of plane homographies),
+F1 = [H2 e]x H2 and F2 = [H1 e]x H1 (Eq. 4-5), and the self-consistency error is
+(Eq. 6-7) e = max(|H1^T F1 + F1^T H1|, |H2^T F2 + F2^T H2|) (Frobenius norms).
+Each homography is tested against the F built from the *other* one: H^T [v]x H is
+skew-symmetric for any H and v, so testing H against its own F would always give 0.
+
+The decision uses `consistencyError` (dimensionless) against `maxError`;
+`sampsonError` is reported, not used. Pairs that are nearly the same plane, with
+singular matrices or with an eigen-gap below `minEigenGap` give
+TWO_PLANE_NO_3D_EVIDENCE: they neither accept nor reject.
+*/
+class CV_EXPORTS_W TwoPlaneEpipolarConsistency : public Algorithm
+{
+public:
+    /** @param maxError accept when Eq. 7 (normalised coordinates) is below this.
+    @param minEigenGap relative eigen-gap below which the pair is ill-conditioned.
+    @param maxSecondClusters how many further clusters verify() tries for H2.
+    @param maskRadius radius (px) masked around every H1 inlier, in both images, before fitting H2. */
+    CV_WRAP static Ptr<TwoPlaneEpipolarConsistency> create(double maxError = 0.05, double minEigenGap = 0.02,
+                                                           int maxSecondClusters = 5, double maskRadius = 4.);
+
+    /** @brief Evaluates Eq. 4-7 for a homography pair.
+    @param H1 first homography (query = H1 * train).
+    @param H2 second homography.
+    @param points1 optional training-view points (Nx2, CV_32F/CV_64F or vector<Point2f>), used for
+           Hartley normalisation and the Sampson error.
+    @param points2 the matching query points. */
+    CV_WRAP virtual TwoPlaneResult evaluate(const Matx33d& H1, const Matx33d& H2, InputArray points1 = noArray(),
+                                            InputArray points2 = noArray()) const = 0;
+
+    /** @brief The strict check of the recognizer: finds H2 among further clusters and evaluates the pair.
+    @param queryKeypoints query keypoints.
+    @param trainKeypoints keypoints of the view.
+    @param matches the match pool of this view.
+    @param first the verification that produced H1 (its inliers are masked).
+    @param candidates further clusters of this view in vote order, each as indices into `matches`.
+    @param verifier fits H2 (the same machinery as H1).
+    @param trainSize size of the view image.
+    @param querySize size of the query image. */
+    CV_WRAP virtual TwoPlaneResult verify(const std::vector<KeyPoint>& queryKeypoints,
+                                          const std::vector<KeyPoint>& trainKeypoints,
+                                          const std::vector<DMatch>& matches, const Verification& first,
+                                          const std::vector<std::vector<int> >& candidates,
+                                          const Ptr<HomographyHoughVerifier>& verifier, Size trainSize,
+                                          Size querySize) const = 0;
+
+    /** @brief Relative pose from F and intrinsics: E, R, t (cheirality-checked on the points with
+    cv::recoverPose), and both plane normals and inverse distances.
+    @return false (result unchanged but hasPose = false) when the pose cannot be recovered. */
+    CV_WRAP virtual bool computePose(CV_IN_OUT TwoPlaneResult& result, const Matx33d& K1, const Matx33d& K2,
+                                     InputArray points1, InputArray points2) const = 0;
+
+    CV_WRAP virtual double getMaxError() const = 0;
+    CV_WRAP virtual void setMaxError(double e) = 0;
+    CV_WRAP virtual double getMinEigenGap() const = 0;
+    CV_WRAP virtual void setMinEigenGap(double gap) = 0;
+    CV_WRAP virtual int getMaxSecondClusters() const = 0;
+    CV_WRAP virtual void setMaxSecondClusters(int n) = 0;
+    CV_WRAP virtual double getMaskRadius() const = 0;
+    CV_WRAP virtual void setMaskRadius(double px) = 0;
+
+    String getDefaultName() const CV_OVERRIDE { return "Recog3D.TwoPlaneEpipolarConsistency"; }
+};
+
+//! @}
+
+} // namespace cv
+
+#endif

@@ -1,0 +1,95 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+#ifndef OPENCV_RECOG3D_VIEW_DATABASE_HPP
+#define OPENCV_RECOG3D_VIEW_DATABASE_HPP
+
+#include "opencv2/core.hpp"
+#include "opencv2/features2d.hpp"
+
+namespace cv {
+
+//! @addtogroup recog3d
+//! @{
+
+/** @brief Training views and the kNN matching of a query against all of them.
+
+Each view is an image's keypoints and descriptors with a label (several views may
+share a label: several views of one object). match() runs a kNN query of every
+query descriptor against all views at once and keeps a match when it passes
+Lowe's ratio test @cite Lowe04 against the nearest neighbour that carries a
+*different label*: a second neighbour from another view of the same object is no
+evidence against the match. When none of the k neighbours has another label (for
+example a single-label database), the ordinary second-neighbour test is used.
+
+Matches come back as DMatch with `imgIdx` = view index, `trainIdx` = keypoint of
+that view, `queryIdx` = query keypoint.
+
+The default matcher fits the descriptor type: a FLANN kd-tree for float
+descriptors, brute-force Hamming for binary ones. The kd-tree is built with a
+fixed seed so that training is repeatable.
+*/
+class CV_EXPORTS_W ViewDatabase : public Algorithm
+{
+public:
+    /** @param features detector and extractor for images (default SIFT::create()).
+    @param matcher descriptor matcher (default: chosen at train() from the descriptor type).
+    @param ratio ratio-test threshold (Lowe: 0.8).
+    @param knn neighbours retrieved to find one of another label. */
+    CV_WRAP static Ptr<ViewDatabase> create(const Ptr<Feature2D>& features = Ptr<Feature2D>(),
+                                            const Ptr<DescriptorMatcher>& matcher = Ptr<DescriptorMatcher>(),
+                                            double ratio = 0.8, int knn = 6);
+
+    /** @brief Adds a view from an image (8-bit, 1 or 3 channels); returns its index.
+    A view without keypoints is kept (it can never match). */
+    CV_WRAP virtual int addView(InputArray image, const String& label) = 0;
+    /** @brief Adds a view from precomputed features; returns its index.
+    @param keypoints keypoints of the view.
+    @param descriptors one row per keypoint.
+    @param label the object the view shows.
+    @param imageSize size of the view image (the Hough location bins scale with it). */
+    CV_WRAP virtual int addViewFeatures(const std::vector<KeyPoint>& keypoints, InputArray descriptors,
+                                        const String& label, Size imageSize) = 0;
+    //! Builds the matcher index. Must be called after the last addView and before match().
+    CV_WRAP virtual void train() = 0;
+    //! True once train() ran on the current views.
+    CV_WRAP virtual bool isTrained() const = 0;
+    //! Removes all views.
+    CV_WRAP virtual void clear() CV_OVERRIDE = 0;
+
+    /** @brief Detects keypoints and computes descriptors with the database's Feature2D.
+    Throws on an empty image or an unsupported depth. */
+    CV_WRAP virtual void detectAndCompute(InputArray image, CV_OUT std::vector<KeyPoint>& keypoints,
+                                          OutputArray descriptors) const = 0;
+    /** @brief Matches query descriptors against all views (see the class description).
+    An empty descriptor set gives no matches; a type or width that differs from the
+    training descriptors throws. */
+    CV_WRAP virtual void match(InputArray queryDescriptors, CV_OUT std::vector<DMatch>& matches) const = 0;
+
+    CV_WRAP virtual int getNumViews() const = 0;
+    CV_WRAP virtual String getLabel(int view) const = 0;
+    CV_WRAP virtual Size getViewSize(int view) const = 0;
+    CV_WRAP virtual std::vector<KeyPoint> getViewKeypoints(int view) const = 0;
+    CV_WRAP virtual Mat getViewDescriptors(int view) const = 0;
+    //! Keypoints of every view, indexed by view (no copy).
+    virtual const std::vector<std::vector<KeyPoint> >& viewKeypoints() const = 0;
+    //! Sizes of every view image, indexed by view.
+    virtual const std::vector<Size>& viewSizes() const = 0;
+
+    CV_WRAP virtual double getRatio() const = 0;
+    CV_WRAP virtual void setRatio(double ratio) = 0;
+    CV_WRAP virtual int getKnn() const = 0;
+    CV_WRAP virtual void setKnn(int knn) = 0;
+    CV_WRAP virtual Ptr<Feature2D> getFeature2D() const = 0;
+    CV_WRAP virtual void setFeature2D(const Ptr<Feature2D>& features) = 0;
+    CV_WRAP virtual Ptr<DescriptorMatcher> getMatcher() const = 0;
+    //! Replaces the matcher; the database must be trained again.
+    CV_WRAP virtual void setMatcher(const Ptr<DescriptorMatcher>& matcher) = 0;
+
+    String getDefaultName() const CV_OVERRIDE { return "Recog3D.ViewDatabase"; }
+};
+
+//! @}
+
+} // namespace cv
+
+#endif

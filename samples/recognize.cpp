@@ -1,0 +1,212 @@
+// example_recog3d_recognize: train on views, recognize objects in query images,
+// print the detections, write annotated images and (optionally) JSON.
+#include <opencv2/recog3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+namespace {
+
+const char* kKeys =
+    "{help h usage ? |      | print this help }"
+    "{json           |      | write the detections as JSON to this file }"
+    "{out            |      | folder for annotated PNG images }"
+    "{method         | homography3d | lowe, homography or homography3d }"
+    "{@train         |      | train.csv (image,label) or one image (label = file stem) }"
+    "{@queries       |      | query images (one or more) }";
+
+struct View
+{
+    std::string path, label;
+};
+
+std::string stem(const std::string& path)
+{
+    const size_t slash = path.find_last_of("/\\");
+    std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
+    const size_t dot = name.find_last_of('.');
+    return dot == std::string::npos ? name : name.substr(0, dot);
+}
+
+std::string dirname(const std::string& path)
+{
+    const size_t slash = path.find_last_of("/\\");
+    return slash == std::string::npos ? std::string(".") : path.substr(0, slash);
+}
+
+std::vector<View> readTrain(const std::string& train)
+{
+    std::vector<View> views;
+    if (train.size() > 4 && train.substr(train.size() - 4) == ".csv")
+    {
+        std::ifstream in(train);
+        if (!in)
+            CV_Error(cv::Error::StsError, "cannot open " + train);
+        std::string line;
+        std::getline(in, line);  // header image,label
+        while (std::getline(in, line))
+        {
+            if (line.empty())
+                continue;
+            const size_t comma = line.find(',');
+            View v;
+            v.path = dirname(train) + "/" + line.substr(0, comma);
+            v.label = comma == std::string::npos ? stem(v.path) : line.substr(comma + 1);
+            views.push_back(v);
+        }
+    }
+    else
+        views.push_back(View{ train, stem(train) });
+    return views;
+}
+
+std::string jsonEscape(const std::string& s)
+{
+    std::string o;
+    for (char c : s)
+    {
+        if (c == '"' || c == '\\')
+            o += '\\';
+        o += c;
+    }
+    return o;
+}
+
+const char* methodName(int m)
+{
+    return m == cv::RECOG3D_LOWE ? "lowe" : m == cv::RECOG3D_HOMOGRAPHY ? "homography" : "homography3d";
+}
+
+cv::Mat annotate(const cv::Mat& query, const cv::Mat& view, const std::vector<cv::KeyPoint>& viewKps,
+                 const std::vector<cv::KeyPoint>& queryKps, const cv::Detection& d)
+{
+    cv::Mat canvas;
+    std::vector<cv::DMatch> shown;
+    for (const cv::DMatch& m : d.inliers)
+        shown.push_back(cv::DMatch(m.queryIdx, m.trainIdx, m.distance));
+    // drawMatches draws image 1 left: the query; image 2 right: the view.
+    cv::drawMatches(query, queryKps, view, viewKps, shown, canvas, cv::Scalar(0, 255, 0), cv::Scalar::all(-1),
+                    std::vector<char>(), cv::DrawMatchesFlags::NOT_DRAW_SINGLE_POINTS);
+    std::vector<cv::Point2f> corners = { cv::Point2f(0, 0), cv::Point2f((float)view.cols - 1, 0),
+                                         cv::Point2f((float)view.cols - 1, (float)view.rows - 1),
+                                         cv::Point2f(0, (float)view.rows - 1) };
+    std::vector<cv::Point2f> projected;
+    cv::perspectiveTransform(corners, projected, cv::Mat(d.transform));
+    std::vector<cv::Point> poly;
+    for (const cv::Point2f& p : projected)
+        poly.push_back(cv::Point(cvRound(p.x), cvRound(p.y)));
+    cv::polylines(canvas, poly, true, cv::Scalar(0, 0, 255), 3, cv::LINE_AA);
+    cv::putText(canvas, d.label, poly[0] + cv::Point(5, 20), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 255), 2);
+    return canvas;
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+    cv::CommandLineParser parser(argc, argv, kKeys);
+    parser.about("Recognize trained objects in query images (Lowe's Hough recognition with 3D constraints).");
+    if (parser.has("help") || argc < 3)
+    {
+        parser.printMessage();
+        return argc < 3 && !parser.has("help") ? 1 : 0;
+    }
+    const std::string method = parser.get<std::string>("method");
+    const std::string train = parser.get<std::string>("@train");
+    const std::string jsonPath = parser.get<std::string>("json");
+    const std::string outDir = parser.get<std::string>("out");
+    std::vector<std::string> queries;
+    for (int i = 1; i < argc; i++)
+    {
+        const std::string a = argv[i];
+        if (a.rfind("-", 0) == 0 || a == train)
+            continue;
+        queries.push_back(a);
+    }
+    if (queries.empty())
+    {
+        std::cerr << "no query images given" << std::endl;
+        return 1;
+    }
+
+    cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
+    if (method == "lowe")
+        rec->setMethod(cv::RECOG3D_LOWE);
+    else if (method == "homography")
+        rec->setMethod(cv::RECOG3D_HOMOGRAPHY);
+    else if (method == "homography3d")
+        rec->setMethod(cv::RECOG3D_HOMOGRAPHY_3D);
+    else
+    {
+        std::cerr << "unknown --method " << method << std::endl;
+        return 1;
+    }
+
+    const std::vector<View> views = readTrain(train);
+    std::vector<cv::Mat> viewImages;
+    for (const View& v : views)
+    {
+        cv::Mat img = cv::imread(v.path, cv::IMREAD_GRAYSCALE);
+        if (img.empty())
+        {
+            std::cerr << "cannot read training view " << v.path << std::endl;
+            return 1;
+        }
+        rec->addView(img, v.label);
+        viewImages.push_back(img);
+    }
+    rec->train();
+
+    std::ostringstream json;
+    json << "{\"queries\": [";
+    for (size_t qi = 0; qi < queries.size(); qi++)
+    {
+        cv::Mat query = cv::imread(queries[qi], cv::IMREAD_GRAYSCALE);
+        if (query.empty())
+        {
+            std::cerr << "cannot read query " << queries[qi] << std::endl;
+            return 1;
+        }
+        std::vector<cv::KeyPoint> kps;
+        cv::Mat desc;
+        rec->getDatabase()->detectAndCompute(query, kps, desc);
+        std::vector<cv::Detection> dets;
+        rec->recognizeFeatures(kps, desc, query.size(), dets);
+        std::cout << queries[qi] << ": " << dets.size() << " detection(s)" << std::endl;
+        json << (qi ? ", " : "") << "{\"image\": \"" << jsonEscape(queries[qi]) << "\", \"detections\": [";
+        for (size_t k = 0; k < dets.size(); k++)
+        {
+            const cv::Detection& d = dets[k];
+            std::cout << "  " << d.label << "  view " << d.view << "  score " << d.score << "  inliers "
+                      << d.numInliers << (d.has3D && d.geometry.decision == cv::TWO_PLANE_CONSISTENT ? "  3D-verified" : "")
+                      << std::endl;
+            std::cout << "  transform " << cv::Mat(d.transform).reshape(1, 1) << std::endl;
+            json << (k ? ", " : "") << "{\"label\": \"" << jsonEscape(d.label) << "\", \"view\": " << d.view
+                 << ", \"view_image\": \"" << jsonEscape(views[d.view].path) << "\", \"score\": " << d.score
+                 << ", \"inliers\": " << d.numInliers << ", \"transform\": [";
+            for (int i = 0; i < 9; i++)
+                json << (i ? ", " : "") << d.transform.val[i];
+            json << "], \"method\": \"" << methodName(d.method) << "\", \"verified_3d\": "
+                 << (d.has3D && d.geometry.decision == cv::TWO_PLANE_CONSISTENT ? "true" : "false") << "}";
+            if (!outDir.empty())
+            {
+                const std::string path = outDir + "/" + stem(queries[qi]) + "_" + std::to_string(k) + ".png";
+                cv::imwrite(path, annotate(query, viewImages[d.view], rec->getDatabase()->viewKeypoints()[d.view],
+                                           kps, d));
+                std::cout << "  wrote " << path << std::endl;
+            }
+        }
+        json << "]}";
+    }
+    json << "]}";
+    if (!jsonPath.empty())
+    {
+        std::ofstream out(jsonPath);
+        out << json.str() << std::endl;
+        std::cout << "wrote " << jsonPath << std::endl;
+    }
+    return 0;
+}

@@ -1,0 +1,285 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// Lowe's affine verification (Lowe 2004, 7.4-7.5): least-squares affinity,
+// outlier removal and top-down re-collection at half the Hough bin tolerances,
+// and the binomial probability model for the decision.
+#include "precomp.hpp"
+#include "geometry.hpp"
+#include "persistence.hpp"
+
+namespace cv {
+namespace {
+
+using namespace recog3d;
+
+struct PoolEntry
+{
+    Point2d p1, p2;
+    double logScale; // log2(query size / train size)
+    double angle;    // query angle - train angle, degrees
+    bool usable;
+};
+
+//! Least-squares affinity in coordinates centred on the training points; false when degenerate.
+bool fitAffine(const std::vector<PoolEntry>& pool, const std::vector<int>& set, Matx33d& A)
+{
+    if (set.size() < 3)
+        return false;
+    Point2d c(0, 0);
+    for (int i : set)
+        c += pool[i].p1;
+    c *= 1. / set.size();
+    Matx33d M = Matx33d::zeros();
+    Vec3d bx(0, 0, 0), by(0, 0, 0);
+    for (int i : set)
+    {
+        const Vec3d r(pool[i].p1.x - c.x, pool[i].p1.y - c.y, 1.);
+        M += r * r.t();
+        bx += r * pool[i].p2.x;
+        by += r * pool[i].p2.y;
+    }
+    // Collinear or coincident support leaves the 2x2 scatter block singular.
+    const double sxx = M(0, 0), syy = M(1, 1), sxy = M(0, 1);
+    if (!(sxx * syy - sxy * sxy > 1e-9 * (sxx + syy) * (sxx + syy) + 1e-12))
+        return false;
+    Vec3d ax, ay;
+    if (!solve(M, bx, ax, DECOMP_CHOLESKY) || !solve(M, by, ay, DECOMP_CHOLESKY))
+        return false;
+    A = Matx33d(ax[0], ax[1], ax[2] - ax[0] * c.x - ax[1] * c.y, ay[0], ay[1], ay[2] - ay[0] * c.x - ay[1] * c.y, 0, 0, 1);
+    return isFinite(A);
+}
+
+//! log P(X >= k) for X ~ Binomial(n, p), summed in log space.
+double logBinomialTail(int n, int k, double p)
+{
+    if (k <= 0)
+        return 0.;
+    if (k > n)
+        return -std::numeric_limits<double>::infinity();
+    p = std::min(std::max(p, 1e-300), 1. - 1e-12);
+    const double lp = std::log(p), lq = std::log1p(-p);
+    double term = std::lgamma(n + 1.) - std::lgamma(k + 1.) - std::lgamma(n - k + 1.) + k * lp + (n - k) * lq;
+    double maxTerm = term, sum = 1.;
+    // Terms fall geometrically once j > n p; stop when they no longer matter.
+    for (int j = k + 1; j <= n; j++)
+    {
+        term += std::log((double)(n - j + 1) / j) + lp - lq;
+        if (term > maxTerm)
+        {
+            sum = sum * std::exp(maxTerm - term) + 1.;
+            maxTerm = term;
+        }
+        else
+        {
+            const double r = std::exp(term - maxTerm);
+            sum += r;
+            if (r < 1e-17 * sum)
+                break;
+        }
+    }
+    return maxTerm + std::log(sum);
+}
+
+class AffineHoughVerifierImpl CV_FINAL : public AffineHoughVerifier
+{
+public:
+    AffineHoughVerifierImpl(int minInliers, double minProbability, double priorProbability, int maxIterations,
+                            double orientationBin, double scaleBin, double locationBin)
+        : orientationBin_(orientationBin), scaleBin_(scaleBin), locationBin_(locationBin)
+    {
+        setMinInliers(minInliers);
+        setMinProbability(minProbability);
+        setPriorProbability(priorProbability);
+        setMaxIterations(maxIterations);
+        CV_Check(orientationBin, orientationBin > 0 && orientationBin <= 360, "orientationBin in (0, 360]");
+        CV_Check(scaleBin, scaleBin > 1, "scaleBin must be > 1");
+        CV_Check(locationBin, locationBin > 0, "locationBin must be positive");
+    }
+
+    Verification verify(const std::vector<KeyPoint>& queryKeypoints, const std::vector<KeyPoint>& trainKeypoints,
+                        const std::vector<DMatch>& matches, const std::vector<int>& seed, Size trainSize,
+                        Size querySize, double databaseShare) const CV_OVERRIDE
+    {
+        Verification res;
+        std::vector<PoolEntry> pool(matches.size());
+        for (size_t i = 0; i < matches.size(); i++)
+        {
+            checkMatch(matches[i], i, queryKeypoints.size(), trainKeypoints.size());
+            const KeyPoint& q = queryKeypoints[matches[i].queryIdx];
+            const KeyPoint& t = trainKeypoints[matches[i].trainIdx];
+            PoolEntry& e = pool[i];
+            e.usable = isUsable(q) && isUsable(t);
+            if (!e.usable)
+                continue;
+            e.p1 = Point2d(t.pt);
+            e.p2 = Point2d(q.pt);
+            e.logScale = std::log2((double)q.size / t.size);
+            e.angle = keypointAngle(q) - keypointAngle(t);
+        }
+        std::vector<int> set;
+        for (int i : seed)
+        {
+            CV_Check(i, i >= 0 && (size_t)i < matches.size(), "seed index out of range");
+            if (pool[i].usable)
+                set.push_back(i);
+        }
+        std::sort(set.begin(), set.end());
+        set.erase(std::unique(set.begin(), set.end()), set.end());
+
+        const double maxDim = trainSize.area() > 0 ? std::max(trainSize.width, trainSize.height) : 1.;
+        Matx33d A;
+        std::vector<int> next;
+        for (int it = 0; it < maxIterations_; it++)
+        {
+            if (!fitAffine(pool, set, A))
+                return res;
+            res.iterations = it + 1;
+            collect(pool, matches, A, maxDim, next);
+            if (next == set)
+                break;
+            set.swap(next);
+        }
+        if ((int)set.size() < 3 || !fitAffine(pool, set, A))
+            return res;
+        collect(pool, matches, A, maxDim, set);
+        if ((int)set.size() < 3)
+            return res;
+
+        res.transform = A;
+        res.inliers = set;
+        res.numInliers = (int)set.size();
+        double cost = 0;
+        for (int i : set)
+        {
+            Point2d q;
+            project(A, pool[i].p1, q);
+            cost += (q - pool[i].p2).dot(q - pool[i].p2);
+        }
+        res.cost = cost / set.size();
+
+        // Lowe's probability model.
+        const Rect2d bounds = queryBounds(querySize, queryKeypoints);
+        int n = 0;
+        for (const KeyPoint& k : trainKeypoints)
+        {
+            Point2d q;
+            if (isUsable(k) && project(A, Point2d(k.pt), q) && bounds.contains(q))
+                n++;
+        }
+        n = std::max(n, res.numInliers);
+        res.inlierFraction = (double)res.numInliers / n;
+        const double s = std::sqrt(std::abs(A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0)));
+        const double tol = locationTolerance(maxDim, s);
+        const double l = std::min(1., CV_PI * tol * tol / std::max(1., bounds.area()));
+        const double r = orientationBin_ / 360.;
+        const double sc = 0.5;
+        const double d = std::min(1., std::max(databaseShare, 1e-12));
+        const double logTail = logBinomialTail(n, res.numInliers, d * l * r * sc);
+        // P(m|f) = P(m) / (P(m) + P(f|~m) (1 - P(m))); score = log10 of its odds.
+        const double logOdds = std::log(prior_) - std::log1p(-prior_) - logTail;
+        res.score = logOdds / std::log(10.);
+        res.probability = 1. / (1. + std::exp(-logOdds));
+        res.decision = (res.probability >= minProbability_ && res.numInliers >= minInliers_) ? VERIFY_ACCEPT
+                                                                                            : VERIFY_REJECT;
+        return res;
+    }
+
+    int getMinInliers() const CV_OVERRIDE { return minInliers_; }
+    void setMinInliers(int n) CV_OVERRIDE
+    {
+        CV_CheckGE(n, 3, "an affinity needs at least 3 matches");
+        minInliers_ = n;
+    }
+    double getMinProbability() const CV_OVERRIDE { return minProbability_; }
+    void setMinProbability(double p) CV_OVERRIDE
+    {
+        CV_Check(p, p >= 0 && p <= 1, "minProbability must be in [0, 1]");
+        minProbability_ = p;
+    }
+    double getPriorProbability() const CV_OVERRIDE { return prior_; }
+    void setPriorProbability(double p) CV_OVERRIDE
+    {
+        CV_Check(p, p > 0 && p < 1, "priorProbability must be in (0, 1)");
+        prior_ = p;
+    }
+    int getMaxIterations() const CV_OVERRIDE { return maxIterations_; }
+    void setMaxIterations(int n) CV_OVERRIDE
+    {
+        CV_CheckGE(n, 1, "maxIterations must be at least 1");
+        maxIterations_ = n;
+    }
+
+    void write(FileStorage& fs) const CV_OVERRIDE
+    {
+        writeFormatHeader(fs, getDefaultName(), 1);
+        fs << "minInliers" << minInliers_ << "minProbability" << minProbability_ << "priorProbability" << prior_
+           << "maxIterations" << maxIterations_ << "orientationBin" << orientationBin_ << "scaleBin" << scaleBin_
+           << "locationBin" << locationBin_;
+    }
+
+    void read(const FileNode& fn) CV_OVERRIDE
+    {
+        checkFormatHeader(fn, getDefaultName(), 1);
+        int mi = minInliers_, it = maxIterations_;
+        double mp = minProbability_, pp = prior_;
+        readOptional(fn, "minInliers", mi);
+        readOptional(fn, "minProbability", mp);
+        readOptional(fn, "priorProbability", pp);
+        readOptional(fn, "maxIterations", it);
+        readOptional(fn, "orientationBin", orientationBin_);
+        readOptional(fn, "scaleBin", scaleBin_);
+        readOptional(fn, "locationBin", locationBin_);
+        setMinInliers(mi);
+        setMinProbability(mp);
+        setPriorProbability(pp);
+        setMaxIterations(it);
+    }
+
+private:
+    double locationTolerance(double maxDim, double scale) const { return 0.5 * locationBin_ * maxDim * scale; }
+
+    //! Top-down matching: every pool match that agrees with A at half the bin tolerances, one per query keypoint.
+    void collect(const std::vector<PoolEntry>& pool, const std::vector<DMatch>& matches, const Matx33d& A,
+                 double maxDim, std::vector<int>& out) const
+    {
+        out.clear();
+        const double s = std::sqrt(std::abs(A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0)));
+        if (!(s > 0))
+            return;
+        const double tol = locationTolerance(maxDim, s);
+        const double rot = std::atan2(A(1, 0) - A(0, 1), A(0, 0) + A(1, 1)) * 180. / CV_PI;
+        const double logS = std::log2(s), scaleTol = 0.5 * std::log2(scaleBin_), angleTol = 0.5 * orientationBin_;
+        for (size_t i = 0; i < pool.size(); i++)
+        {
+            const PoolEntry& e = pool[i];
+            if (!e.usable)
+                continue;
+            Point2d q;
+            project(A, e.p1, q);
+            if ((q - e.p2).dot(q - e.p2) > tol * tol)
+                continue;
+            if (std::abs(e.logScale - logS) > scaleTol || std::abs(wrapDegrees(e.angle - rot)) > angleTol)
+                continue;
+            out.push_back((int)i);
+        }
+        keepOnePerQuery(matches, out);
+    }
+
+    int minInliers_ = 3;
+    double minProbability_ = 0.98, prior_ = 0.01;
+    int maxIterations_ = 10;
+    double orientationBin_, scaleBin_, locationBin_;
+};
+
+} // namespace
+
+Ptr<AffineHoughVerifier> AffineHoughVerifier::create(int minInliers, double minProbability, double priorProbability,
+                                                     int maxIterations, double orientationBin, double scaleBin,
+                                                     double locationBin)
+{
+    return makePtr<AffineHoughVerifierImpl>(minInliers, minProbability, priorProbability, maxIterations,
+                                            orientationBin, scaleBin, locationBin);
+}
+
+} // namespace cv

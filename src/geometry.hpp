@@ -1,0 +1,209 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// Small geometric helpers shared by the verifiers: keypoint sanity, projective
+// mapping, Hartley normalisation and least-squares similarity. All fixed-size.
+#ifndef OPENCV_RECOG3D_GEOMETRY_HPP
+#define OPENCV_RECOG3D_GEOMETRY_HPP
+
+#include "precomp.hpp"
+
+namespace cv {
+namespace recog3d {
+
+inline bool isFinite(double v) { return std::isfinite(v); }
+
+inline bool isFinite(const Matx33d& M)
+{
+    for (int i = 0; i < 9; i++)
+        if (!std::isfinite(M.val[i]))
+            return false;
+    return true;
+}
+
+//! A keypoint the Hough and verifiers can use: finite position, positive finite size.
+inline bool isUsable(const KeyPoint& k)
+{
+    return std::isfinite(k.pt.x) && std::isfinite(k.pt.y) && std::isfinite(k.size) && k.size > 0.f &&
+           std::isfinite(k.angle);
+}
+
+//! Keypoint angle in degrees; detectors without orientation report -1, read as 0.
+inline double keypointAngle(const KeyPoint& k) { return k.angle < 0.f ? 0. : (double)k.angle; }
+
+//! Wraps an angle difference in degrees into [-180, 180).
+inline double wrapDegrees(double a)
+{
+    a = std::fmod(a + 180., 360.);
+    if (a < 0)
+        a += 360.;
+    return a - 180.;
+}
+
+//! Maps p by H; returns false when the point goes to (or behind) infinity.
+inline bool project(const Matx33d& H, const Point2d& p, Point2d& q)
+{
+    const double w = H(2, 0) * p.x + H(2, 1) * p.y + H(2, 2);
+    if (!(std::abs(w) > 1e-12))
+        return false;
+    q.x = (H(0, 0) * p.x + H(0, 1) * p.y + H(0, 2)) / w;
+    q.y = (H(1, 0) * p.x + H(1, 1) * p.y + H(1, 2)) / w;
+    return std::isfinite(q.x) && std::isfinite(q.y);
+}
+
+/** Jacobian of the projective map at p (pixels); w is the homogeneous depth of p.
+Returns false when w is not positive (p maps through the line at infinity). */
+inline bool localJacobian(const Matx33d& H, const Point2d& p, Matx22d& J, double* wOut = 0)
+{
+    const double w = H(2, 0) * p.x + H(2, 1) * p.y + H(2, 2);
+    if (wOut)
+        *wOut = w;
+    if (!(std::abs(w) > 1e-12))
+        return false;
+    const double u = (H(0, 0) * p.x + H(0, 1) * p.y + H(0, 2)) / w;
+    const double v = (H(1, 0) * p.x + H(1, 1) * p.y + H(1, 2)) / w;
+    J = Matx22d(H(0, 0) - u * H(2, 0), H(0, 1) - u * H(2, 1), H(1, 0) - v * H(2, 0), H(1, 1) - v * H(2, 1)) * (1. / w);
+    return true;
+}
+
+//! Hartley normalisation: centroid to the origin, mean distance sqrt(2).
+inline Matx33d hartleyTransform(const Point2d* pts, int n)
+{
+    if (n <= 0)
+        return Matx33d::eye();
+    Point2d c(0, 0);
+    for (int i = 0; i < n; i++)
+        c += pts[i];
+    c *= 1. / n;
+    double d = 0;
+    for (int i = 0; i < n; i++)
+        d += std::sqrt((pts[i].x - c.x) * (pts[i].x - c.x) + (pts[i].y - c.y) * (pts[i].y - c.y));
+    d /= n;
+    const double s = d > 1e-12 ? std::sqrt(2.) / d : 1.;
+    return Matx33d(s, 0, -s * c.x, 0, s, -s * c.y, 0, 0, 1);
+}
+
+//! Similarity scale * R(angle) with R in image coordinates, translation t.
+inline Matx33d similarityMatrix(double scale, double angleRad, double tx, double ty)
+{
+    const double c = scale * std::cos(angleRad), s = scale * std::sin(angleRad);
+    return Matx33d(c, -s, tx, s, c, ty, 0, 0, 1);
+}
+
+/** Least-squares similarity q = [a -b; b a] p + t over the pairs. Returns false
+for fewer than two distinct points. */
+inline bool fitSimilarity(const std::vector<Point2d>& p, const std::vector<Point2d>& q, Matx33d& S)
+{
+    const int n = (int)p.size();
+    if (n < 2)
+        return false;
+    Point2d cp(0, 0), cq(0, 0);
+    for (int i = 0; i < n; i++)
+    {
+        cp += p[i];
+        cq += q[i];
+    }
+    cp *= 1. / n;
+    cq *= 1. / n;
+    double sxx = 0, a = 0, b = 0;
+    for (int i = 0; i < n; i++)
+    {
+        const Point2d dp = p[i] - cp, dq = q[i] - cq;
+        sxx += dp.dot(dp);
+        a += dp.x * dq.x + dp.y * dq.y;
+        b += dp.x * dq.y - dp.y * dq.x;
+    }
+    if (!(sxx > 1e-9))
+        return false;
+    a /= sxx;
+    b /= sxx;
+    S = Matx33d(a, -b, cq.x - (a * cp.x - b * cp.y), b, a, cq.y - (b * cp.x + a * cp.y), 0, 0, 1);
+    return isFinite(S);
+}
+
+//! Similarity predicted by one keypoint correspondence (scale ratio, angle difference, position).
+inline Matx33d keypointSimilarity(const KeyPoint& train, const KeyPoint& query)
+{
+    const double s = (double)query.size / train.size;
+    const double th = (keypointAngle(query) - keypointAngle(train)) * CV_PI / 180.;
+    Matx33d S = similarityMatrix(s, th, 0, 0);
+    S(0, 2) = query.pt.x - (S(0, 0) * train.pt.x + S(0, 1) * train.pt.y);
+    S(1, 2) = query.pt.y - (S(1, 0) * train.pt.x + S(1, 1) * train.pt.y);
+    return S;
+}
+
+/** Ratio of the smaller to the larger principal spread of the points (0: collinear
+or coincident, 1: isotropic). */
+inline double spreadRatio(const std::vector<Point2d>& pts)
+{
+    const int n = (int)pts.size();
+    if (n < 2)
+        return 0.;
+    Point2d c(0, 0);
+    for (const Point2d& p : pts)
+        c += p;
+    c *= 1. / n;
+    double sxx = 0, syy = 0, sxy = 0;
+    for (const Point2d& p : pts)
+    {
+        const Point2d d = p - c;
+        sxx += d.x * d.x;
+        syy += d.y * d.y;
+        sxy += d.x * d.y;
+    }
+    const double tr = sxx + syy, det = sxx * syy - sxy * sxy;
+    if (!(tr > 1e-12))
+        return 0.;
+    const double disc = std::sqrt(std::max(0., tr * tr / 4 - det));
+    const double l1 = tr / 2 + disc, l2 = std::max(0., tr / 2 - disc);
+    return std::sqrt(l2 / l1);
+}
+
+//! Axis-aligned bounds of the query: the image if known, else the keypoints' bounding box.
+inline Rect2d queryBounds(Size querySize, const std::vector<KeyPoint>& keypoints)
+{
+    if (querySize.width > 0 && querySize.height > 0)
+        return Rect2d(-0.5, -0.5, querySize.width, querySize.height);
+    double x0 = DBL_MAX, y0 = DBL_MAX, x1 = -DBL_MAX, y1 = -DBL_MAX;
+    for (const KeyPoint& k : keypoints)
+    {
+        if (!isUsable(k))
+            continue;
+        x0 = std::min(x0, (double)k.pt.x);
+        y0 = std::min(y0, (double)k.pt.y);
+        x1 = std::max(x1, (double)k.pt.x);
+        y1 = std::max(y1, (double)k.pt.y);
+    }
+    if (x0 > x1)
+        return Rect2d(0, 0, 1, 1);
+    return Rect2d(x0 - 0.5, y0 - 0.5, x1 - x0 + 1, y1 - y0 + 1);
+}
+
+//! Checks the indices of one match against the keypoint lists (throws with the match index).
+inline void checkMatch(const DMatch& m, size_t index, size_t nQuery, size_t nTrain)
+{
+    if (m.queryIdx < 0 || (size_t)m.queryIdx >= nQuery || m.trainIdx < 0 || (size_t)m.trainIdx >= nTrain)
+        CV_Error_(Error::StsOutOfRange, ("match %d: queryIdx %d / trainIdx %d out of range (%d query, %d train keypoints)",
+                                         (int)index, m.queryIdx, m.trainIdx, (int)nQuery, (int)nTrain));
+}
+
+/** Keeps one entry per query keypoint in `idx` (indices into `matches`, ascending):
+the first, so that the result does not depend on anything but the input order. */
+inline void keepOnePerQuery(const std::vector<DMatch>& matches, std::vector<int>& idx)
+{
+    std::vector<std::pair<int, int> > byQuery(idx.size());
+    for (size_t k = 0; k < idx.size(); k++)
+        byQuery[k] = std::make_pair(matches[idx[k]].queryIdx, idx[k]);
+    std::sort(byQuery.begin(), byQuery.end());
+    size_t w = 0;
+    for (size_t k = 0; k < byQuery.size(); k++)
+        if (k == 0 || byQuery[k].first != byQuery[k - 1].first)
+            idx[w++] = byQuery[k].second;
+    idx.resize(w);
+    std::sort(idx.begin(), idx.end());
+}
+
+} // namespace recog3d
+} // namespace cv
+
+#endif

@@ -1,0 +1,401 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// Homography verification of one Hough cluster (paper 3.2.1): seed similarity,
+// damped Levenberg-Marquardt, re-collection of inliers in location, scale and
+// orientation from the whole pool, validity checks, three-way decision.
+#include "precomp.hpp"
+#include "geometry.hpp"
+#include "damped_cost.hpp"
+#include "persistence.hpp"
+
+namespace cv {
+namespace {
+
+using namespace recog3d;
+
+// Below this many seed matches the first round fits only the affine part: eight
+// unknowns would bend to the noise of a handful of points.
+const int kAffineFirstBelow = 12;
+// Inlier support thinner than this (minor/major spread) counts as collinear.
+const double kMinSpread = 0.02;
+
+struct PoolEntry
+{
+    Point2d p1, p2;   // pixels
+    Point2d n1, n2;   // Hartley-normalised
+    double logScale;  // log2(query size / train size)
+    double trainAngle, queryAngle; // radians
+    bool usable;
+};
+
+class HomographyHoughVerifierImpl CV_FINAL : public HomographyHoughVerifier
+{
+public:
+    HomographyHoughVerifierImpl(double sigma, double inlierThreshold, double scaleTolerance,
+                                double orientationTolerance, int minInliers, double acceptFraction, int maxIterations,
+                                int maxFitIterations, double maxScaleChange)
+    {
+        setSigma(sigma);
+        setInlierThreshold(inlierThreshold);
+        setScaleTolerance(scaleTolerance);
+        setOrientationTolerance(orientationTolerance);
+        setMinInliers(minInliers);
+        setAcceptFraction(acceptFraction);
+        setMaxIterations(maxIterations);
+        setMaxFitIterations(maxFitIterations);
+        setMaxScaleChange(maxScaleChange);
+    }
+
+    Verification verify(const std::vector<KeyPoint>& queryKeypoints, const std::vector<KeyPoint>& trainKeypoints,
+                        const std::vector<DMatch>& matches, const std::vector<int>& seed, const Matx33d& seedTransform,
+                        Size trainSize, Size querySize) const CV_OVERRIDE
+    {
+        Verification res;
+        std::vector<PoolEntry> pool(matches.size());
+        std::vector<Point2d> all1, all2;
+        all1.reserve(matches.size());
+        all2.reserve(matches.size());
+        for (size_t i = 0; i < matches.size(); i++)
+        {
+            checkMatch(matches[i], i, queryKeypoints.size(), trainKeypoints.size());
+            const KeyPoint& q = queryKeypoints[matches[i].queryIdx];
+            const KeyPoint& t = trainKeypoints[matches[i].trainIdx];
+            PoolEntry& e = pool[i];
+            e.usable = isUsable(q) && isUsable(t);
+            if (!e.usable)
+                continue;
+            e.p1 = Point2d(t.pt);
+            e.p2 = Point2d(q.pt);
+            e.logScale = std::log2((double)q.size / t.size);
+            e.trainAngle = keypointAngle(t) * CV_PI / 180.;
+            e.queryAngle = keypointAngle(q) * CV_PI / 180.;
+            all1.push_back(e.p1);
+            all2.push_back(e.p2);
+        }
+        std::vector<int> set;
+        for (int i : seed)
+        {
+            CV_Check(i, i >= 0 && (size_t)i < matches.size(), "seed index out of range");
+            if (pool[i].usable)
+                set.push_back(i);
+        }
+        std::sort(set.begin(), set.end());
+        set.erase(std::unique(set.begin(), set.end()), set.end());
+        if (set.empty() || !isFinite(seedTransform))
+            return res;
+
+        const Matx33d T1 = hartleyTransform(all1.data(), (int)all1.size());
+        const Matx33d T2 = hartleyTransform(all2.data(), (int)all2.size());
+        const double pxPerUnit = 1. / T2(0, 0);
+        for (PoolEntry& e : pool)
+            if (e.usable)
+            {
+                project(T1, e.p1, e.n1);
+                project(T2, e.p2, e.n2);
+            }
+
+        Matx33d H;
+        if (!initialTransform(pool, set, seedTransform, queryKeypoints, trainKeypoints, matches, H))
+            return res;
+        HomographyParams h;
+        if (!matrixToParams(T2 * H * T1.inv(), h))
+            return res;
+
+        std::vector<Point2d> b1, b2;
+        b1.reserve(pool.size());
+        b2.reserve(pool.size());
+        std::vector<int> next;
+        next.reserve(pool.size());
+        const bool affineFirst = (int)set.size() < kAffineFirstBelow;
+        for (int it = 0; it < maxIterations_; it++)
+        {
+            b1.clear();
+            b2.clear();
+            for (int i : set)
+            {
+                b1.push_back(pool[i].n1);
+                b2.push_back(pool[i].n2);
+            }
+            minimiseDampedCost(h, b1.data(), b2.data(), (int)b1.size(), pxPerUnit, sigma_, maxFitIterations_,
+                                      affineFirst && it == 0);
+            res.iterations = it + 1;
+            H = T2.inv() * paramsToMatrix(h) * T1;
+            collect(pool, matches, H, next);
+            const bool same = next == set;
+            set.swap(next);
+            if (same || (int)set.size() < minInliers_)
+                break;
+        }
+        // `set` now holds the inliers of the final H.
+        if ((int)set.size() < minInliers_ || !isFinite(H))
+            return res;
+        H *= 1. / H(2, 2);
+        if (!isValid(H, pool, set, trainSize, trainKeypoints))
+            return res;
+
+        res.transform = H;
+        res.inliers = set;
+        res.numInliers = (int)set.size();
+        b1.clear();
+        b2.clear();
+        for (int i : set)
+        {
+            b1.push_back(pool[i].n1);
+            b2.push_back(pool[i].n2);
+        }
+        res.cost = dampedCost(h, b1.data(), b2.data(), (int)b1.size(), pxPerUnit, sigma_) / (2. * set.size());
+        const int visible = countVisible(H, trainKeypoints, queryKeypoints, querySize);
+        res.inlierFraction = (double)res.numInliers / std::max(visible, res.numInliers);
+        res.score = res.numInliers;
+        res.decision = res.inlierFraction >= acceptFraction_ ? VERIFY_ACCEPT : VERIFY_UNDECIDED;
+        return res;
+    }
+
+    double getSigma() const CV_OVERRIDE { return sigma_; }
+    void setSigma(double px) CV_OVERRIDE
+    {
+        CV_Check(px, px > 0, "sigma must be positive");
+        sigma_ = px;
+    }
+    double getInlierThreshold() const CV_OVERRIDE { return threshold_; }
+    void setInlierThreshold(double px) CV_OVERRIDE
+    {
+        CV_Check(px, px > 0, "inlierThreshold must be positive");
+        threshold_ = px;
+    }
+    double getScaleTolerance() const CV_OVERRIDE { return scaleTol_; }
+    void setScaleTolerance(double octaves) CV_OVERRIDE
+    {
+        CV_Check(octaves, octaves > 0, "scaleTolerance must be positive");
+        scaleTol_ = octaves;
+    }
+    double getOrientationTolerance() const CV_OVERRIDE { return orientTol_; }
+    void setOrientationTolerance(double degrees) CV_OVERRIDE
+    {
+        CV_Check(degrees, degrees >= 0, "orientationTolerance must be >= 0 (0 disables the check)");
+        orientTol_ = degrees;
+    }
+    int getMinInliers() const CV_OVERRIDE { return minInliers_; }
+    void setMinInliers(int n) CV_OVERRIDE
+    {
+        CV_CheckGE(n, 4, "a homography needs at least 4 inliers");
+        minInliers_ = n;
+    }
+    double getAcceptFraction() const CV_OVERRIDE { return acceptFraction_; }
+    void setAcceptFraction(double f) CV_OVERRIDE
+    {
+        CV_Check(f, f >= 0 && f <= 1, "acceptFraction must be in [0, 1]");
+        acceptFraction_ = f;
+    }
+    int getMaxIterations() const CV_OVERRIDE { return maxIterations_; }
+    void setMaxIterations(int n) CV_OVERRIDE
+    {
+        CV_CheckGE(n, 1, "maxIterations must be at least 1");
+        maxIterations_ = n;
+    }
+    int getMaxFitIterations() const CV_OVERRIDE { return maxFitIterations_; }
+    void setMaxFitIterations(int n) CV_OVERRIDE
+    {
+        CV_CheckGE(n, 1, "maxFitIterations must be at least 1");
+        maxFitIterations_ = n;
+    }
+    double getMaxScaleChange() const CV_OVERRIDE { return maxScaleChange_; }
+    void setMaxScaleChange(double f) CV_OVERRIDE
+    {
+        CV_Check(f, f >= 1, "maxScaleChange must be >= 1");
+        maxScaleChange_ = f;
+    }
+
+    void write(FileStorage& fs) const CV_OVERRIDE
+    {
+        writeFormatHeader(fs, getDefaultName(), 1);
+        fs << "sigma" << sigma_ << "inlierThreshold" << threshold_ << "scaleTolerance" << scaleTol_
+           << "orientationTolerance" << orientTol_ << "minInliers" << minInliers_ << "acceptFraction"
+           << acceptFraction_ << "maxIterations" << maxIterations_ << "maxFitIterations" << maxFitIterations_
+           << "maxScaleChange" << maxScaleChange_;
+    }
+
+    void read(const FileNode& fn) CV_OVERRIDE
+    {
+        checkFormatHeader(fn, getDefaultName(), 1);
+        double s = sigma_, t = threshold_, st = scaleTol_, ot = orientTol_, af = acceptFraction_, ms = maxScaleChange_;
+        int mi = minInliers_, it = maxIterations_, fi = maxFitIterations_;
+        readOptional(fn, "sigma", s);
+        readOptional(fn, "inlierThreshold", t);
+        readOptional(fn, "scaleTolerance", st);
+        readOptional(fn, "orientationTolerance", ot);
+        readOptional(fn, "minInliers", mi);
+        readOptional(fn, "acceptFraction", af);
+        readOptional(fn, "maxIterations", it);
+        readOptional(fn, "maxFitIterations", fi);
+        readOptional(fn, "maxScaleChange", ms);
+        setSigma(s);
+        setInlierThreshold(t);
+        setScaleTolerance(st);
+        setOrientationTolerance(ot);
+        setMinInliers(mi);
+        setAcceptFraction(af);
+        setMaxIterations(it);
+        setMaxFitIterations(fi);
+        setMaxScaleChange(ms);
+    }
+
+private:
+    //! The caller's seed, or the least-squares similarity of the seed matches.
+    static bool initialTransform(const std::vector<PoolEntry>& pool, const std::vector<int>& set,
+                                 const Matx33d& seedTransform, const std::vector<KeyPoint>& queryKeypoints,
+                                 const std::vector<KeyPoint>& trainKeypoints, const std::vector<DMatch>& matches,
+                                 Matx33d& H)
+    {
+        if (norm(seedTransform) > 0)
+        {
+            H = seedTransform;
+            return std::abs(determinant(H)) > 1e-12 * std::pow(norm(H), 3);
+        }
+        std::vector<Point2d> a, b;
+        for (int i : set)
+        {
+            a.push_back(pool[i].p1);
+            b.push_back(pool[i].p2);
+        }
+        if (fitSimilarity(a, b, H))
+            return true;
+        const DMatch& m = matches[set[0]];
+        H = keypointSimilarity(trainKeypoints[m.trainIdx], queryKeypoints[m.queryIdx]);
+        return isFinite(H);
+    }
+
+    /** Training keypoints that H maps inside the query at a scale the query's detector
+    reaches (at least the 5th percentile of the query keypoint sizes): the ones that
+    could have matched. Small training features vanish when the object shrinks. */
+    static int countVisible(const Matx33d& H, const std::vector<KeyPoint>& trainKeypoints,
+                            const std::vector<KeyPoint>& queryKeypoints, Size querySize)
+    {
+        std::vector<float> sizes;
+        sizes.reserve(queryKeypoints.size());
+        for (const KeyPoint& k : queryKeypoints)
+            if (isUsable(k))
+                sizes.push_back(k.size);
+        float minSize = 0.f;
+        if (!sizes.empty())
+        {
+            std::nth_element(sizes.begin(), sizes.begin() + sizes.size() / 20, sizes.end());
+            minSize = sizes[sizes.size() / 20];
+        }
+        const Rect2d bounds = queryBounds(querySize, queryKeypoints);
+        int visible = 0;
+        for (const KeyPoint& k : trainKeypoints)
+        {
+            Point2d q;
+            Matx22d J;
+            if (!isUsable(k) || !project(H, Point2d(k.pt), q) || !bounds.contains(q) ||
+                !localJacobian(H, Point2d(k.pt), J))
+                continue;
+            const double det = J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0);
+            if (det > 0 && k.size * std::sqrt(det) >= minSize)
+                visible++;
+        }
+        return visible;
+    }
+
+    //! Inliers of H in location, scale and (optionally) orientation; one per query keypoint.
+    void collect(const std::vector<PoolEntry>& pool, const std::vector<DMatch>& matches, const Matx33d& H,
+                 std::vector<int>& out) const
+    {
+        out.clear();
+        const double thr2 = threshold_ * threshold_;
+        const double cosTol = std::cos(orientTol_ * CV_PI / 180.);
+        for (size_t i = 0; i < pool.size(); i++)
+        {
+            const PoolEntry& e = pool[i];
+            if (!e.usable)
+                continue;
+            Point2d q;
+            if (!project(H, e.p1, q) || (q - e.p2).dot(q - e.p2) > thr2)
+                continue;
+            Matx22d J;
+            double w;
+            if (!localJacobian(H, e.p1, J, &w) || w <= 0)
+                continue;
+            const double det = J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0);
+            if (!(det > 0) || std::abs(0.5 * std::log2(det) - e.logScale) > scaleTol_)
+                continue;
+            if (orientTol_ > 0)
+            {
+                const Vec2d d = J * Vec2d(std::cos(e.trainAngle), std::sin(e.trainAngle));
+                const double len = std::sqrt(d.dot(d));
+                const double c = (d[0] * std::cos(e.queryAngle) + d[1] * std::sin(e.queryAngle)) / len;
+                if (!(c >= cosTol))
+                    continue;
+            }
+            out.push_back((int)i);
+        }
+        keepOnePerQuery(matches, out);
+    }
+
+    //! Degeneracy checks on the final model and its support.
+    bool isValid(const Matx33d& H, const std::vector<PoolEntry>& pool, const std::vector<int>& set, Size trainSize,
+                 const std::vector<KeyPoint>& trainKeypoints) const
+    {
+        std::vector<Point2d> a, b;
+        a.reserve(set.size());
+        b.reserve(set.size());
+        for (int i : set)
+        {
+            a.push_back(pool[i].p1);
+            b.push_back(pool[i].p2);
+        }
+        if (spreadRatio(a) < kMinSpread || spreadRatio(b) < kMinSpread)
+            return false;
+        // Over the whole training view: no flip, no crossing of the line at infinity,
+        // bounded change of the local scale.
+        Rect2d r;
+        if (trainSize.area() > 0)
+            r = Rect2d(0, 0, trainSize.width - 1, trainSize.height - 1);
+        else
+        {
+            std::vector<KeyPoint> kp(trainKeypoints);
+            std::vector<Point2f> pts;
+            KeyPoint::convert(kp, pts);
+            const Rect bb = boundingRect(pts);
+            r = Rect2d(bb.x, bb.y, std::max(bb.width - 1, 1), std::max(bb.height - 1, 1));
+        }
+        const Point2d corners[4] = { Point2d(r.x, r.y), Point2d(r.x + r.width, r.y),
+                                     Point2d(r.x + r.width, r.y + r.height), Point2d(r.x, r.y + r.height) };
+        double minDet = DBL_MAX, maxDet = 0;
+        for (const Point2d& c : corners)
+        {
+            Matx22d J;
+            double w;
+            if (!localJacobian(H, c, J, &w) || !(w > 0))
+                return false;
+            const double det = J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0);
+            if (!(det > 0))
+                return false;
+            minDet = std::min(minDet, det);
+            maxDet = std::max(maxDet, det);
+        }
+        return std::sqrt(maxDet / minDet) <= maxScaleChange_;
+    }
+
+    double sigma_ = 1.5, threshold_ = 3., scaleTol_ = 0.5, orientTol_ = 30.;
+    int minInliers_ = 6;
+    double acceptFraction_ = 0.3;
+    int maxIterations_ = 5, maxFitIterations_ = 10;
+    double maxScaleChange_ = 10.;
+};
+
+} // namespace
+
+Ptr<HomographyHoughVerifier> HomographyHoughVerifier::create(double sigma, double inlierThreshold,
+                                                             double scaleTolerance, double orientationTolerance,
+                                                             int minInliers, double acceptFraction, int maxIterations,
+                                                             int maxFitIterations, double maxScaleChange)
+{
+    return makePtr<HomographyHoughVerifierImpl>(sigma, inlierThreshold, scaleTolerance, orientationTolerance,
+                                                minInliers, acceptFraction, maxIterations, maxFitIterations,
+                                                maxScaleChange);
+}
+
+} // namespace cv

@@ -1,0 +1,348 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// The recognizer only composes: matching (ViewDatabase), voting (SimilarityHough)
+// and one verifier per cluster in vote order. Per query it keeps, for each view,
+// a "live" pool of matches not yet consumed by a detection, and marks every match
+// that some verified transform already explained, so that the up to 16
+// overlapping bins of one object are not verified again and again.
+#include "precomp.hpp"
+#include "geometry.hpp"
+#include "persistence.hpp"
+
+#include <map>
+
+namespace cv {
+namespace {
+
+using namespace recog3d;
+
+const int kRecognizerFormatVersion = 1;
+
+// Further clusters of the same view offered to the two-plane search, per H1.
+const int kCandidatesPerSecondCluster = 4;
+
+struct QueryState
+{
+    std::vector<std::vector<DMatch> > live;       // per view: pool without consumed matches
+    std::vector<std::vector<int> > liveGlobal;    // per view: live index -> match index
+    std::vector<int> globalToLive;                // match index -> live index in its view, or -1
+    std::vector<char> livePoolBuilt;
+    std::vector<char> consumed, explained;        // per match
+};
+
+class HoughRecognizerImpl CV_FINAL : public HoughRecognizer
+{
+public:
+    HoughRecognizerImpl(const Ptr<Feature2D>& features, const Ptr<DescriptorMatcher>& matcher)
+        : db_(ViewDatabase::create(features, matcher)), hough_(SimilarityHough::create()),
+          affine_(AffineHoughVerifier::create()), homography_(HomographyHoughVerifier::create()),
+          twoPlane_(TwoPlaneEpipolarConsistency::create()), method_(RECOG3D_HOMOGRAPHY_3D), maxClusters_(200),
+          hasK_(false)
+    {
+    }
+
+    int addView(InputArray image, const String& label) CV_OVERRIDE { return db_->addView(image, label); }
+    int addViewFeatures(const std::vector<KeyPoint>& keypoints, InputArray descriptors, const String& label,
+                        Size imageSize) CV_OVERRIDE
+    {
+        return db_->addViewFeatures(keypoints, descriptors, label, imageSize);
+    }
+    void train() CV_OVERRIDE { db_->train(); }
+    bool empty() const CV_OVERRIDE { return db_->empty(); }
+
+    void recognize(InputArray image, std::vector<Detection>& detections) const CV_OVERRIDE
+    {
+        checkTrained();
+        std::vector<KeyPoint> kps;
+        Mat desc;
+        db_->detectAndCompute(image, kps, desc);
+        recognizeFeatures(kps, desc, image.size(), detections);
+    }
+
+    void recognizeFeatures(const std::vector<KeyPoint>& keypoints, InputArray descriptors, Size imageSize,
+                           std::vector<Detection>& detections) const CV_OVERRIDE
+    {
+        checkTrained();
+        Mat desc = descriptors.getMat();
+        CV_CheckEQ((int)keypoints.size(), desc.empty() ? 0 : desc.rows, "one descriptor row per keypoint is required");
+        std::vector<DMatch> matches;
+        db_->match(desc, matches);
+        recognizeMatches(keypoints, matches, imageSize, detections);
+    }
+
+    void recognizeMatches(const std::vector<KeyPoint>& keypoints, const std::vector<DMatch>& matches, Size imageSize,
+                          std::vector<Detection>& detections) const CV_OVERRIDE
+    {
+        checkTrained();
+        detections.clear();
+        const std::vector<std::vector<KeyPoint> >& viewKps = db_->viewKeypoints();
+        const std::vector<Size>& viewSizes = db_->viewSizes();
+        std::vector<HoughCluster> clusters;
+        hough_->cluster(keypoints, matches, viewKps, viewSizes, clusters);
+        if (clusters.empty())
+            return;
+
+        const int nViews = db_->getNumViews();
+        QueryState st;
+        st.live.resize(nViews);
+        st.liveGlobal.resize(nViews);
+        st.livePoolBuilt.assign(nViews, 0);
+        st.globalToLive.assign(matches.size(), -1);
+        st.consumed.assign(matches.size(), 0);
+        st.explained.assign(matches.size(), 0);
+        std::vector<std::vector<int> > byView(nViews);
+        for (size_t i = 0; i < matches.size(); i++)
+            byView[matches[i].imgIdx].push_back((int)i);
+
+        size_t totalFeatures = 0;
+        for (const std::vector<KeyPoint>& k : viewKps)
+            totalFeatures += k.size();
+
+        const int nClusters = std::min((int)clusters.size(), maxClusters_);
+        for (int c = 0; c < nClusters; c++)
+        {
+            const HoughCluster& cl = clusters[c];
+            const int v = cl.view;
+            int fresh = 0, known = 0;
+            for (int i : cl.matches)
+                if (!st.consumed[i])
+                {
+                    fresh++;
+                    known += st.explained[i];
+                }
+            if (fresh < hough_->getMinVotes() || 2 * known >= fresh)
+                continue;
+            ensureLivePool(st, byView, matches, v);
+            const std::vector<int> seed = toLive(st, cl.matches);
+            const std::vector<DMatch>& pool = st.live[v];
+
+            Detection det;
+            det.view = v;
+            det.label = db_->getLabel(v);
+            det.method = method_;
+            Verification ver;
+            bool detected = false;
+            if (method_ == RECOG3D_LOWE)
+            {
+                const double share = totalFeatures ? (double)viewKps[v].size() / totalFeatures : 1.;
+                ver = affine_->verify(keypoints, viewKps[v], pool, seed, viewSizes[v], imageSize, share);
+                detected = ver.decision == VERIFY_ACCEPT;
+            }
+            else
+            {
+                ver = homography_->verify(keypoints, viewKps[v], pool, seed, Matx33d::zeros(), viewSizes[v], imageSize);
+                detected = ver.decision == VERIFY_ACCEPT ||
+                           (method_ == RECOG3D_HOMOGRAPHY && ver.decision == VERIFY_UNDECIDED);
+                if (method_ == RECOG3D_HOMOGRAPHY_3D && ver.decision == VERIFY_UNDECIDED)
+                {
+                    std::vector<std::vector<int> > candidates;
+                    const int maxCandidates = kCandidatesPerSecondCluster * twoPlane_->getMaxSecondClusters();
+                    for (int c2 = c + 1; c2 < (int)clusters.size() && (int)candidates.size() < maxCandidates; c2++)
+                        if (clusters[c2].view == v)
+                            candidates.push_back(toLive(st, clusters[c2].matches));
+                    det.geometry = twoPlane_->verify(keypoints, viewKps[v], pool, ver, candidates, homography_,
+                                                     viewSizes[v], imageSize);
+                    det.has3D = det.geometry.decision != TWO_PLANE_NO_3D_EVIDENCE;
+                    detected = det.geometry.decision == TWO_PLANE_CONSISTENT;
+                }
+            }
+            for (int i : ver.inliers)
+                st.explained[st.liveGlobal[v][i]] = 1;
+            if (!detected)
+                continue;
+
+            det.decision = ver.decision;
+            det.transform = ver.transform;
+            det.numInliers = ver.numInliers;
+            det.score = ver.score;
+            for (int i : ver.inliers)
+            {
+                det.inliers.push_back(pool[i]);
+                st.consumed[st.liveGlobal[v][i]] = 1;
+            }
+            if (det.has3D)
+            {
+                for (int& i : det.geometry.inliers2)
+                {
+                    i = st.liveGlobal[v][i];
+                    st.consumed[i] = 1;
+                }
+                if (det.geometry.decision == TWO_PLANE_CONSISTENT)
+                {
+                    det.score += (double)det.geometry.inliers2.size();
+                    addPose(det, keypoints, matches);
+                }
+            }
+            st.livePoolBuilt[v] = 0;  // consumed matches leave the pool
+            detections.push_back(det);
+        }
+        std::stable_sort(detections.begin(), detections.end(),
+                         [](const Detection& a, const Detection& b) { return a.score > b.score; });
+    }
+
+    int getMethod() const CV_OVERRIDE { return method_; }
+    void setMethod(int method) CV_OVERRIDE
+    {
+        CV_Check(method, method == RECOG3D_LOWE || method == RECOG3D_HOMOGRAPHY || method == RECOG3D_HOMOGRAPHY_3D,
+                 "method must be RECOG3D_LOWE, RECOG3D_HOMOGRAPHY or RECOG3D_HOMOGRAPHY_3D");
+        method_ = method;
+    }
+    int getMaxClusters() const CV_OVERRIDE { return maxClusters_; }
+    void setMaxClusters(int n) CV_OVERRIDE
+    {
+        CV_CheckGE(n, 1, "maxClusters must be at least 1");
+        maxClusters_ = n;
+    }
+    void setIntrinsics(const Matx33d& K) CV_OVERRIDE
+    {
+        checkIntrinsics(K);
+        K_ = K;
+        hasK_ = true;
+    }
+    void setViewIntrinsics(int view, const Matx33d& K) CV_OVERRIDE
+    {
+        CV_Check(view, view >= 0 && view < db_->getNumViews(), "view index out of range");
+        checkIntrinsics(K);
+        viewK_[view] = K;
+    }
+
+    Ptr<ViewDatabase> getDatabase() const CV_OVERRIDE { return db_; }
+    Ptr<SimilarityHough> getHough() const CV_OVERRIDE { return hough_; }
+    Ptr<AffineHoughVerifier> getAffineVerifier() const CV_OVERRIDE { return affine_; }
+    Ptr<HomographyHoughVerifier> getHomographyVerifier() const CV_OVERRIDE { return homography_; }
+    Ptr<TwoPlaneEpipolarConsistency> getTwoPlane() const CV_OVERRIDE { return twoPlane_; }
+
+    void write(FileStorage& fs) const CV_OVERRIDE
+    {
+        writeFormatHeader(fs, getDefaultName(), kRecognizerFormatVersion);
+        fs << "method" << method_ << "maxClusters" << maxClusters_ << "hasIntrinsics" << (int)hasK_;
+        writeMatx(fs, "intrinsics", K_);
+        writeChild(fs, "hough", hough_);
+        writeChild(fs, "affine", affine_);
+        writeChild(fs, "homography", homography_);
+        writeChild(fs, "twoPlane", twoPlane_);
+        writeChild(fs, "database", db_);
+    }
+
+    void read(const FileNode& fn) CV_OVERRIDE
+    {
+        checkFormatHeader(fn, getDefaultName(), kRecognizerFormatVersion);
+        int method = method_, maxClusters = maxClusters_, hasK = 0;
+        readOptional(fn, "method", method);
+        readOptional(fn, "maxClusters", maxClusters);
+        readOptional(fn, "hasIntrinsics", hasK);
+        Matx33d K = K_;
+        readOptional(fn, "intrinsics", K);
+        setMethod(method);
+        setMaxClusters(maxClusters);
+        if (hasK)
+            setIntrinsics(K);
+        readChild(fn, "hough", hough_);
+        readChild(fn, "affine", affine_);
+        readChild(fn, "homography", homography_);
+        readChild(fn, "twoPlane", twoPlane_);
+        if (fn["database"].empty())
+            CV_Error(Error::StsParseError, "HoughRecognizer::read: no 'database' node");
+        db_->read(fn["database"]);
+        db_->train();
+    }
+
+private:
+    void checkTrained() const
+    {
+        if (!db_->isTrained())
+            CV_Error(Error::StsError, "HoughRecognizer: call train() after adding views");
+    }
+
+    static void checkIntrinsics(const Matx33d& K)
+    {
+        if (!isFinite(K) || !(std::abs(determinant(K)) > 1e-12))
+            CV_Error(Error::StsBadArg, "intrinsics must be finite and invertible");
+    }
+
+    static void writeChild(FileStorage& fs, const char* key, const Ptr<Algorithm>& a)
+    {
+        fs << key << "{";
+        a->write(fs);
+        fs << "}";
+    }
+
+    static void readChild(const FileNode& fn, const char* key, const Ptr<Algorithm>& a)
+    {
+        const FileNode n = fn[key];
+        if (!n.empty())
+            a->read(n);
+    }
+
+    void ensureLivePool(QueryState& st, const std::vector<std::vector<int> >& byView,
+                        const std::vector<DMatch>& matches, int v) const
+    {
+        if (st.livePoolBuilt[v])
+            return;
+        st.live[v].clear();
+        st.liveGlobal[v].clear();
+        for (int i : byView[v])
+        {
+            st.globalToLive[i] = -1;
+            if (st.consumed[i])
+                continue;
+            st.globalToLive[i] = (int)st.live[v].size();
+            st.live[v].push_back(matches[i]);
+            st.liveGlobal[v].push_back(i);
+        }
+        st.livePoolBuilt[v] = 1;
+    }
+
+    static std::vector<int> toLive(const QueryState& st, const std::vector<int>& global)
+    {
+        std::vector<int> out;
+        out.reserve(global.size());
+        for (int i : global)
+            if (!st.consumed[i] && st.globalToLive[i] >= 0)
+                out.push_back(st.globalToLive[i]);
+        return out;
+    }
+
+    void addPose(Detection& det, const std::vector<KeyPoint>& keypoints, const std::vector<DMatch>& matches) const
+    {
+        std::map<int, Matx33d>::const_iterator it = viewK_.find(det.view);
+        if (!hasK_ && it == viewK_.end())
+            return;
+        const Matx33d K1 = it != viewK_.end() ? it->second : K_;
+        const Matx33d K2 = hasK_ ? K_ : K1;
+        const std::vector<KeyPoint>& viewKps = db_->viewKeypoints()[det.view];
+        std::vector<Point2d> p1, p2;
+        for (const DMatch& m : det.inliers)
+        {
+            p1.push_back(Point2d(viewKps[m.trainIdx].pt));
+            p2.push_back(Point2d(keypoints[m.queryIdx].pt));
+        }
+        for (int i : det.geometry.inliers2)
+        {
+            p1.push_back(Point2d(viewKps[matches[i].trainIdx].pt));
+            p2.push_back(Point2d(keypoints[matches[i].queryIdx].pt));
+        }
+        twoPlane_->computePose(det.geometry, K1, K2, p1, p2);
+    }
+
+    Ptr<ViewDatabase> db_;
+    Ptr<SimilarityHough> hough_;
+    Ptr<AffineHoughVerifier> affine_;
+    Ptr<HomographyHoughVerifier> homography_;
+    Ptr<TwoPlaneEpipolarConsistency> twoPlane_;
+    int method_;
+    int maxClusters_;
+    Matx33d K_;
+    bool hasK_;
+    std::map<int, Matx33d> viewK_;
+};
+
+} // namespace
+
+Ptr<HoughRecognizer> HoughRecognizer::create(const Ptr<Feature2D>& features, const Ptr<DescriptorMatcher>& matcher)
+{
+    return makePtr<HoughRecognizerImpl>(features, matcher);
+}
+
+} // namespace cv

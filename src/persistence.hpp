@@ -1,0 +1,95 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// FileStorage helpers: every recog3d object writes its name and a format
+// version first; readers accept missing optional keys and fail loudly on a
+// wrong name, a newer version or a required key of the wrong type.
+#ifndef OPENCV_RECOG3D_PERSISTENCE_HPP
+#define OPENCV_RECOG3D_PERSISTENCE_HPP
+
+#include "precomp.hpp"
+
+namespace cv {
+namespace recog3d {
+
+inline void writeFormatHeader(FileStorage& fs, const String& name, int version)
+{
+    fs << "name" << name << "format_version" << version;
+}
+
+//! Accepts a node written by writeFormatHeader() with the same name and a version not newer than ours.
+inline void checkFormatHeader(const FileNode& fn, const String& name, int version)
+{
+    if (fn.empty() || !fn.isMap())
+        CV_Error_(Error::StsParseError, ("%s: expected a map node", name.c_str()));
+    const FileNode n = fn["name"];
+    if (!n.empty() && (!n.isString() || (String)n != name))
+        CV_Error_(Error::StsParseError, ("%s: the node holds '%s'", name.c_str(), n.isString() ? ((String)n).c_str() : "?"));
+    const FileNode v = fn["format_version"];
+    if (v.empty() || !v.isInt())
+        CV_Error_(Error::StsParseError, ("%s: missing or non-integer format_version", name.c_str()));
+    if ((int)v < 1 || (int)v > version)
+        CV_Error_(Error::StsParseError, ("%s: format_version %d is not supported (this build reads 1..%d)",
+                                         name.c_str(), (int)v, version));
+}
+
+template <typename T> inline bool nodeHasType(const FileNode& n, const T*)
+{
+    return n.isMap() || n.isSeq();
+}
+inline bool nodeHasType(const FileNode& n, const int*) { return n.isInt(); }
+inline bool nodeHasType(const FileNode& n, const bool*) { return n.isInt(); }
+inline bool nodeHasType(const FileNode& n, const double*) { return n.isReal() || n.isInt(); }
+inline bool nodeHasType(const FileNode& n, const String*) { return n.isString(); }
+inline bool nodeHasType(const FileNode& n, const Size*) { return n.isSeq() && n.size() == 2; }
+inline bool nodeHasType(const FileNode& n, const Mat*) { return n.isMap() || n.isSeq() || n.isNone(); }
+inline bool nodeHasType(const FileNode& n, const Matx33d*) { return n.isSeq() && n.size() == 9; }
+
+inline void readValue(const FileNode& n, bool& v)
+{
+    int i = 0;
+    n >> i;
+    v = i != 0;
+}
+template <typename T> inline void readValue(const FileNode& n, T& v) { n >> v; }
+inline void readValue(const FileNode& n, Matx33d& v)
+{
+    std::vector<double> a;
+    n >> a;
+    for (int i = 0; i < 9; i++)
+        v.val[i] = a[i];
+}
+
+//! Reads `key` when present; a present key of the wrong type is an error.
+template <typename T> inline void readOptional(const FileNode& fn, const char* key, T& value)
+{
+    const FileNode n = fn[key];
+    if (n.empty() || n.isNone())
+        return;
+    if (!nodeHasType(n, &value))
+        CV_Error_(Error::StsParseError, ("'%s' has the wrong type", key));
+    readValue(n, value);
+}
+
+template <typename T> inline void readRequired(const FileNode& fn, const char* key, T& value)
+{
+    const FileNode n = fn[key];
+    if (n.empty())
+        CV_Error_(Error::StsParseError, ("missing required key '%s'", key));
+    if (!nodeHasType(n, &value))
+        CV_Error_(Error::StsParseError, ("'%s' has the wrong type", key));
+    readValue(n, value);
+}
+
+inline void writeMatx(FileStorage& fs, const char* key, const Matx33d& M)
+{
+    fs << key << "[:";
+    for (int i = 0; i < 9; i++)
+        fs << M.val[i];
+    fs << "]";
+}
+
+} // namespace recog3d
+} // namespace cv
+
+#endif

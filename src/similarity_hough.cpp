@@ -1,0 +1,239 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// Lowe's 4D Hough transform. A bin is (view, x, y, log-scale, orientation); the
+// location bin width depends on the scale bin (0.25 x view size x bin scale),
+// so a match computes its location bins once per scale bin it votes into.
+// Bins live in a hash map keyed by the packed 5-tuple.
+#include "precomp.hpp"
+#include "geometry.hpp"
+#include "persistence.hpp"
+
+#include <unordered_map>
+
+namespace cv {
+namespace {
+
+using namespace recog3d;
+
+struct BinKey
+{
+    int view, x, y, s, o;
+    bool operator==(const BinKey& b) const { return view == b.view && x == b.x && y == b.y && s == b.s && o == b.o; }
+    bool operator<(const BinKey& b) const
+    {
+        if (view != b.view)
+            return view < b.view;
+        if (x != b.x)
+            return x < b.x;
+        if (y != b.y)
+            return y < b.y;
+        if (s != b.s)
+            return s < b.s;
+        return o < b.o;
+    }
+};
+
+struct BinKeyHash
+{
+    size_t operator()(const BinKey& k) const
+    {
+        uint64_t h = (uint64_t)(uint32_t)k.view * 0x9E3779B97F4A7C15ull;
+        h ^= ((uint64_t)(uint32_t)k.x + 0x7F4A7C15ull + (h << 6) + (h >> 2));
+        h ^= ((uint64_t)(uint32_t)k.y * 0xBF58476D1CE4E5B9ull + (h << 6) + (h >> 2));
+        h ^= ((uint64_t)(uint32_t)k.s * 0x94D049BB133111EBull + (h << 6) + (h >> 2));
+        h ^= ((uint64_t)(uint32_t)k.o + (h << 6) + (h >> 2));
+        return (size_t)h;
+    }
+};
+
+// Location bin indices beyond this are garbage input (coordinates near float limits).
+const double kMaxBinIndex = 1e6;
+
+class SimilarityHoughImpl CV_FINAL : public SimilarityHough
+{
+public:
+    SimilarityHoughImpl(double orientationBin, double scaleBin, double locationBin, int minVotes)
+    {
+        setOrientationBin(orientationBin);
+        setScaleBin(scaleBin);
+        setLocationBin(locationBin);
+        setMinVotes(minVotes);
+    }
+
+    void cluster(const std::vector<KeyPoint>& queryKeypoints, const std::vector<DMatch>& matches,
+                 const std::vector<std::vector<KeyPoint> >& viewKeypoints, const std::vector<Size>& viewSizes,
+                 std::vector<HoughCluster>& clusters) const CV_OVERRIDE
+    {
+        clusters.clear();
+        CV_CheckEQ(viewKeypoints.size(), viewSizes.size(), "one size per view is required");
+        const int nOrient = cvRound(360. / orientationBin_);
+        const double logScaleBin = std::log(scaleBin_);
+        std::unordered_map<BinKey, std::vector<int>, BinKeyHash> bins;
+        bins.reserve(matches.size() * 16);
+
+        for (size_t i = 0; i < matches.size(); i++)
+        {
+            const DMatch& m = matches[i];
+            if (m.imgIdx < 0 || (size_t)m.imgIdx >= viewKeypoints.size())
+                CV_Error_(Error::StsOutOfRange, ("match %d: imgIdx %d is not a view (%d views)", (int)i, m.imgIdx,
+                                                 (int)viewKeypoints.size()));
+            checkMatch(m, i, queryKeypoints.size(), viewKeypoints[m.imgIdx].size());
+            const KeyPoint& q = queryKeypoints[m.queryIdx];
+            const KeyPoint& t = viewKeypoints[m.imgIdx][m.trainIdx];
+            if (!isUsable(q) || !isUsable(t))
+                continue;
+            const Size vs = viewSizes[m.imgIdx];
+            const double maxDim = std::max(vs.width, vs.height);
+            const double scale = (double)q.size / t.size;
+            const double theta = wrapDegrees(keypointAngle(q) - keypointAngle(t));
+            // Predicted position of the view image's centre in the query.
+            const Matx33d S = similarityMatrix(scale, theta * CV_PI / 180., 0, 0);
+            const Point2d c((vs.width - 1) * 0.5, (vs.height - 1) * 0.5);
+            const Point2d d(c.x - t.pt.x, c.y - t.pt.y);
+            const Point2d p(q.pt.x + S(0, 0) * d.x + S(0, 1) * d.y, q.pt.y + S(1, 0) * d.x + S(1, 1) * d.y);
+
+            // Nearest two bins in each dimension: floor(v - 0.5) and the one above.
+            const double vs_ = std::log(scale) / logScaleBin;
+            const double vo = theta / orientationBin_;
+            const int s0 = (int)std::floor(vs_ - 0.5);
+            const int o0 = (int)std::floor(vo - 0.5);
+            for (int ds = 0; ds < 2; ds++)
+            {
+                const int bs = s0 + ds;
+                const double width = locationBin_ * maxDim * std::pow(scaleBin_, bs + 0.5);
+                const double vx = p.x / width, vy = p.y / width;
+                if (!(std::abs(vx) < kMaxBinIndex && std::abs(vy) < kMaxBinIndex))
+                    continue;
+                const int x0 = (int)std::floor(vx - 0.5), y0 = (int)std::floor(vy - 0.5);
+                for (int dx = 0; dx < 2; dx++)
+                    for (int dy = 0; dy < 2; dy++)
+                        for (int dor = 0; dor < 2; dor++)
+                        {
+                            int bo = (o0 + dor) % nOrient;
+                            if (bo < 0)
+                                bo += nOrient;
+                            bins[BinKey{ m.imgIdx, x0 + dx, y0 + dy, bs, bo }].push_back((int)i);
+                        }
+            }
+        }
+
+        std::vector<std::pair<BinKey, std::vector<int>*> > kept;
+        for (auto& b : bins)
+        {
+            if ((int)b.second.size() < minVotes_)
+                continue;
+            if (distinctQueries(b.second, matches) < minVotes_)
+                continue;
+            kept.push_back(std::make_pair(b.first, &b.second));
+        }
+        std::sort(kept.begin(), kept.end(), [&](const std::pair<BinKey, std::vector<int>*>& a,
+                                                const std::pair<BinKey, std::vector<int>*>& b) {
+            if (a.second->size() != b.second->size())
+                return a.second->size() > b.second->size();
+            return a.first < b.first;
+        });
+        clusters.resize(kept.size());
+        for (size_t k = 0; k < kept.size(); k++)
+        {
+            const BinKey& key = kept[k].first;
+            HoughCluster& c = clusters[k];
+            c.view = key.view;
+            c.bin = Vec4i(key.x, key.y, key.s, key.o);
+            c.matches = *kept[k].second;
+            const Size vs = viewSizes[key.view];
+            const double maxDim = std::max(vs.width, vs.height);
+            const double scale = std::pow(scaleBin_, key.s + 0.5);
+            const double width = locationBin_ * maxDim * scale;
+            const double theta = (key.o + 0.5) * orientationBin_ * CV_PI / 180.;
+            Matx33d S = similarityMatrix(scale, theta, 0, 0);
+            const Point2d centre((vs.width - 1) * 0.5, (vs.height - 1) * 0.5);
+            S(0, 2) = (key.x + 0.5) * width - (S(0, 0) * centre.x + S(0, 1) * centre.y);
+            S(1, 2) = (key.y + 0.5) * width - (S(1, 0) * centre.x + S(1, 1) * centre.y);
+            c.similarity = S;
+        }
+    }
+
+    double getOrientationBin() const CV_OVERRIDE { return orientationBin_; }
+    void setOrientationBin(double degrees) CV_OVERRIDE
+    {
+        CV_Check(degrees, degrees > 0 && degrees <= 180 && std::abs(360. / degrees - cvRound(360. / degrees)) < 1e-9,
+                 "orientationBin must divide 360 degrees");
+        orientationBin_ = degrees;
+    }
+    double getScaleBin() const CV_OVERRIDE { return scaleBin_; }
+    void setScaleBin(double factor) CV_OVERRIDE
+    {
+        CV_Check(factor, factor > 1, "scaleBin must be > 1");
+        scaleBin_ = factor;
+    }
+    double getLocationBin() const CV_OVERRIDE { return locationBin_; }
+    void setLocationBin(double fraction) CV_OVERRIDE
+    {
+        CV_Check(fraction, fraction > 0, "locationBin must be positive");
+        locationBin_ = fraction;
+    }
+    int getMinVotes() const CV_OVERRIDE { return minVotes_; }
+    void setMinVotes(int votes) CV_OVERRIDE
+    {
+        CV_CheckGE(votes, 1, "minVotes must be at least 1");
+        minVotes_ = votes;
+    }
+
+    void write(FileStorage& fs) const CV_OVERRIDE
+    {
+        writeFormatHeader(fs, getDefaultName(), 1);
+        fs << "orientationBin" << orientationBin_ << "scaleBin" << scaleBin_ << "locationBin" << locationBin_
+           << "minVotes" << minVotes_;
+    }
+
+    void read(const FileNode& fn) CV_OVERRIDE
+    {
+        checkFormatHeader(fn, getDefaultName(), 1);
+        double o = orientationBin_, s = scaleBin_, l = locationBin_;
+        int v = minVotes_;
+        readOptional(fn, "orientationBin", o);
+        readOptional(fn, "scaleBin", s);
+        readOptional(fn, "locationBin", l);
+        readOptional(fn, "minVotes", v);
+        setOrientationBin(o);
+        setScaleBin(s);
+        setLocationBin(l);
+        setMinVotes(v);
+    }
+
+private:
+    static int distinctQueries(const std::vector<int>& idx, const std::vector<DMatch>& matches)
+    {
+        // Bins are small; a quadratic scan beats a set for typical sizes and allocates nothing.
+        if (idx.size() > 64)
+        {
+            std::vector<int> q(idx.size());
+            for (size_t i = 0; i < idx.size(); i++)
+                q[i] = matches[idx[i]].queryIdx;
+            std::sort(q.begin(), q.end());
+            return (int)(std::unique(q.begin(), q.end()) - q.begin());
+        }
+        int n = 0;
+        for (size_t i = 0; i < idx.size(); i++)
+        {
+            bool seen = false;
+            for (size_t j = 0; j < i && !seen; j++)
+                seen = matches[idx[j]].queryIdx == matches[idx[i]].queryIdx;
+            n += !seen;
+        }
+        return n;
+    }
+
+    double orientationBin_, scaleBin_, locationBin_;
+    int minVotes_;
+};
+
+} // namespace
+
+Ptr<SimilarityHough> SimilarityHough::create(double orientationBin, double scaleBin, double locationBin, int minVotes)
+{
+    return makePtr<SimilarityHoughImpl>(orientationBin, scaleBin, locationBin, minVotes);
+}
+
+} // namespace cv

@@ -1,0 +1,433 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// Two-plane epipolar consistency (paper 3.2.2). With H_i = A + e' v_i^T for two
+// planes, G = H2^-1 H1 = I + H2^-1 e' (v1 - v2)^T has a double eigenvalue (the
+// points of the planes' intersection line) and a single one whose eigenvector is
+// the epipole e in image 1; H_i e ~ e' and F = [H_i e]x H_i. Eigenvalues come
+// from the characteristic cubic so that a complex pair (noise splitting the
+// double eigenvalue) is handled explicitly.
+#include "precomp.hpp"
+#include "geometry.hpp"
+#include "persistence.hpp"
+
+#include <complex>
+
+namespace cv {
+namespace {
+
+using namespace recog3d;
+
+typedef std::complex<double> Complex;
+
+inline Matx33d skew(const Vec3d& a) { return Matx33d(0, -a[2], a[1], a[2], 0, -a[0], -a[1], a[0], 0); }
+
+//! Scales H to determinant 1 (sign kept positive); false when H is nearly singular.
+bool unitDeterminant(Matx33d& H)
+{
+    const double n = norm(H);
+    const double d = determinant(H);
+    if (!(n > 0) || !(std::abs(d) > 1e-10 * n * n * n))
+        return false;
+    H *= 1. / std::cbrt(d);
+    return true;
+}
+
+//! Eigenvalues of a real 3x3 matrix from its characteristic polynomial.
+void eigenvalues3(const Matx33d& G, Complex lambda[3])
+{
+    const double c2 = trace(G);
+    const double c1 = G(0, 0) * G(1, 1) - G(0, 1) * G(1, 0) + G(0, 0) * G(2, 2) - G(0, 2) * G(2, 0) +
+                      G(1, 1) * G(2, 2) - G(1, 2) * G(2, 1);
+    const double c0 = determinant(G);
+    Vec4d coeffs(1., -c2, c1, -c0);
+    Vec3d roots;
+    const int n = solveCubic(coeffs, roots);
+    if (n >= 3)
+    {
+        for (int i = 0; i < 3; i++)
+            lambda[i] = Complex(roots[i], 0);
+        return;
+    }
+    // One real root r; the other two solve x^2 - (c2 - r) x + c0 / r = 0.
+    const double r = roots[0];
+    const double sum = c2 - r, prod = std::abs(r) > 1e-300 ? c0 / r : 0.;
+    const Complex disc = std::sqrt(Complex(sum * sum / 4 - prod, 0));
+    lambda[0] = Complex(r, 0);
+    lambda[1] = sum / 2 + disc;
+    lambda[2] = sum / 2 - disc;
+}
+
+//! Null vector of (G - lambda I): the largest cross product of two of its rows.
+Vec3d nullVector(const Matx33d& G, double lambda)
+{
+    const Matx33d M = G - lambda * Matx33d::eye();
+    const Vec3d r0(M(0, 0), M(0, 1), M(0, 2)), r1(M(1, 0), M(1, 1), M(1, 2)), r2(M(2, 0), M(2, 1), M(2, 2));
+    Vec3d best = r0.cross(r1);
+    const Vec3d c1 = r0.cross(r2), c2 = r1.cross(r2);
+    if (norm(c1) > norm(best))
+        best = c1;
+    if (norm(c2) > norm(best))
+        best = c2;
+    const double n = norm(best);
+    return n > 0 ? best * (1. / n) : Vec3d(0, 0, 0);
+}
+
+Matx33d unitFrobenius(const Matx33d& F)
+{
+    const double n = norm(F);
+    return n > 0 ? F * (1. / n) : F;
+}
+
+double symmetricPartNorm(const Matx33d& H, const Matx33d& F) { return norm(H.t() * F + F.t() * H); }
+
+//! Sign convention for reported F: the entry of largest magnitude is positive.
+Matx33d canonicalSign(const Matx33d& F)
+{
+    int k = 0;
+    for (int i = 1; i < 9; i++)
+        if (std::abs(F.val[i]) > std::abs(F.val[k]))
+            k = i;
+    return F.val[k] < 0 ? -F : F;
+}
+
+double sampson(const Matx33d& F, const Point2d& a, const Point2d& b)
+{
+    const Vec3d x1(a.x, a.y, 1), x2(b.x, b.y, 1);
+    const Vec3d Fx1 = F * x1, Ftx2 = F.t() * x2;
+    const double num = x2.dot(Fx1);
+    const double den = Fx1[0] * Fx1[0] + Fx1[1] * Fx1[1] + Ftx2[0] * Ftx2[0] + Ftx2[1] * Ftx2[1];
+    return den > 0 ? std::abs(num) / std::sqrt(den) : std::numeric_limits<double>::infinity();
+}
+
+void toPoints(InputArray in, std::vector<Point2d>& out)
+{
+    out.clear();
+    if (in.empty())
+        return;
+    Mat m = in.getMat();
+    CV_Check(m.depth(), m.depth() == CV_32F || m.depth() == CV_64F, "points must be CV_32F or CV_64F");
+    Mat d;
+    m.convertTo(d, CV_64F);
+    if (d.channels() == 2)
+        d = d.reshape(1, (int)d.total());
+    CV_Check(d.cols, d.cols == 2, "points must be Nx2 or N x 1 x 2-channel");
+    out.resize(d.rows);
+    for (int i = 0; i < d.rows; i++)
+        out[i] = Point2d(d.at<double>(i, 0), d.at<double>(i, 1));
+}
+
+class TwoPlaneEpipolarConsistencyImpl CV_FINAL : public TwoPlaneEpipolarConsistency
+{
+public:
+    TwoPlaneEpipolarConsistencyImpl(double maxError, double minEigenGap, int maxSecondClusters, double maskRadius)
+    {
+        setMaxError(maxError);
+        setMinEigenGap(minEigenGap);
+        setMaxSecondClusters(maxSecondClusters);
+        setMaskRadius(maskRadius);
+    }
+
+    TwoPlaneResult evaluate(const Matx33d& H1, const Matx33d& H2, InputArray points1,
+                            InputArray points2) const CV_OVERRIDE
+    {
+        std::vector<Point2d> p1, p2;
+        toPoints(points1, p1);
+        toPoints(points2, p2);
+        CV_CheckEQ(p1.size(), p2.size(), "points1 and points2 must have the same length");
+        return evaluatePoints(H1, H2, p1, p2);
+    }
+
+    TwoPlaneResult verify(const std::vector<KeyPoint>& queryKeypoints, const std::vector<KeyPoint>& trainKeypoints,
+                          const std::vector<DMatch>& matches, const Verification& first,
+                          const std::vector<std::vector<int> >& candidates, const Ptr<HomographyHoughVerifier>& verifier,
+                          Size trainSize, Size querySize) const CV_OVERRIDE
+    {
+        CV_Assert(verifier);
+        TwoPlaneResult best;
+        best.H1 = first.transform;
+        best.flags = TWO_PLANE_NO_SECOND;
+        if (first.inliers.empty())
+            return best;
+
+        // Mask an epsilon region around every H1 inlier, in both images.
+        std::vector<Point2f> in1, in2;
+        for (int i : first.inliers)
+        {
+            checkMatch(matches[i], i, queryKeypoints.size(), trainKeypoints.size());
+            in1.push_back(trainKeypoints[matches[i].trainIdx].pt);
+            in2.push_back(queryKeypoints[matches[i].queryIdx].pt);
+        }
+        const float r2 = (float)(maskRadius_ * maskRadius_);
+        std::vector<int> toLocal(matches.size(), -1);
+        std::vector<DMatch> pool;
+        std::vector<int> toGlobal;
+        for (size_t i = 0; i < matches.size(); i++)
+        {
+            checkMatch(matches[i], i, queryKeypoints.size(), trainKeypoints.size());
+            const Point2f a = trainKeypoints[matches[i].trainIdx].pt, b = queryKeypoints[matches[i].queryIdx].pt;
+            bool masked = false;
+            for (size_t k = 0; k < in1.size() && !masked; k++)
+            {
+                const Point2f da = a - in1[k], db = b - in2[k];
+                masked = da.dot(da) <= r2 || db.dot(db) <= r2;
+            }
+            if (masked)
+                continue;
+            toLocal[i] = (int)pool.size();
+            pool.push_back(matches[i]);
+            toGlobal.push_back((int)i);
+        }
+
+        int tried = 0;
+        for (const std::vector<int>& cand : candidates)
+        {
+            if (tried >= maxSecondClusters_)
+                break;
+            std::vector<int> seed;
+            for (int i : cand)
+            {
+                CV_Check(i, i >= 0 && (size_t)i < matches.size(), "candidate index out of range");
+                if (toLocal[i] >= 0)
+                    seed.push_back(toLocal[i]);
+            }
+            if ((int)seed.size() < 3)
+                continue;
+            tried++;
+            const Verification second = verifier->verify(queryKeypoints, trainKeypoints, pool, seed, Matx33d::zeros(),
+                                                         trainSize, querySize);
+            if (second.decision == VERIFY_REJECT)
+                continue;
+            std::vector<Point2d> a, b;
+            std::vector<int> inliers2;
+            for (int i : first.inliers)
+            {
+                a.push_back(Point2d(trainKeypoints[matches[i].trainIdx].pt));
+                b.push_back(Point2d(queryKeypoints[matches[i].queryIdx].pt));
+            }
+            for (int i : second.inliers)
+            {
+                const DMatch& m = pool[i];
+                a.push_back(Point2d(trainKeypoints[m.trainIdx].pt));
+                b.push_back(Point2d(queryKeypoints[m.queryIdx].pt));
+                inliers2.push_back(toGlobal[i]);
+            }
+            TwoPlaneResult r = evaluatePoints(first.transform, second.transform, a, b);
+            r.inliers2 = inliers2;
+            if (r.decision == TWO_PLANE_CONSISTENT)
+                return r;
+            // Keep the most informative answer: an inconsistent pair beats "no evidence".
+            if (best.decision == TWO_PLANE_NO_3D_EVIDENCE)
+                best = r;
+        }
+        return best;
+    }
+
+    bool computePose(TwoPlaneResult& result, const Matx33d& K1, const Matx33d& K2, InputArray points1,
+                     InputArray points2) const CV_OVERRIDE
+    {
+        result.hasPose = false;
+        if (norm(result.F) == 0 || !isFinite(result.F) || !isFinite(K1) || !isFinite(K2))
+            return false;
+        if (!(std::abs(determinant(K1)) > 1e-12) || !(std::abs(determinant(K2)) > 1e-12))
+            CV_Error(Error::StsBadArg, "computePose: intrinsics must be invertible");
+        std::vector<Point2d> p1, p2;
+        toPoints(points1, p1);
+        toPoints(points2, p2);
+        CV_CheckEQ(p1.size(), p2.size(), "points1 and points2 must have the same length");
+        if (p1.size() < 5)
+            return false;
+        const Matx33d K1i = K1.inv(), K2i = K2.inv();
+        std::vector<Point2d> n1(p1.size()), n2(p2.size());
+        for (size_t i = 0; i < p1.size(); i++)
+        {
+            project(K1i, p1[i], n1[i]);
+            project(K2i, p2[i], n2[i]);
+        }
+        Matx33d E = unitFrobenius(K2.t() * result.F * K1);
+        // Project onto the essential manifold (two equal singular values, one zero).
+        Matx33d U, Vt;
+        Vec3d w;
+        SVD::compute(E, w, U, Vt);
+        E = U * Matx33d::diag(Vec3d(1, 1, 0)) * Vt;
+        Mat R, t;
+        const int good = recoverPose(Mat(E), n1, n2, R, t, 1.0, Point2d(0, 0));
+        if (good < 5)
+            return false;
+        result.E = E;
+        result.R = Matx33d(R);
+        result.t = Vec3d(t);
+        // H_c = K2^-1 H K1 ~ R + t m^T with m = n / d: solve lambda H_c - t m^T = R in least squares.
+        for (int k = 0; k < 2; k++)
+        {
+            const Matx33d Hc = K2i * (k == 0 ? result.H1 : result.H2) * K1;
+            Matx<double, 9, 4> A;
+            Vec<double, 9> b;
+            for (int i = 0; i < 3; i++)
+                for (int j = 0; j < 3; j++)
+                {
+                    const int row = 3 * i + j;
+                    A(row, 0) = Hc(i, j);
+                    for (int c = 0; c < 3; c++)
+                        A(row, 1 + c) = c == j ? -result.t[i] : 0.;
+                    b[row] = result.R(i, j);
+                }
+            Vec4d x;
+            solve(A, b, x, DECOMP_SVD);
+            const Vec3d m(x[1], x[2], x[3]);
+            const double inv = norm(m);
+            (k == 0 ? result.normal1 : result.normal2) = inv > 0 ? m * (1. / inv) : m;
+            (k == 0 ? result.inverseDistance1 : result.inverseDistance2) = inv;
+        }
+        result.hasPose = true;
+        return true;
+    }
+
+    double getMaxError() const CV_OVERRIDE { return maxError_; }
+    void setMaxError(double e) CV_OVERRIDE
+    {
+        CV_Check(e, e > 0, "maxError must be positive");
+        maxError_ = e;
+    }
+    double getMinEigenGap() const CV_OVERRIDE { return minEigenGap_; }
+    void setMinEigenGap(double g) CV_OVERRIDE
+    {
+        CV_Check(g, g >= 0, "minEigenGap must be >= 0");
+        minEigenGap_ = g;
+    }
+    int getMaxSecondClusters() const CV_OVERRIDE { return maxSecondClusters_; }
+    void setMaxSecondClusters(int n) CV_OVERRIDE
+    {
+        CV_CheckGE(n, 1, "maxSecondClusters must be at least 1");
+        maxSecondClusters_ = n;
+    }
+    double getMaskRadius() const CV_OVERRIDE { return maskRadius_; }
+    void setMaskRadius(double px) CV_OVERRIDE
+    {
+        CV_Check(px, px >= 0, "maskRadius must be >= 0");
+        maskRadius_ = px;
+    }
+
+    void write(FileStorage& fs) const CV_OVERRIDE
+    {
+        writeFormatHeader(fs, getDefaultName(), 1);
+        fs << "maxError" << maxError_ << "minEigenGap" << minEigenGap_ << "maxSecondClusters" << maxSecondClusters_
+           << "maskRadius" << maskRadius_;
+    }
+
+    void read(const FileNode& fn) CV_OVERRIDE
+    {
+        checkFormatHeader(fn, getDefaultName(), 1);
+        double e = maxError_, g = minEigenGap_, r = maskRadius_;
+        int n = maxSecondClusters_;
+        readOptional(fn, "maxError", e);
+        readOptional(fn, "minEigenGap", g);
+        readOptional(fn, "maxSecondClusters", n);
+        readOptional(fn, "maskRadius", r);
+        setMaxError(e);
+        setMinEigenGap(g);
+        setMaxSecondClusters(n);
+        setMaskRadius(r);
+    }
+
+private:
+    TwoPlaneResult evaluatePoints(const Matx33d& H1, const Matx33d& H2, const std::vector<Point2d>& p1,
+                                  const std::vector<Point2d>& p2) const
+    {
+        TwoPlaneResult res;
+        res.H1 = H1;
+        res.H2 = H2;
+        if (!isFinite(H1) || !isFinite(H2))
+        {
+            res.flags |= TWO_PLANE_NONFINITE;
+            return res;
+        }
+        for (size_t i = 0; i < p1.size(); i++)
+            if (!std::isfinite(p1[i].x) || !std::isfinite(p1[i].y) || !std::isfinite(p2[i].x) || !std::isfinite(p2[i].y))
+            {
+                res.flags |= TWO_PLANE_NONFINITE;
+                return res;
+            }
+        const Matx33d T1 = hartleyTransform(p1.data(), (int)p1.size());
+        const Matx33d T2 = hartleyTransform(p2.data(), (int)p2.size());
+        Matx33d A1 = T2 * H1 * T1.inv(), A2 = T2 * H2 * T1.inv();
+        if (!unitDeterminant(A1) || !unitDeterminant(A2))
+        {
+            res.flags |= TWO_PLANE_SINGULAR;
+            return res;
+        }
+        const Matx33d G = A2.inv() * A1;
+        // A re-discovered plane: G close to a multiple of the identity.
+        const double tg = trace(G) / 3.;
+        if (norm(G - tg * Matx33d::eye()) < minEigenGap_ * std::abs(tg))
+        {
+            res.flags |= TWO_PLANE_SAME_PLANE;
+            return res;
+        }
+        Complex lambda[3];
+        eigenvalues3(G, lambda);
+        int k = -1;
+        double gap = -1;
+        for (int i = 0; i < 3; i++)
+        {
+            if (std::abs(lambda[i].imag()) > 1e-12 * std::abs(lambda[i]))
+                continue;  // the single eigenvalue is real; a complex pair is the split double one
+            const Complex others = (lambda[(i + 1) % 3] + lambda[(i + 2) % 3]) * 0.5;
+            const double d = std::abs(lambda[i] - others);
+            if (d > gap)
+            {
+                gap = d;
+                k = i;
+            }
+        }
+        double scale = 0;
+        for (int i = 0; i < 3; i++)
+            scale = std::max(scale, std::abs(lambda[i]));
+        res.eigenGap = k >= 0 && scale > 0 ? gap / scale : 0.;
+        if (k < 0 || res.eigenGap < minEigenGap_)
+        {
+            res.flags |= TWO_PLANE_SMALL_EIGEN_GAP;
+            return res;
+        }
+        const Vec3d e = nullVector(G, lambda[k].real());
+        if (norm(e) == 0)
+        {
+            res.flags |= TWO_PLANE_SMALL_EIGEN_GAP;
+            return res;
+        }
+        // Eq. 5: F1 from H2, F2 from H1; Eq. 7 tests each H against the other's F.
+        const Matx33d F1 = unitFrobenius(skew(A2 * e) * A2);
+        const Matx33d F2 = unitFrobenius(skew(A1 * e) * A1);
+        res.consistencyError = std::max(symmetricPartNorm(A1, F1), symmetricPartNorm(A2, F2));
+
+        const Matx33d Fn = unitFrobenius(F1 + (F1.dot(F2) >= 0 ? F2 : -F2));
+        res.F = canonicalSign(unitFrobenius(T2.t() * Fn * T1));
+        Vec3d e1 = T1.inv() * e, e2 = T2.inv() * (A1 * e);
+        res.epipole1 = e1 * (1. / norm(e1));
+        res.epipole2 = e2 * (1. / norm(e2));
+        if (!p1.empty())
+        {
+            std::vector<double> s(p1.size());
+            for (size_t i = 0; i < p1.size(); i++)
+                s[i] = sampson(res.F, p1[i], p2[i]);
+            std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
+            res.sampsonError = s[s.size() / 2];
+        }
+        res.decision = res.consistencyError <= maxError_ ? TWO_PLANE_CONSISTENT : TWO_PLANE_INCONSISTENT;
+        return res;
+    }
+
+    double maxError_ = 0.05, minEigenGap_ = 0.02;
+    int maxSecondClusters_ = 5;
+    double maskRadius_ = 4.;
+};
+
+} // namespace
+
+Ptr<TwoPlaneEpipolarConsistency> TwoPlaneEpipolarConsistency::create(double maxError, double minEigenGap,
+                                                                     int maxSecondClusters, double maskRadius)
+{
+    return makePtr<TwoPlaneEpipolarConsistencyImpl>(maxError, minEigenGap, maxSecondClusters, maskRadius);
+}
+
+} // namespace cv

@@ -1,0 +1,313 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// Training views and kNN matching with Lowe's ratio test against the nearest
+// neighbour of another label. Views without descriptors are kept (so view
+// indices stay stable) but never enter the matcher; `matcherView_` maps the
+// matcher's image index back to the view.
+#include "precomp.hpp"
+#include "persistence.hpp"
+
+#include <cstdlib>
+#include <map>
+
+namespace cv {
+namespace {
+
+using namespace recog3d;
+
+const int kDatabaseFormatVersion = 1;
+
+Ptr<Feature2D> featuresByName(const String& name)
+{
+    if (name == "Feature2D.SIFT")
+        return SIFT::create();
+    if (name == "Feature2D.ORB")
+        return ORB::create();
+    if (name == "Feature2D.AKAZE")
+        return AKAZE::create();
+    if (name == "Feature2D.BRISK")
+        return BRISK::create();
+    return Ptr<Feature2D>();
+}
+
+class ViewDatabaseImpl CV_FINAL : public ViewDatabase
+{
+public:
+    ViewDatabaseImpl(const Ptr<Feature2D>& features, const Ptr<DescriptorMatcher>& matcher, double ratio, int knn)
+        : features_(features ? features : Ptr<Feature2D>(SIFT::create())), userMatcher_(matcher), trained_(false)
+    {
+        setRatio(ratio);
+        setKnn(knn);
+    }
+
+    int addView(InputArray image, const String& label) CV_OVERRIDE
+    {
+        std::vector<KeyPoint> kps;
+        Mat desc;
+        detectAndCompute(image, kps, desc);
+        return addViewFeatures(kps, desc, label, image.size());
+    }
+
+    int addViewFeatures(const std::vector<KeyPoint>& keypoints, InputArray descriptors, const String& label,
+                        Size imageSize) CV_OVERRIDE
+    {
+        Mat desc = descriptors.getMat();
+        CV_CheckEQ((int)keypoints.size(), desc.empty() ? 0 : desc.rows,
+                   "addViewFeatures: one descriptor row per keypoint is required");
+        CV_CheckGT(imageSize.width, 0, "addViewFeatures: imageSize must be positive");
+        CV_CheckGT(imageSize.height, 0, "addViewFeatures: imageSize must be positive");
+        if (!desc.empty())
+        {
+            CV_CheckEQ(desc.channels(), 1, "addViewFeatures: descriptors must be single-channel");
+            CV_Check(desc.type(), desc.type() == CV_32F || desc.type() == CV_8U,
+                     "addViewFeatures: descriptors must be CV_32F or CV_8U");
+            if (desc.type() == CV_32F && !checkRange(desc))
+                CV_Error(Error::StsBadArg, "addViewFeatures: descriptors contain NaN or Inf");
+            for (const Mat& d : descriptors_)
+                if (!d.empty() && (d.type() != desc.type() || d.cols != desc.cols))
+                    CV_Error(Error::StsBadArg, "addViewFeatures: descriptor type/width differs from earlier views");
+        }
+        for (const KeyPoint& k : keypoints)
+            if (!std::isfinite(k.pt.x) || !std::isfinite(k.pt.y) || !std::isfinite(k.size) || !std::isfinite(k.angle))
+                CV_Error(Error::StsBadArg, "addViewFeatures: keypoints contain NaN or Inf");
+        keypoints_.push_back(keypoints);
+        descriptors_.push_back(desc.clone());
+        labels_.push_back(label);
+        sizes_.push_back(imageSize);
+        trained_ = false;
+        return (int)labels_.size() - 1;
+    }
+
+    void train() CV_OVERRIDE
+    {
+        std::map<String, int> ids;
+        labelIds_.assign(labels_.size(), 0);
+        for (size_t v = 0; v < labels_.size(); v++)
+        {
+            std::map<String, int>::iterator it = ids.find(labels_[v]);
+            if (it == ids.end())
+                it = ids.insert(std::make_pair(labels_[v], (int)ids.size())).first;
+            labelIds_[v] = it->second;
+        }
+        std::vector<Mat> used;
+        matcherView_.clear();
+        descType_ = -1;
+        descCols_ = 0;
+        for (size_t v = 0; v < descriptors_.size(); v++)
+        {
+            if (descriptors_[v].empty())
+                continue;
+            used.push_back(descriptors_[v]);
+            matcherView_.push_back((int)v);
+            descType_ = descriptors_[v].type();
+            descCols_ = descriptors_[v].cols;
+        }
+        activeMatcher_.release();
+        if (!used.empty())
+        {
+            if (userMatcher_)
+                activeMatcher_ = userMatcher_->clone(true);
+            else if (descType_ == CV_8U)
+                activeMatcher_ = BFMatcher::create(NORM_HAMMING);
+            else
+                activeMatcher_ = makePtr<FlannBasedMatcher>(makePtr<flann::KDTreeIndexParams>(4),
+                                                            makePtr<flann::SearchParams>(64));
+            activeMatcher_->add(used);
+            // FLANN's randomised kd-trees draw from std::rand(); a fixed seed makes training repeatable.
+            std::srand(0x5eed);
+            activeMatcher_->train();
+        }
+        trained_ = true;
+    }
+
+    bool isTrained() const CV_OVERRIDE { return trained_; }
+
+    void clear() CV_OVERRIDE
+    {
+        keypoints_.clear();
+        descriptors_.clear();
+        labels_.clear();
+        sizes_.clear();
+        labelIds_.clear();
+        matcherView_.clear();
+        activeMatcher_.release();
+        trained_ = false;
+    }
+
+    bool empty() const CV_OVERRIDE { return labels_.empty(); }
+
+    void detectAndCompute(InputArray image, std::vector<KeyPoint>& keypoints, OutputArray descriptors) const CV_OVERRIDE
+    {
+        CV_Assert(features_);
+        Mat img = image.getMat();
+        if (img.empty())
+            CV_Error(Error::StsBadArg, "detectAndCompute: the image is empty");
+        if (img.depth() != CV_8U)
+            CV_Error_(Error::StsBadArg, ("detectAndCompute: image depth must be CV_8U (got depth %d)", img.depth()));
+        Mat gray;
+        if (img.channels() == 1)
+            gray = img;
+        else if (img.channels() == 3)
+            cvtColor(img, gray, COLOR_BGR2GRAY);
+        else if (img.channels() == 4)
+            cvtColor(img, gray, COLOR_BGRA2GRAY);
+        else
+            CV_Error_(Error::StsBadArg, ("detectAndCompute: 1, 3 or 4 channels expected (got %d)", img.channels()));
+        features_->detectAndCompute(gray, noArray(), keypoints, descriptors);
+    }
+
+    void match(InputArray queryDescriptors, std::vector<DMatch>& matches) const CV_OVERRIDE
+    {
+        matches.clear();
+        if (!trained_)
+            CV_Error(Error::StsError, "ViewDatabase::match: call train() first");
+        Mat q = queryDescriptors.getMat();
+        if (q.empty() || !activeMatcher_)
+            return;
+        if (q.type() != descType_ || q.cols != descCols_)
+            CV_Error_(Error::StsBadArg, ("ViewDatabase::match: query descriptors are type %d x %d columns, the views "
+                                         "were trained with type %d x %d",
+                                         q.type(), q.cols, descType_, descCols_));
+        if (q.type() == CV_32F && !checkRange(q))
+            CV_Error(Error::StsBadArg, "ViewDatabase::match: query descriptors contain NaN or Inf");
+        std::vector<std::vector<DMatch> > knn;
+        activeMatcher_->knnMatch(q, knn, knn_);
+        matches.reserve(knn.size());
+        for (const std::vector<DMatch>& nn : knn)
+        {
+            if (nn.empty())
+                continue;
+            DMatch best = nn[0];
+            best.imgIdx = matcherView_[best.imgIdx];
+            const int label = labelIds_[best.imgIdx];
+            const DMatch* reference = 0;
+            for (size_t j = 1; j < nn.size() && !reference; j++)
+                if (labelIds_[matcherView_[nn[j].imgIdx]] != label)
+                    reference = &nn[j];
+            if (!reference && nn.size() > 1)
+                reference = &nn[1];
+            if (reference && !(best.distance < ratio_ * reference->distance))
+                continue;
+            matches.push_back(best);
+        }
+    }
+
+    int getNumViews() const CV_OVERRIDE { return (int)labels_.size(); }
+    String getLabel(int view) const CV_OVERRIDE { return labels_[checkView(view)]; }
+    Size getViewSize(int view) const CV_OVERRIDE { return sizes_[checkView(view)]; }
+    std::vector<KeyPoint> getViewKeypoints(int view) const CV_OVERRIDE { return keypoints_[checkView(view)]; }
+    Mat getViewDescriptors(int view) const CV_OVERRIDE { return descriptors_[checkView(view)]; }
+    const std::vector<std::vector<KeyPoint> >& viewKeypoints() const CV_OVERRIDE { return keypoints_; }
+    const std::vector<Size>& viewSizes() const CV_OVERRIDE { return sizes_; }
+
+    double getRatio() const CV_OVERRIDE { return ratio_; }
+    void setRatio(double ratio) CV_OVERRIDE
+    {
+        CV_Check(ratio, ratio > 0 && ratio <= 1, "ratio must be in (0, 1]");
+        ratio_ = ratio;
+    }
+    int getKnn() const CV_OVERRIDE { return knn_; }
+    void setKnn(int knn) CV_OVERRIDE
+    {
+        CV_CheckGE(knn, 2, "knn must be at least 2");
+        knn_ = knn;
+    }
+    Ptr<Feature2D> getFeature2D() const CV_OVERRIDE { return features_; }
+    void setFeature2D(const Ptr<Feature2D>& features) CV_OVERRIDE
+    {
+        CV_Assert(features);
+        features_ = features;
+    }
+    Ptr<DescriptorMatcher> getMatcher() const CV_OVERRIDE { return activeMatcher_ ? activeMatcher_ : userMatcher_; }
+    void setMatcher(const Ptr<DescriptorMatcher>& matcher) CV_OVERRIDE
+    {
+        userMatcher_ = matcher;
+        trained_ = false;
+    }
+
+    void write(FileStorage& fs) const CV_OVERRIDE
+    {
+        writeFormatHeader(fs, getDefaultName(), kDatabaseFormatVersion);
+        fs << "ratio" << ratio_ << "knn" << knn_;
+        fs << "features" << (features_ ? String(features_->getDefaultName()) : String());
+        fs << "views" << "[";
+        for (size_t v = 0; v < labels_.size(); v++)
+        {
+            fs << "{" << "label" << labels_[v] << "size" << sizes_[v] << "count" << (int)keypoints_[v].size();
+            fs << "keypoints" << keypoints_[v] << "descriptors" << descriptors_[v] << "}";
+        }
+        fs << "]";
+    }
+
+    void read(const FileNode& fn) CV_OVERRIDE
+    {
+        checkFormatHeader(fn, getDefaultName(), kDatabaseFormatVersion);
+        readOptional(fn, "ratio", ratio_);
+        readOptional(fn, "knn", knn_);
+        setRatio(ratio_);
+        setKnn(knn_);
+        String featureName;
+        readOptional(fn, "features", featureName);
+        if (Ptr<Feature2D> f = featuresByName(featureName))
+            features_ = f;
+        clear();
+        FileNode views = fn["views"];
+        if (!views.empty() && !views.isSeq())
+            CV_Error(Error::StsParseError, "ViewDatabase::read: 'views' must be a sequence");
+        for (FileNodeIterator it = views.begin(); it != views.end(); ++it)
+        {
+            const FileNode& vn = *it;
+            if (!vn.isMap())
+                CV_Error(Error::StsParseError, "ViewDatabase::read: each view must be a map");
+            String label;
+            Size size;
+            int count = -1;
+            std::vector<KeyPoint> kps;
+            Mat desc;
+            readRequired(vn, "label", label);
+            readRequired(vn, "size", size);
+            readRequired(vn, "count", count);
+            readRequired(vn, "keypoints", kps);
+            readRequired(vn, "descriptors", desc);
+            if (count != (int)kps.size() || (!desc.empty() && desc.rows != count))
+                CV_Error_(Error::StsParseError, ("ViewDatabase::read: view %d claims %d keypoints, holds %d keypoints "
+                                                 "and %d descriptors",
+                                                 (int)labels_.size(), count, (int)kps.size(), desc.rows));
+            addViewFeatures(kps, desc, label, size);
+        }
+    }
+
+private:
+    int checkView(int view) const
+    {
+        CV_CheckGE(view, 0, "view index out of range");
+        CV_CheckLT(view, (int)labels_.size(), "view index out of range");
+        return view;
+    }
+
+    Ptr<Feature2D> features_;
+    Ptr<DescriptorMatcher> userMatcher_;
+    Ptr<DescriptorMatcher> activeMatcher_;
+    double ratio_;
+    int knn_;
+    std::vector<std::vector<KeyPoint> > keypoints_;
+    std::vector<Mat> descriptors_;
+    std::vector<String> labels_;
+    std::vector<Size> sizes_;
+    std::vector<int> labelIds_;
+    std::vector<int> matcherView_;
+    int descType_ = -1;
+    int descCols_ = 0;
+    bool trained_;
+};
+
+} // namespace
+
+Ptr<ViewDatabase> ViewDatabase::create(const Ptr<Feature2D>& features, const Ptr<DescriptorMatcher>& matcher,
+                                       double ratio, int knn)
+{
+    return makePtr<ViewDatabaseImpl>(features, matcher, ratio, knn);
+}
+
+} // namespace cv

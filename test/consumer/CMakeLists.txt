@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.16)
+project(recog3d_consumer LANGUAGES CXX)
+find_package(recog3d REQUIRED)
+add_executable(consumer consumer.cpp)
+target_link_libraries(consumer PRIVATE opencv_recog3d)
