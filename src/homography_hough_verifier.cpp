@@ -130,9 +130,10 @@ public:
         // `set` now holds the inliers of the final H.
         if ((int)set.size() < minInliers_ || !isFinite(H))
             return res;
-        H *= 1. / H(2, 2);
-        if (!isValid(H, pool, set, trainSize, trainKeypoints))
+        // The fit keeps w > 0 on its support; check validity in that sign, normalise after.
+        if (!isValid(H, pool, set, trainSize, trainKeypoints) || !(std::abs(H(2, 2)) > 1e-12 * norm(H)))
             return res;
+        H *= 1. / H(2, 2);
 
         res.transform = H;
         res.inliers = set;

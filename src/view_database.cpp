@@ -171,8 +171,12 @@ public:
                                          q.type(), q.cols, descType_, descCols_));
         if (q.type() == CV_32F && !checkRange(q))
             CV_Error(Error::StsBadArg, "ViewDatabase::match: query descriptors contain NaN or Inf");
+        // FLANN refuses k above the index size (a database of one or two keypoints).
+        int total = 0;
+        for (int v : matcherView_)
+            total += descriptors_[v].rows;
         std::vector<std::vector<DMatch> > knn;
-        activeMatcher_->knnMatch(q, knn, knn_);
+        activeMatcher_->knnMatch(q, knn, std::min(knn_, total));
         matches.reserve(knn.size());
         for (const std::vector<DMatch>& nn : knn)
         {

@@ -1,0 +1,206 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+#include "test_precomp.hpp"
+#include "test_synthetic.hpp"
+#include "../src/damped_cost.hpp"
+
+namespace opencv_test { namespace {
+
+using namespace recog3d_test;
+
+TEST(Recog3D_HomographyHoughVerifier, damping_function_and_derivative)
+{
+    EXPECT_DOUBLE_EQ(0., recog3d::damp(0.));
+    EXPECT_NEAR(std::log(2.), recog3d::damp(1.), 1e-15);
+    EXPECT_NEAR(-std::log(11.), recog3d::damp(-10.), 1e-15);
+    for (double e : { -7.3, -1.0, -0.2, 0.3, 1.0, 4.5, 120. })
+    {
+        const double h = 1e-6;
+        const double fd = (recog3d::damp(e + h) - recog3d::damp(e - h)) / (2 * h);
+        EXPECT_NEAR(fd, recog3d::dampDerivative(e), 1e-8) << e;
+        EXPECT_EQ(e > 0, recog3d::damp(e) > 0);
+        EXPECT_LT(std::abs(recog3d::damp(e)), std::abs(e) + 1e-12);  // damped: never larger than e
+    }
+}
+
+TEST(Recog3D_HomographyHoughVerifier, damped_residual_jacobian_matches_finite_differences)
+{
+    RNG rng(7);
+    for (int trial = 0; trial < 50; trial++)
+    {
+        recog3d::HomographyParams h;
+        for (int i = 0; i < 8; i++)
+            h[i] = (i == 0 || i == 4 ? 1. : 0.) + rng.uniform(-0.2, 0.2);
+        h[6] *= 0.2;
+        h[7] *= 0.2;
+        const Point2d p1(rng.uniform(-1., 1.), rng.uniform(-1., 1.)), p2(rng.uniform(-1., 1.), rng.uniform(-1., 1.));
+        const double pxPerUnit = 150., sigma = 1.5;
+        Vec2d r;
+        Matx<double, 2, 8> J;
+        ASSERT_TRUE(recog3d::dampedResidual(h, p1, p2, pxPerUnit, sigma, r, &J));
+        for (int k = 0; k < 8; k++)
+        {
+            const double step = 1e-7;
+            recog3d::HomographyParams hp = h, hm = h;
+            hp[k] += step;
+            hm[k] -= step;
+            Vec2d rp, rm;
+            recog3d::dampedResidual(hp, p1, p2, pxPerUnit, sigma, rp, 0);
+            recog3d::dampedResidual(hm, p1, p2, pxPerUnit, sigma, rm, 0);
+            for (int c = 0; c < 2; c++)
+                EXPECT_NEAR((rp[c] - rm[c]) / (2 * step), J(c, k), 1e-4 * (1 + std::abs(J(c, k))))
+                    << "trial " << trial << " param " << k;
+        }
+    }
+}
+
+struct PerspectiveCase
+{
+    double degrees;
+    double outlierRatio;
+};
+
+class Recog3D_HomographyHoughVerifier_Perspective : public ::testing::TestWithParam<PerspectiveCase>
+{
+};
+
+// Strong out-of-plane rotation, 1 px noise, outliers in the pool; seeded from the
+// top Hough cluster exactly as the recognizer does.
+TEST_P(Recog3D_HomographyHoughVerifier_Perspective, recovers_true_homography)
+{
+    const PerspectiveCase pc = GetParam();
+    const Size size(640, 480);
+    const Matx33d K = intrinsics(600, size);
+    int totalIterations = 0, runs = 0;
+    for (uint64 seed = 1; seed <= 5; seed++)
+    {
+        Matx33d R;
+        Vec3d t;
+        orbitCamera(pc.degrees, 3., R, t, 10.);
+        const Matx33d H = planeHomography(K, K, R, t, Vec3d(0, 0, 1), 3.);
+        const int nIn = 150;
+        const int nOut = (int)std::lround(nIn * pc.outlierRatio / (1 - pc.outlierRatio));
+        const PlaneScene s = makePlaneScene(H, nIn, nOut, seed * 100 + (uint64)pc.degrees);
+        std::vector<HoughCluster> clusters;
+        SimilarityHough::create()->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+        ASSERT_FALSE(clusters.empty());
+        const Verification v = HomographyHoughVerifier::create()->verify(s.query, s.train, s.matches,
+                                                                         clusters[0].matches, Matx33d::zeros(),
+                                                                         s.trainSize, s.querySize);
+        ASSERT_NE(VERIFY_REJECT, v.decision) << "seed " << seed;
+        int tp = 0;
+        for (int i : v.inliers)
+            tp += s.isInlier[i];
+        const double precision = (double)tp / v.numInliers, recall = (double)tp / nIn;
+        // Error over the part of the view that lands in the query: the grid error is
+        // dominated by the far, foreshortened side that no keypoint constrains.
+        EXPECT_LT(meanTransferError(v.transform, H, Size(640, 480)), 1.0) << "seed " << seed;
+        EXPECT_GE(precision, 0.98) << "seed " << seed;
+        EXPECT_GE(recall, 0.9) << "seed " << seed;
+        totalIterations += v.iterations;
+        runs++;
+    }
+    EXPECT_LE((double)totalIterations / runs, 3.0);
+}
+
+INSTANTIATE_TEST_CASE_P(Recog3D, Recog3D_HomographyHoughVerifier_Perspective,
+                        ::testing::Values(PerspectiveCase{ 50, 0.5 }, PerspectiveCase{ 50, 0.9 },
+                                          PerspectiveCase{ 60, 0.7 }, PerspectiveCase{ 70, 0.5 },
+                                          PerspectiveCase{ 70, 0.9 }));
+
+TEST(Recog3D_HomographyHoughVerifier, numerically_stable_for_large_coordinates)
+{
+    // The same scene with every coordinate shifted by 1e6 px: the normalised fit must not care.
+    const Matx33d H(1.1, 0.05, 20, -0.03, 0.95, 10, 1e-4, 2e-5, 1);
+    PlaneScene s = makePlaneScene(H, 100, 50, 3);
+    const Matx33d T(1, 0, 1e6, 0, 1, 1e6, 0, 0, 1);
+    for (KeyPoint& k : s.train)
+        k.pt += Point2f(1e6f, 1e6f);
+    for (KeyPoint& k : s.query)
+        k.pt += Point2f(1e6f, 1e6f);
+    std::vector<int> seed;
+    for (size_t i = 0; i < s.matches.size() && seed.size() < 12; i++)
+        if (s.isInlier[i])
+            seed.push_back((int)i);
+    const Verification v =
+        HomographyHoughVerifier::create(1.5, 3., 0.5, 30., 6, 0.3, 5, 10, 1e9)->verify(s.query, s.train, s.matches,
+                                                                                        seed);
+    ASSERT_NE(VERIFY_REJECT, v.decision);
+    int tp = 0;
+    for (int i : v.inliers)
+        tp += s.isInlier[i];
+    EXPECT_GE(tp, 90);
+    EXPECT_LE(v.numInliers - tp, 2);
+}
+
+TEST(Recog3D_HomographyHoughVerifier, bad_input_rejects_or_throws)
+{
+    Ptr<HomographyHoughVerifier> ver = HomographyHoughVerifier::create();
+    const Matx33d H = Matx33d::eye();
+    // Fewer than four matches.
+    PlaneScene s = makePlaneScene(H, 3, 0, 1);
+    EXPECT_EQ(VERIFY_REJECT, ver->verify(s.query, s.train, s.matches, { 0, 1, 2 }).decision);
+    // Collinear support.
+    std::vector<KeyPoint> train, query;
+    std::vector<DMatch> matches;
+    std::vector<int> all;
+    for (int i = 0; i < 30; i++)
+    {
+        train.push_back(KeyPoint(Point2f(10.f * i, 5.f * i), 8.f, 0.f));
+        query.push_back(KeyPoint(Point2f(10.f * i + 3, 5.f * i + 1), 8.f, 0.f));
+        matches.push_back(DMatch(i, i, 0, 0.f));
+        all.push_back(i);
+    }
+    EXPECT_EQ(VERIFY_REJECT, ver->verify(query, train, matches, all).decision);
+    // Coincident points.
+    for (KeyPoint& k : train)
+        k.pt = Point2f(7, 7);
+    EXPECT_EQ(VERIFY_REJECT, ver->verify(query, train, matches, all).decision);
+    // NaN/Inf coordinates and zero or negative scales: those matches are unusable.
+    s = makePlaneScene(H, 40, 0, 2);
+    std::vector<int> seed;
+    for (int i = 0; i < 40; i++)
+        seed.push_back(i);
+    for (size_t i = 0; i < s.query.size(); i++)
+    {
+        if (i % 4 == 0)
+            s.query[i].pt.x = std::numeric_limits<float>::quiet_NaN();
+        else if (i % 4 == 1)
+            s.train[i].pt.y = std::numeric_limits<float>::infinity();
+        else if (i % 4 == 2)
+            s.query[i].size = 0.f;
+        else
+            s.train[i].size = -2.f;
+    }
+    const Verification v = ver->verify(s.query, s.train, s.matches, seed);
+    EXPECT_EQ(VERIFY_REJECT, v.decision);
+    EXPECT_TRUE(v.inliers.empty());
+    // Indices out of range throw.
+    EXPECT_THROW(ver->verify(s.query, s.train, { DMatch(0, 999, 0, 0.f) }, { 0 }), cv::Exception);
+    EXPECT_THROW(ver->verify(s.query, s.train, s.matches, { 12345 }), cv::Exception);
+    EXPECT_THROW(HomographyHoughVerifier::create(-1.), cv::Exception);
+    EXPECT_THROW(ver->setMinInliers(3), cv::Exception);
+}
+
+TEST(Recog3D_HomographyHoughVerifier, persistence_round_trip)
+{
+    Ptr<HomographyHoughVerifier> a = HomographyHoughVerifier::create(2., 4., 0.4, 20., 8, 0.5, 3, 7, 5.);
+    FileStorage fs(".json", FileStorage::WRITE | FileStorage::MEMORY);
+    fs << "v" << "{";
+    a->write(fs);
+    fs << "}";
+    FileStorage in(fs.releaseAndGetString(), FileStorage::READ | FileStorage::MEMORY);
+    Ptr<HomographyHoughVerifier> b = HomographyHoughVerifier::create();
+    b->read(in["v"]);
+    EXPECT_EQ(2., b->getSigma());
+    EXPECT_EQ(4., b->getInlierThreshold());
+    EXPECT_EQ(0.4, b->getScaleTolerance());
+    EXPECT_EQ(20., b->getOrientationTolerance());
+    EXPECT_EQ(8, b->getMinInliers());
+    EXPECT_EQ(0.5, b->getAcceptFraction());
+    EXPECT_EQ(3, b->getMaxIterations());
+    EXPECT_EQ(7, b->getMaxFitIterations());
+    EXPECT_EQ(5., b->getMaxScaleChange());
+}
+
+}} // namespace

@@ -1,0 +1,127 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+#include "test_precomp.hpp"
+
+#include <set>
+
+namespace opencv_test { namespace {
+
+typedef std::set<std::vector<int> > BinSet;
+
+BinSet binsOf(const std::vector<HoughCluster>& clusters)
+{
+    BinSet s;
+    for (const HoughCluster& c : clusters)
+        s.insert({ c.view, c.bin[0], c.bin[1], c.bin[2], c.bin[3] });
+    return s;
+}
+
+// View 100x100 (centre 49.5, 49.5); a query keypoint of the same size and angle
+// puts the view centre at the query keypoint's position (200, 100).
+TEST(Recog3D_SimilarityHough, sixteen_votes_exact_bins)
+{
+    const std::vector<std::vector<KeyPoint> > views = { { KeyPoint(49.5f, 49.5f, 10.f, 0.f) } };
+    const std::vector<Size> sizes = { Size(100, 100) };
+    const std::vector<KeyPoint> query = { KeyPoint(200.f, 100.f, 10.f, 0.f) };
+    const std::vector<DMatch> matches = { DMatch(0, 0, 0, 0.f) };
+    std::vector<HoughCluster> clusters;
+    SimilarityHough::create(30, 2, 0.25, 1)->cluster(query, matches, views, sizes, clusters);
+    ASSERT_EQ(16u, clusters.size());
+    // log2(scale) = 0 -> scale bins -1, 0; angle 0 -> orientation bins 11 (wrapped) and 0.
+    // Scale bin 0 (scale sqrt 2): width 35.36 px -> x 5.66 -> bins 5, 6; y 2.83 -> 2, 3.
+    // Scale bin -1 (scale 1/sqrt 2): width 17.68 px -> x 11.31 -> 10, 11; y 5.66 -> 5, 6.
+    BinSet expected;
+    for (int o : { 11, 0 })
+        for (int d = 0; d < 2; d++)
+        {
+            expected.insert({ 0, 5 + d, 2, 0, o });
+            expected.insert({ 0, 5 + d, 3, 0, o });
+            expected.insert({ 0, 10 + d, 5, -1, o });
+            expected.insert({ 0, 10 + d, 6, -1, o });
+        }
+    EXPECT_EQ(expected, binsOf(clusters));
+    for (const HoughCluster& c : clusters)
+        EXPECT_EQ(std::vector<int>{ 0 }, c.matches);
+}
+
+TEST(Recog3D_SimilarityHough, orientation_wraps_around)
+{
+    const std::vector<std::vector<KeyPoint> > views = { { KeyPoint(49.5f, 49.5f, 10.f, 20.f) } };
+    const std::vector<Size> sizes = { Size(100, 100) };
+    const std::vector<DMatch> matches = { DMatch(0, 0, 0, 0.f) };
+    std::vector<HoughCluster> clusters;
+    Ptr<SimilarityHough> hough = SimilarityHough::create(30, 2, 0.25, 1);
+    // Angle difference 10 - 20 = -10 degrees: nearest bin centres 345 (bin 11) and 15 (bin 0).
+    hough->cluster({ KeyPoint(200.f, 100.f, 10.f, 10.f) }, matches, views, sizes, clusters);
+    std::set<int> o;
+    for (const HoughCluster& c : clusters)
+        o.insert(c.bin[3]);
+    EXPECT_EQ((std::set<int>{ 0, 11 }), o);
+    // Difference 190 degrees = -170: centres 165 (bin 5) and 195 (bin 6).
+    hough->cluster({ KeyPoint(200.f, 100.f, 10.f, 210.f) }, matches, views, sizes, clusters);
+    o.clear();
+    for (const HoughCluster& c : clusters)
+        o.insert(c.bin[3]);
+    EXPECT_EQ((std::set<int>{ 5, 6 }), o);
+}
+
+TEST(Recog3D_SimilarityHough, consistent_matches_form_the_top_cluster)
+{
+    // Five matches that agree on one similarity (scale 1.5, 40 degrees), three that do not.
+    const Size viewSize(200, 100);
+    std::vector<KeyPoint> train, query;
+    std::vector<DMatch> matches;
+    const double s = 1.5, a = 40 * CV_PI / 180.;
+    const Matx33d S(s * std::cos(a), -s * std::sin(a), 300, s * std::sin(a), s * std::cos(a), 50, 0, 0, 1);
+    const Point2f pts[5] = { Point2f(20, 20), Point2f(180, 30), Point2f(100, 50), Point2f(40, 90), Point2f(150, 80) };
+    for (int i = 0; i < 5; i++)
+    {
+        const Vec3d q = S * Vec3d(pts[i].x, pts[i].y, 1);
+        train.push_back(KeyPoint(pts[i], 8.f, 10.f * i));
+        query.push_back(KeyPoint(Point2f((float)q[0], (float)q[1]), 12.f, 10.f * i + 40.f));
+        matches.push_back(DMatch(i, i, 0, 0.f));
+    }
+    for (int i = 0; i < 3; i++)
+    {
+        train.push_back(KeyPoint(Point2f(10.f + 50 * i, 60.f), 8.f, 0.f));
+        query.push_back(KeyPoint(Point2f(50.f + 100 * i, 400.f - 90 * i), 8.f * (i + 6), 100.f * i + 130));
+        matches.push_back(DMatch(5 + i, 5 + i, 0, 0.f));
+    }
+    std::vector<HoughCluster> clusters;
+    SimilarityHough::create()->cluster(query, matches, { train }, { viewSize }, clusters);
+    ASSERT_FALSE(clusters.empty());
+    EXPECT_EQ((std::vector<int>{ 0, 1, 2, 3, 4 }), clusters[0].matches);
+    for (size_t k = 1; k < clusters.size(); k++)
+        EXPECT_LE(clusters[k].matches.size(), clusters[k - 1].matches.size());
+    // Each match votes for its two nearest bins, so the (tied) top bin's centre is within one
+    // bin of the truth: scale within a factor 2, angle within 30 degrees.
+    const Matx33d& Sb = clusters[0].similarity;
+    const double sb = std::sqrt(Sb(0, 0) * Sb(0, 0) + Sb(1, 0) * Sb(1, 0));
+    const double ab = std::atan2(Sb(1, 0), Sb(0, 0));
+    EXPECT_LT(std::abs(std::log2(sb / s)), 1. + 1e-9);
+    EXPECT_LT(std::abs(ab - a) * 180. / CV_PI, 30. + 1e-9);
+}
+
+TEST(Recog3D_SimilarityHough, bad_input)
+{
+    const std::vector<std::vector<KeyPoint> > views = { { KeyPoint(10.f, 10.f, 5.f, 0.f) } };
+    const std::vector<Size> sizes = { Size(50, 50) };
+    std::vector<HoughCluster> clusters;
+    Ptr<SimilarityHough> hough = SimilarityHough::create(30, 2, 0.25, 1);
+    EXPECT_THROW(hough->cluster({ KeyPoint(1.f, 1.f, 5.f) }, { DMatch(0, 0, 1, 0.f) }, views, sizes, clusters),
+                 cv::Exception);
+    EXPECT_THROW(hough->cluster({ KeyPoint(1.f, 1.f, 5.f) }, { DMatch(0, 3, 0, 0.f) }, views, sizes, clusters),
+                 cv::Exception);
+    // Unusable keypoints (NaN position, zero or negative size) are skipped.
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    for (const KeyPoint& bad : { KeyPoint(nan, 1.f, 5.f), KeyPoint(1.f, 1.f, 0.f), KeyPoint(1.f, 1.f, -3.f) })
+    {
+        hough->cluster({ bad }, { DMatch(0, 0, 0, 0.f) }, views, sizes, clusters);
+        EXPECT_TRUE(clusters.empty());
+    }
+    hough->cluster({}, {}, views, sizes, clusters);
+    EXPECT_TRUE(clusters.empty());
+    EXPECT_THROW(SimilarityHough::create(7), cv::Exception);
+}
+
+}} // namespace

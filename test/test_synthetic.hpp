@@ -1,0 +1,178 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// Synthetic scenes with known geometry: planes seen by calibrated cameras,
+// keypoints carried through the true homography (position, local scale and
+// local rotation), plus outlier matches. Seeded.
+#ifndef OPENCV_RECOG3D_TEST_SYNTHETIC_HPP
+#define OPENCV_RECOG3D_TEST_SYNTHETIC_HPP
+
+#include "test_precomp.hpp"
+
+namespace opencv_test {
+namespace recog3d_test {
+
+inline Matx33d rotationY(double deg)
+{
+    const double a = deg * CV_PI / 180.;
+    return Matx33d(std::cos(a), 0, std::sin(a), 0, 1, 0, -std::sin(a), 0, std::cos(a));
+}
+
+inline Matx33d rotationX(double deg)
+{
+    const double a = deg * CV_PI / 180.;
+    return Matx33d(1, 0, 0, 0, std::cos(a), -std::sin(a), 0, std::sin(a), std::cos(a));
+}
+
+inline Matx33d intrinsics(double f, Size size)
+{
+    return Matx33d(f, 0, (size.width - 1) * 0.5, 0, f, (size.height - 1) * 0.5, 0, 0, 1);
+}
+
+//! Homography induced by plane n^T X = d (camera-1 coordinates) for X2 = R X1 + t.
+inline Matx33d planeHomography(const Matx33d& K1, const Matx33d& K2, const Matx33d& R, const Vec3d& t, const Vec3d& n,
+                               double d)
+{
+    Matx33d H = K2 * (R + t * n.t() * (1. / d)) * K1.inv();
+    return H * (1. / H(2, 2));
+}
+
+/** Camera 2 looks at the point C = (0, 0, depth) of camera 1 after rotating by
+`degrees` about the y axis through C (out-of-plane rotation of a fronto-parallel plane). */
+inline void orbitCamera(double degrees, double depth, Matx33d& R, Vec3d& t, double tilt = 0.)
+{
+    R = rotationX(tilt) * rotationY(degrees);
+    const Vec3d C(0, 0, depth);
+    t = C - R * C;
+}
+
+inline Point2d mapPoint(const Matx33d& H, const Point2d& p)
+{
+    const Vec3d q = H * Vec3d(p.x, p.y, 1);
+    return Point2d(q[0] / q[2], q[1] / q[2]);
+}
+
+//! Keypoint of the query that the true H makes of a training keypoint (local scale and rotation).
+inline KeyPoint mapKeypoint(const Matx33d& H, const KeyPoint& k, RNG& rng, double posNoise, double scaleNoise)
+{
+    const Point2d p(k.pt);
+    const Point2d q = mapPoint(H, p);
+    const double eps = 1e-3;
+    const Point2d qx = mapPoint(H, p + Point2d(eps, 0)), qy = mapPoint(H, p + Point2d(0, eps));
+    const Matx22d J((qx.x - q.x) / eps, (qy.x - q.x) / eps, (qx.y - q.y) / eps, (qy.y - q.y) / eps);
+    const double scale = std::sqrt(std::abs(J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0)));
+    const double a = k.angle * CV_PI / 180.;
+    const Vec2d d = J * Vec2d(std::cos(a), std::sin(a));
+    double angle = std::atan2(d[1], d[0]) * 180. / CV_PI;
+    if (angle < 0)
+        angle += 360.;
+    KeyPoint out = k;
+    out.pt = Point2f((float)(q.x + rng.gaussian(posNoise)), (float)(q.y + rng.gaussian(posNoise)));
+    out.size = (float)(k.size * scale * std::exp(rng.gaussian(scaleNoise)));
+    out.angle = (float)angle;
+    return out;
+}
+
+struct PlaneScene
+{
+    std::vector<KeyPoint> train, query;
+    std::vector<DMatch> matches;  // imgIdx 0
+    std::vector<char> isInlier;   // per match
+    Matx33d H;
+    Size trainSize, querySize;
+};
+
+/** Matches for one plane: `nInliers` correct ones carried through H (with noise), and
+`nOutliers` wrong ones (random query keypoints paired with random training keypoints).
+Matches are shuffled. */
+inline PlaneScene makePlaneScene(const Matx33d& H, int nInliers, int nOutliers, uint64 seed, double posNoise = 1.,
+                                 Size trainSize = Size(640, 480), Size querySize = Size(640, 480))
+{
+    RNG rng(seed);
+    PlaneScene s;
+    s.H = H;
+    s.trainSize = trainSize;
+    s.querySize = querySize;
+    while ((int)s.matches.size() < nInliers)
+    {
+        KeyPoint k(Point2f(rng.uniform(0.f, (float)trainSize.width - 1), rng.uniform(0.f, (float)trainSize.height - 1)),
+                   rng.uniform(3.f, 24.f), rng.uniform(0.f, 360.f));
+        const KeyPoint q = mapKeypoint(H, k, rng, posNoise, 0.1);
+        if (q.pt.x < 0 || q.pt.y < 0 || q.pt.x > querySize.width - 1 || q.pt.y > querySize.height - 1)
+            continue;
+        s.matches.push_back(DMatch((int)s.query.size(), (int)s.train.size(), 0, 0.f));
+        s.isInlier.push_back(1);
+        s.train.push_back(k);
+        s.query.push_back(q);
+    }
+    for (int i = 0; i < nOutliers; i++)
+    {
+        KeyPoint k(Point2f(rng.uniform(0.f, (float)trainSize.width - 1), rng.uniform(0.f, (float)trainSize.height - 1)),
+                   rng.uniform(3.f, 24.f), rng.uniform(0.f, 360.f));
+        KeyPoint q(Point2f(rng.uniform(0.f, (float)querySize.width - 1), rng.uniform(0.f, (float)querySize.height - 1)),
+                   rng.uniform(3.f, 24.f), rng.uniform(0.f, 360.f));
+        s.matches.push_back(DMatch((int)s.query.size(), (int)s.train.size(), 0, 0.f));
+        s.isInlier.push_back(0);
+        s.train.push_back(k);
+        s.query.push_back(q);
+    }
+    std::vector<int> order(s.matches.size());
+    for (size_t i = 0; i < order.size(); i++)
+        order[i] = (int)i;
+    for (size_t i = order.size(); i > 1; i--)
+        std::swap(order[i - 1], order[rng.uniform(0, (int)i)]);
+    std::vector<DMatch> m(s.matches.size());
+    std::vector<char> in(s.matches.size());
+    for (size_t i = 0; i < order.size(); i++)
+    {
+        m[i] = s.matches[order[i]];
+        in[i] = s.isInlier[order[i]];
+    }
+    s.matches.swap(m);
+    s.isInlier.swap(in);
+    return s;
+}
+
+//! Mean transfer error of `H` against `truth` over a grid on the training view.
+inline double meanTransferError(const Matx33d& H, const Matx33d& truth, Size trainSize)
+{
+    double sum = 0;
+    int n = 0;
+    for (int y = 0; y <= 10; y++)
+        for (int x = 0; x <= 10; x++)
+        {
+            const Point2d p(x * (trainSize.width - 1) / 10., y * (trainSize.height - 1) / 10.);
+            sum += norm(mapPoint(H, p) - mapPoint(truth, p));
+            n++;
+        }
+    return sum / n;
+}
+
+//! A textured image (seeded): blobs, lines and text at random, so SIFT finds many distinct keypoints.
+inline Mat texturedImage(Size size, uint64 seed)
+{
+    RNG rng(seed);
+    Mat img(size, CV_8UC1);
+    rng.fill(img, RNG::UNIFORM, 60, 200);
+    GaussianBlur(img, img, Size(0, 0), 3);
+    for (int i = 0; i < 120; i++)
+    {
+        const Point c(rng.uniform(0, size.width), rng.uniform(0, size.height));
+        const int r = rng.uniform(3, 25);
+        const int shade = rng.uniform(0, 256);
+        switch (rng.uniform(0, 3))
+        {
+        case 0: circle(img, c, r, Scalar(shade), -1, LINE_AA); break;
+        case 1: rectangle(img, c, c + Point(r, rng.uniform(3, 25)), Scalar(shade), -1); break;
+        default:
+            putText(img, std::string(1, (char)('A' + rng.uniform(0, 26))), c, FONT_HERSHEY_SIMPLEX, r / 10. + 0.5,
+                    Scalar(shade), 2, LINE_AA);
+        }
+    }
+    return img;
+}
+
+} // namespace recog3d_test
+} // namespace opencv_test
+
+#endif

@@ -1,0 +1,119 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+#include "test_precomp.hpp"
+
+namespace opencv_test { namespace {
+
+Mat row(float a, float b)
+{
+    Mat m = Mat::zeros(1, 8, CV_32F);
+    m.at<float>(0) = a;
+    m.at<float>(1) = b;
+    return m;
+}
+
+std::vector<KeyPoint> oneKeypoint() { return { KeyPoint(5.f, 5.f, 4.f) }; }
+
+// Two views of object A hold nearly the same descriptor; object B holds a distant one.
+// The plain ratio test (1st vs 2nd neighbour) would reject the query's match; the
+// other-label test compares with B and keeps it.
+TEST(Recog3D_ViewDatabase, ratio_test_uses_nearest_other_label)
+{
+    for (int brute = 0; brute < 2; brute++)
+    {
+        Ptr<ViewDatabase> db = ViewDatabase::create(Ptr<Feature2D>(), brute ? Ptr<DescriptorMatcher>(BFMatcher::create(NORM_L2))
+                                                                            : Ptr<DescriptorMatcher>());
+        db->addViewFeatures(oneKeypoint(), row(10.f, 0.f), "A", Size(10, 10));
+        db->addViewFeatures(oneKeypoint(), row(10.f, 0.1f), "A", Size(10, 10));
+        db->addViewFeatures(oneKeypoint(), row(0.f, 10.f), "B", Size(10, 10));
+        db->train();
+        std::vector<DMatch> matches;
+        db->match(row(9.9f, 0.05f), matches);
+        ASSERT_EQ(1u, matches.size());
+        EXPECT_TRUE(matches[0].imgIdx == 0 || matches[0].imgIdx == 1);
+        EXPECT_EQ(0, matches[0].trainIdx);
+        EXPECT_EQ(0, matches[0].queryIdx);
+    }
+    // The same near-duplicate under another label is evidence against the match.
+    Ptr<ViewDatabase> db = ViewDatabase::create();
+    db->addViewFeatures(oneKeypoint(), row(10.f, 0.f), "A", Size(10, 10));
+    db->addViewFeatures(oneKeypoint(), row(10.f, 0.1f), "C", Size(10, 10));
+    db->addViewFeatures(oneKeypoint(), row(0.f, 10.f), "B", Size(10, 10));
+    db->train();
+    std::vector<DMatch> matches;
+    db->match(row(9.9f, 0.05f), matches);
+    EXPECT_TRUE(matches.empty());
+}
+
+TEST(Recog3D_ViewDatabase, float_and_binary_descriptors)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
+    const Mat box = imread(boxPath, IMREAD_GRAYSCALE), scene = imread(scenePath, IMREAD_GRAYSCALE);
+    for (int binary = 0; binary < 2; binary++)
+    {
+        Ptr<ViewDatabase> db = binary ? ViewDatabase::create(ORB::create(2000)) : ViewDatabase::create();
+        db->addView(box, "box");
+        db->train();
+        std::vector<KeyPoint> kps;
+        Mat desc;
+        db->detectAndCompute(scene, kps, desc);
+        EXPECT_EQ(binary ? CV_8U : CV_32F, desc.type());
+        std::vector<DMatch> matches;
+        db->match(desc, matches);
+        EXPECT_GT(matches.size(), 20u) << (binary ? "ORB" : "SIFT");
+        for (const DMatch& m : matches)
+        {
+            ASSERT_EQ(0, m.imgIdx);
+            ASSERT_LT(m.trainIdx, (int)db->getViewKeypoints(0).size());
+        }
+    }
+}
+
+TEST(Recog3D_ViewDatabase, bad_input)
+{
+    Ptr<ViewDatabase> db = ViewDatabase::create();
+    std::vector<DMatch> matches;
+    EXPECT_THROW(db->match(row(1, 1), matches), cv::Exception);  // not trained
+    EXPECT_THROW(db->addView(Mat(), "x"), cv::Exception);
+    EXPECT_THROW(db->addView(Mat(20, 20, CV_16U, Scalar(7)), "x"), cv::Exception);
+    EXPECT_THROW(db->addViewFeatures({ KeyPoint(1.f, 1.f, 2.f), KeyPoint(2.f, 2.f, 2.f) }, row(1, 1), "x", Size(5, 5)),
+                 cv::Exception);
+    Mat nanRow = row(1, 1);
+    nanRow.at<float>(3) = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_THROW(db->addViewFeatures(oneKeypoint(), nanRow, "x", Size(5, 5)), cv::Exception);
+    // An image without texture gives a view without keypoints, which simply never matches.
+    EXPECT_EQ(0, db->addView(Mat(64, 64, CV_8UC1, Scalar(128)), "flat"));
+    db->addViewFeatures(oneKeypoint(), row(1, 1), "x", Size(5, 5));
+    db->train();
+    db->match(Mat(), matches);
+    EXPECT_TRUE(matches.empty());
+    EXPECT_THROW(db->match(Mat::zeros(1, 8, CV_8U), matches), cv::Exception);   // wrong type
+    EXPECT_THROW(db->match(Mat::zeros(1, 16, CV_32F), matches), cv::Exception);  // wrong width
+    EXPECT_THROW(db->getLabel(5), cv::Exception);
+}
+
+TEST(Recog3D_ViewDatabase, persistence_round_trip)
+{
+    Ptr<ViewDatabase> db = ViewDatabase::create(Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), 0.7, 5);
+    db->addViewFeatures(oneKeypoint(), row(10.f, 0.f), "A", Size(10, 12));
+    db->addViewFeatures({ KeyPoint(1.f, 2.f, 3.f, 45.f), KeyPoint(4.f, 5.f, 6.f, 90.f) },
+                        Mat((Mat_<float>(2, 8) << 0, 10, 0, 0, 0, 0, 0, 0, 3, 3, 3, 0, 0, 0, 0, 0)), "B", Size(20, 30));
+    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
+    fs << "db" << "{";
+    db->write(fs);
+    fs << "}";
+    const String text = fs.releaseAndGetString();
+    FileStorage in(text, FileStorage::READ | FileStorage::MEMORY);
+    Ptr<ViewDatabase> back = ViewDatabase::create();
+    back->read(in["db"]);
+    ASSERT_EQ(2, back->getNumViews());
+    EXPECT_EQ("B", back->getLabel(1));
+    EXPECT_EQ(Size(20, 30), back->getViewSize(1));
+    EXPECT_DOUBLE_EQ(0.7, back->getRatio());
+    EXPECT_EQ(5, back->getKnn());
+    EXPECT_EQ(0., cv::norm(back->getViewDescriptors(1), db->getViewDescriptors(1), NORM_INF));
+    EXPECT_FLOAT_EQ(45.f, back->getViewKeypoints(1)[0].angle);
+}
+
+}} // namespace
