@@ -417,7 +417,7 @@ private:
         return res;
     }
 
-    double maxError_ = 0.05, minEigenGap_ = 0.02;
+    double maxError_ = 0.03, minEigenGap_ = 0.02;
     int maxSecondClusters_ = 5;
     double maskRadius_ = 4.;
 };

@@ -76,7 +76,11 @@ F1 = [H2 e]x H2 and F2 = [H1 e]x H1 (Eq. 4-5), and the self-consistency error is
 Each homography is tested against the F built from the *other* one: H^T [v]x H is
 skew-symmetric for any H and v, so testing H against its own F would always give 0.
 
-The decision uses `consistencyError` (dimensionless) against `maxError`;
+The decision uses `consistencyError` (dimensionless) against `maxError`. The default 0.03
+is calibrated on 1000 seeded synthetic pairs (homographies fitted to 40 points with 0.5 px
+noise; see test_two_plane_epipolar_consistency.cpp): consistent pairs have a median error of
+0.003 (90th percentile 0.0095), pairs from two different motions a minimum of 0.021 and a
+10th percentile of 0.16;
 `sampsonError` is reported, not used. Pairs that are nearly the same plane, with
 singular matrices or with an eigen-gap below `minEigenGap` give
 TWO_PLANE_NO_3D_EVIDENCE: they neither accept nor reject.
@@ -88,7 +92,7 @@ public:
     @param minEigenGap relative eigen-gap below which the pair is ill-conditioned.
     @param maxSecondClusters how many further clusters verify() tries for H2.
     @param maskRadius radius (px) masked around every H1 inlier, in both images, before fitting H2. */
-    CV_WRAP static Ptr<TwoPlaneEpipolarConsistency> create(double maxError = 0.05, double minEigenGap = 0.02,
+    CV_WRAP static Ptr<TwoPlaneEpipolarConsistency> create(double maxError = 0.03, double minEigenGap = 0.02,
                                                            int maxSecondClusters = 5, double maskRadius = 4.);
 
     /** @brief Evaluates Eq. 4-7 for a homography pair.

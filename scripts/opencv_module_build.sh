@@ -1,0 +1,38 @@
+#!/usr/bin/env bash
+# Builds recog3d as an extra module of Debian's OpenCV 4.6 source package and runs
+# opencv_test_recog3d there (against opencv_ts). The source comes from apt-get
+# source through a private sources list: /etc/apt is never touched. Work happens
+# in a fixed folder so that ccache hits across runs.
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+work="${RECOG3D_OPENCV_WORK:-/var/tmp/recog3d-opencv}"
+mkdir -p "$work/apt/lists/partial" "$work/src"
+cat > "$work/apt/sources.list" <<LIST
+deb-src [signed-by=/usr/share/keyrings/debian-archive-keyring.gpg] http://deb.debian.org/debian bookworm main
+LIST
+apt_opts=(-o "Dir::Etc::SourceList=$work/apt/sources.list" -o "Dir::Etc::SourceParts=/dev/null"
+          -o "Dir::State::Lists=$work/apt/lists")
+if ! ls "$work/src"/opencv_4.6.0*.orig.tar.xz >/dev/null 2>&1; then
+  apt-get "${apt_opts[@]}" update -qq
+  (cd "$work/src" && apt-get "${apt_opts[@]}" source --download-only opencv)
+fi
+srcdir="$work/opencv-4.6.0"
+if [ ! -f "$srcdir/CMakeLists.txt" ]; then
+  tar -xf "$work/src"/opencv_4.6.0+dfsg.orig.tar.xz -C "$work"
+fi
+export CCACHE_DIR="${CCACHE_DIR:-/var/tmp/recog3d-ccache}"
+export CCACHE_BASEDIR="$work"
+cmake -S "$srcdir" -B "$work/build" -DCMAKE_BUILD_TYPE=Release \
+  -DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache \
+  -DBUILD_LIST=core,imgproc,imgcodecs,features2d,flann,calib3d,ts,recog3d \
+  -DOPENCV_EXTRA_MODULES_PATH="$root/modules" \
+  -DBUILD_TESTS=ON -DBUILD_PERF_TESTS=OFF -DBUILD_EXAMPLES=OFF -DBUILD_opencv_apps=OFF \
+  -DBUILD_opencv_python3=OFF -DBUILD_JAVA=OFF -DWITH_IPP=OFF -DWITH_ADE=OFF -DWITH_PROTOBUF=OFF \
+  -DWITH_FFMPEG=OFF -DWITH_GSTREAMER=OFF -DWITH_GTK=OFF -DWITH_QT=OFF -DWITH_OPENCL=OFF \
+  -DWITH_V4L=OFF -DWITH_1394=OFF -DWITH_OPENEXR=OFF -DWITH_WEBP=OFF -DWITH_TIFF=OFF -DWITH_JASPER=OFF \
+  -DWITH_OPENJPEG=OFF -DWITH_EIGEN=OFF -DWITH_LAPACK=OFF -DOPENCV_GENERATE_PKGCONFIG=OFF \
+  -DWITH_QUIRC=OFF -DWITH_ITT=OFF -DBUILD_ZLIB=OFF -DBUILD_PNG=OFF -DBUILD_JPEG=OFF -DWITH_IMGCODEC_HDR=OFF \
+  -DWITH_IMGCODEC_SUNRASTER=OFF -DWITH_IMGCODEC_PXM=OFF -DWITH_IMGCODEC_PFM=OFF -DPYTHON2_EXECUTABLE= -DBUILD_opencv_python2=OFF >"$work/configure.log"
+grep -q "recog3d" "$work/build/CMakeCache.txt"
+cmake --build "$work/build" --target opencv_test_recog3d -j"$(nproc)"
+"$work/build/bin/opencv_test_recog3d"

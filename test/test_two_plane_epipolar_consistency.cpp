@@ -1,0 +1,233 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+#include "test_precomp.hpp"
+#include "test_synthetic.hpp"
+
+namespace opencv_test { namespace {
+
+using namespace recog3d_test;
+
+Matx33d skewOf(const Vec3d& a) { return Matx33d(0, -a[2], a[1], a[2], 0, -a[0], -a[1], a[0], 0); }
+
+struct TwoPlaneGeometry
+{
+    Matx33d K, R, H1, H2, F;
+    Vec3d t, n1, n2;
+    double d1, d2;
+    std::vector<Point2d> p1, p2;  // points of both planes, image 1 and image 2
+};
+
+//! Random rigid motion and two random planes in front of camera 1.
+TwoPlaneGeometry randomGeometry(RNG& rng)
+{
+    TwoPlaneGeometry g;
+    const Size size(640, 480);
+    g.K = intrinsics(rng.uniform(400., 900.), size);
+    Matx33d R;
+    Vec3d t;
+    orbitCamera(rng.uniform(-40., 40.), rng.uniform(3., 6.), R, t, rng.uniform(-15., 15.));
+    g.R = R;
+    g.t = t;
+    g.n1 = Vec3d(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), 1);
+    g.n2 = Vec3d(rng.uniform(-1., 1.), rng.uniform(-0.5, 0.5), 0.6);
+    g.n1 *= 1. / norm(g.n1);
+    g.n2 *= 1. / norm(g.n2);
+    g.d1 = rng.uniform(3., 6.);
+    g.d2 = rng.uniform(3., 6.);
+    g.H1 = planeHomography(g.K, g.K, R, t, g.n1, g.d1);
+    g.H2 = planeHomography(g.K, g.K, R, t, g.n2, g.d2);
+    const Matx33d Ki = g.K.inv();
+    g.F = Ki.t() * skewOf(t) * R * Ki;
+    g.F *= 1. / norm(g.F);
+    for (int k = 0; k < 2; k++)
+        for (int i = 0; i < 20; i++)
+        {
+            const Point2d a(rng.uniform(0., 639.), rng.uniform(0., 479.));
+            g.p1.push_back(a);
+            g.p2.push_back(mapPoint(k == 0 ? g.H1 : g.H2, a));
+        }
+    return g;
+}
+
+double distanceUpToScale(const Matx33d& A, const Matx33d& B)
+{
+    const Matx33d a = A * (1. / norm(A)), b = B * (1. / norm(B));
+    return std::min(norm(a - b), norm(a + b));
+}
+
+TEST(Recog3D_TwoPlaneEpipolarConsistency, exact_geometry_recovers_F)
+{
+    RNG rng(2024);
+    Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
+    tp->setMinEigenGap(1e-6);  // noise-free: even a small eigen-gap is well conditioned
+    for (int trial = 0; trial < 50; trial++)
+    {
+        const TwoPlaneGeometry g = randomGeometry(rng);
+        const TwoPlaneResult r = tp->evaluate(g.H1, g.H2, g.p1, g.p2);
+        ASSERT_EQ(TWO_PLANE_CONSISTENT, r.decision) << "trial " << trial << " flags " << r.flags;
+        EXPECT_LT(distanceUpToScale(r.F, g.F), 1e-9) << "trial " << trial;
+        EXPECT_LT(r.consistencyError, 1e-9) << "trial " << trial;
+        EXPECT_LT(r.sampsonError, 1e-6);
+        // The epipoles are F's null vectors.
+        EXPECT_LT(norm(r.F * r.epipole1), 1e-9);
+        EXPECT_LT(norm(r.F.t() * r.epipole2), 1e-9);
+    }
+}
+
+// Guards against testing each H against the F built from itself: that error is 0
+// for any pair, whereas Eq. 7 must see an inconsistent pair.
+TEST(Recog3D_TwoPlaneEpipolarConsistency, each_homography_is_tested_against_the_other)
+{
+    RNG rng(5);
+    const TwoPlaneGeometry a = randomGeometry(rng), b = randomGeometry(rng);
+    // H2 from another rigid motion: no single F induces both.
+    const Matx33d H1 = a.H1, H2 = b.H2;
+    // The self-test (H1 against [H1 e]x H1) is zero for any e:
+    const Vec3d e(0.3, -0.2, 1.);
+    const Matx33d Fself = skewOf(H1 * e) * H1;
+    EXPECT_LT(norm(H1.t() * Fself + Fself.t() * H1), 1e-9 * norm(H1) * norm(Fself));
+    const TwoPlaneResult r = TwoPlaneEpipolarConsistency::create()->evaluate(H1, H2, a.p1, b.p2);
+    EXPECT_GT(r.consistencyError, 1e-2);
+    EXPECT_EQ(TWO_PLANE_INCONSISTENT, r.decision);
+}
+
+//! Homography fitted (DLT, least squares) to points of a plane with pixel noise.
+Matx33d noisyHomography(const Matx33d& H, RNG& rng, double noisePx, int n = 40)
+{
+    std::vector<Point2f> a, b;
+    for (int i = 0; i < n; i++)
+    {
+        const Point2d p(rng.uniform(0., 639.), rng.uniform(0., 479.));
+        const Point2d q = mapPoint(H, p);
+        a.push_back(Point2f((float)p.x, (float)p.y));
+        b.push_back(Point2f((float)(q.x + rng.gaussian(noisePx)), (float)(q.y + rng.gaussian(noisePx))));
+    }
+    return Matx33d(findHomography(a, b, 0));
+}
+
+TEST(Recog3D_TwoPlaneEpipolarConsistency, error_grows_monotonically_with_noise)
+{
+    Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
+    double last = 0;
+    for (double noise : { 0.01, 0.1, 0.3, 1.0 })
+    {
+        RNG rng(99);
+        std::vector<double> errors;
+        for (int trial = 0; trial < 60; trial++)
+        {
+            const TwoPlaneGeometry g = randomGeometry(rng);
+            const TwoPlaneResult r =
+                tp->evaluate(noisyHomography(g.H1, rng, noise), noisyHomography(g.H2, rng, noise), g.p1, g.p2);
+            if (r.consistencyError >= 0)
+                errors.push_back(r.consistencyError);
+        }
+        ASSERT_GT(errors.size(), 50u);
+        std::sort(errors.begin(), errors.end());
+        const double median = errors[errors.size() / 2];
+        EXPECT_GT(median, last) << "noise " << noise;
+        last = median;
+        if (noise <= 1.0)
+            EXPECT_LT(median, tp->getMaxError()) << "noise " << noise;
+    }
+}
+
+// 1000 seeded trials: consistent pairs (one motion, 0.5 px fitting noise) against
+// inconsistent pairs (the second plane seen under another motion). The error alone
+// must separate them: ROC AUC >= 0.99.
+TEST(Recog3D_TwoPlaneEpipolarConsistency, separates_consistent_from_inconsistent)
+{
+    RNG rng(31337);
+    Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
+    std::vector<double> pos, neg;
+    int acceptedPos = 0, acceptedNeg = 0, flagged = 0;
+    for (int trial = 0; trial < 1000; trial++)
+    {
+        const TwoPlaneGeometry g = randomGeometry(rng);
+        const bool consistent = trial % 2 == 0;
+        Matx33d H2 = g.H2;
+        if (!consistent)
+        {
+            TwoPlaneGeometry other = g;
+            Matx33d R;
+            Vec3d t;
+            orbitCamera(rng.uniform(-40., 40.), rng.uniform(3., 6.), R, t, rng.uniform(-15., 15.));
+            H2 = planeHomography(g.K, g.K, R, t, g.n2, g.d2);
+        }
+        std::vector<Point2d> q2(g.p2);
+        for (size_t i = g.p1.size() / 2; i < g.p1.size(); i++)
+            q2[i] = mapPoint(H2, g.p1[i]);
+        const TwoPlaneResult r =
+            tp->evaluate(noisyHomography(g.H1, rng, 0.5), noisyHomography(H2, rng, 0.5), g.p1, q2);
+
+        if (r.consistencyError < 0)
+        {
+            flagged++;  // ill-conditioned: Eq. 7 is not defined, neither accepted nor rejected
+            continue;
+        }
+        (consistent ? pos : neg).push_back(r.consistencyError);
+        (consistent ? acceptedPos : acceptedNeg) += r.decision == TWO_PLANE_CONSISTENT;
+    }
+    // AUC = P(error of a consistent pair < error of an inconsistent pair).
+    double wins = 0;
+    for (double p : pos)
+        for (double n : neg)
+            wins += p < n ? 1. : p == n ? 0.5 : 0.;
+    const double auc = wins / (pos.size() * neg.size());
+    std::cout << "two-plane AUC " << auc << " over " << pos.size() << " consistent / " << neg.size()
+              << " inconsistent pairs (" << flagged << " flagged no-3D-evidence); accepted " << acceptedPos
+              << " consistent, " << acceptedNeg << " inconsistent" << std::endl;
+    EXPECT_GE(auc, 0.99);
+    EXPECT_LE(flagged, 100);
+    EXPECT_LE(acceptedNeg, 2);
+    EXPECT_GE(acceptedPos, 400);
+}
+
+TEST(Recog3D_TwoPlaneEpipolarConsistency, bad_input_is_flagged)
+{
+    Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
+    const Matx33d H(1.1, 0.1, 5, -0.05, 0.9, 3, 1e-4, 2e-4, 1);
+    TwoPlaneResult r = tp->evaluate(H, H);
+    EXPECT_EQ(TWO_PLANE_NO_3D_EVIDENCE, r.decision);
+    EXPECT_TRUE(r.flags & TWO_PLANE_SAME_PLANE);
+    r = tp->evaluate(H, 2.5 * H);  // the same homography at another scale
+    EXPECT_TRUE(r.flags & TWO_PLANE_SAME_PLANE);
+    r = tp->evaluate(H, Matx33d(1, 2, 3, 2, 4, 6, 0, 0, 1));
+    EXPECT_EQ(TWO_PLANE_NO_3D_EVIDENCE, r.decision);
+    EXPECT_TRUE(r.flags & TWO_PLANE_SINGULAR);
+    Matx33d bad = H;
+    bad(1, 1) = std::numeric_limits<double>::quiet_NaN();
+    r = tp->evaluate(H, bad);
+    EXPECT_TRUE(r.flags & TWO_PLANE_NONFINITE);
+    r = tp->evaluate(Matx33d::zeros(), H);
+    EXPECT_EQ(TWO_PLANE_NO_3D_EVIDENCE, r.decision);
+    EXPECT_THROW(tp->evaluate(H, H, std::vector<Point2f>(3), std::vector<Point2f>(4)), cv::Exception);
+    TwoPlaneResult withF;
+    withF.F = Matx33d(0, -1, 0, 1, 0, 0, 0, 0, 0);
+    EXPECT_THROW(tp->computePose(withF, Matx33d::zeros(), Matx33d::eye(), std::vector<Point2f>(10),
+                                 std::vector<Point2f>(10)),
+                 cv::Exception);
+}
+
+TEST(Recog3D_TwoPlaneEpipolarConsistency, pose_from_exact_geometry)
+{
+    RNG rng(8);
+    Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
+    for (int trial = 0; trial < 20; trial++)
+    {
+        const TwoPlaneGeometry g = randomGeometry(rng);
+        TwoPlaneResult r = tp->evaluate(g.H1, g.H2, g.p1, g.p2);
+        ASSERT_EQ(TWO_PLANE_CONSISTENT, r.decision);
+        ASSERT_TRUE(tp->computePose(r, g.K, g.K, g.p1, g.p2));
+        Vec3d rvec;
+        Rodrigues(Mat(r.R * g.R.t()), rvec);
+        EXPECT_LT(norm(rvec) * 180. / CV_PI, 1e-6);
+        EXPECT_LT(norm(r.t - g.t * (1. / norm(g.t))), 1e-6);
+        const double tn = norm(g.t);
+        EXPECT_LT(norm(r.normal1 - g.n1), 1e-6);
+        EXPECT_LT(norm(r.normal2 - g.n2), 1e-6);
+        EXPECT_NEAR(tn / g.d1, r.inverseDistance1, 1e-6);
+        EXPECT_NEAR(tn / g.d2, r.inverseDistance2, 1e-6);
+    }
+}
+
+}} // namespace
