@@ -22,6 +22,10 @@ const int kRecognizerFormatVersion = 1;
 // Further clusters of the same view offered to the two-plane search, per H1.
 const int kCandidatesPerSecondCluster = 4;
 
+// A detection whose inliers land within this many pixels of an earlier detection's
+// pose (for at least half of them) is a duplicate of it.
+const double kDuplicateDistance = 10.;
+
 struct QueryState
 {
     std::vector<std::vector<DMatch> > live;       // per view: pool without consumed matches
@@ -152,6 +156,8 @@ public:
             if (!detected)
                 continue;
 
+            if (duplicatesEarlier(ver, pool, keypoints, viewKps[v], detections, v))
+                continue;
             det.decision = ver.decision;
             det.transform = ver.transform;
             det.numInliers = ver.numInliers;
@@ -273,6 +279,31 @@ private:
         const FileNode n = fn[key];
         if (!n.empty())
             a->read(n);
+    }
+
+    /** A second "instance" whose inliers mostly agree with the pose of an earlier detection
+    of the same view is that detection again (its leftover matches), not a new object. */
+    static bool duplicatesEarlier(const Verification& ver, const std::vector<DMatch>& pool,
+                                  const std::vector<KeyPoint>& queryKps, const std::vector<KeyPoint>& viewKps,
+                                  const std::vector<Detection>& detections, int view)
+    {
+        for (const Detection& d : detections)
+        {
+            if (d.view != view)
+                continue;
+            int agree = 0;
+            for (int i : ver.inliers)
+            {
+                Point2d q;
+                const Point2d p2(queryKps[pool[i].queryIdx].pt);
+                if (project(d.transform, Point2d(viewKps[pool[i].trainIdx].pt), q) &&
+                    (q - p2).dot(q - p2) <= kDuplicateDistance * kDuplicateDistance)
+                    agree++;
+            }
+            if (2 * agree >= (int)ver.inliers.size())
+                return true;
+        }
+        return false;
     }
 
     void ensureLivePool(QueryState& st, const std::vector<std::vector<int> >& byView,

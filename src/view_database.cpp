@@ -8,7 +8,6 @@
 #include "precomp.hpp"
 #include "persistence.hpp"
 
-#include <cstdlib>
 #include <map>
 
 namespace cv {
@@ -114,9 +113,12 @@ public:
                 activeMatcher_ = makePtr<FlannBasedMatcher>(makePtr<flann::KDTreeIndexParams>(4),
                                                             makePtr<flann::SearchParams>(64));
             activeMatcher_->add(used);
-            // FLANN's randomised kd-trees draw from std::rand(); a fixed seed makes training repeatable.
-            std::srand(0x5eed);
+            // FLANN's randomised kd-trees draw from cv::theRNG(): a fixed seed makes training
+            // repeatable; the caller's generator state is restored afterwards.
+            const RNG saved = theRNG();
+            theRNG() = RNG(0x5eed);
             activeMatcher_->train();
+            theRNG() = saved;
         }
         trained_ = true;
     }

@@ -142,7 +142,7 @@ inline double meanTransferError(const Matx33d& H, const Matx33d& truth, Size tra
         for (int x = 0; x <= 10; x++)
         {
             const Point2d p(x * (trainSize.width - 1) / 10., y * (trainSize.height - 1) / 10.);
-            sum += norm(mapPoint(H, p) - mapPoint(truth, p));
+            sum += cv::norm(mapPoint(H, p) - mapPoint(truth, p));
             n++;
         }
     return sum / n;

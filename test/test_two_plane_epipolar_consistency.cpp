@@ -30,15 +30,15 @@ TwoPlaneGeometry randomGeometry(RNG& rng)
     g.t = t;
     g.n1 = Vec3d(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), 1);
     g.n2 = Vec3d(rng.uniform(-1., 1.), rng.uniform(-0.5, 0.5), 0.6);
-    g.n1 *= 1. / norm(g.n1);
-    g.n2 *= 1. / norm(g.n2);
+    g.n1 *= 1. / cv::norm(g.n1);
+    g.n2 *= 1. / cv::norm(g.n2);
     g.d1 = rng.uniform(3., 6.);
     g.d2 = rng.uniform(3., 6.);
     g.H1 = planeHomography(g.K, g.K, R, t, g.n1, g.d1);
     g.H2 = planeHomography(g.K, g.K, R, t, g.n2, g.d2);
     const Matx33d Ki = g.K.inv();
     g.F = Ki.t() * skewOf(t) * R * Ki;
-    g.F *= 1. / norm(g.F);
+    g.F *= 1. / cv::norm(g.F);
     for (int k = 0; k < 2; k++)
         for (int i = 0; i < 20; i++)
         {
@@ -51,8 +51,8 @@ TwoPlaneGeometry randomGeometry(RNG& rng)
 
 double distanceUpToScale(const Matx33d& A, const Matx33d& B)
 {
-    const Matx33d a = A * (1. / norm(A)), b = B * (1. / norm(B));
-    return std::min(norm(a - b), norm(a + b));
+    const Matx33d a = A * (1. / cv::norm(A)), b = B * (1. / cv::norm(B));
+    return std::min(cv::norm(a - b), cv::norm(a + b));
 }
 
 TEST(Recog3D_TwoPlaneEpipolarConsistency, exact_geometry_recovers_F)
@@ -69,8 +69,8 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, exact_geometry_recovers_F)
         EXPECT_LT(r.consistencyError, 1e-9) << "trial " << trial;
         EXPECT_LT(r.sampsonError, 1e-6);
         // The epipoles are F's null vectors.
-        EXPECT_LT(norm(r.F * r.epipole1), 1e-9);
-        EXPECT_LT(norm(r.F.t() * r.epipole2), 1e-9);
+        EXPECT_LT(cv::norm(r.F * r.epipole1), 1e-9);
+        EXPECT_LT(cv::norm(r.F.t() * r.epipole2), 1e-9);
     }
 }
 
@@ -85,7 +85,7 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, each_homography_is_tested_against_the_
     // The self-test (H1 against [H1 e]x H1) is zero for any e:
     const Vec3d e(0.3, -0.2, 1.);
     const Matx33d Fself = skewOf(H1 * e) * H1;
-    EXPECT_LT(norm(H1.t() * Fself + Fself.t() * H1), 1e-9 * norm(H1) * norm(Fself));
+    EXPECT_LT(cv::norm(H1.t() * Fself + Fself.t() * H1), 1e-9 * cv::norm(H1) * cv::norm(Fself));
     const TwoPlaneResult r = TwoPlaneEpipolarConsistency::create()->evaluate(H1, H2, a.p1, b.p2);
     EXPECT_GT(r.consistencyError, 1e-2);
     EXPECT_EQ(TWO_PLANE_INCONSISTENT, r.decision);
@@ -220,11 +220,11 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, pose_from_exact_geometry)
         ASSERT_TRUE(tp->computePose(r, g.K, g.K, g.p1, g.p2));
         Vec3d rvec;
         Rodrigues(Mat(r.R * g.R.t()), rvec);
-        EXPECT_LT(norm(rvec) * 180. / CV_PI, 1e-6);
-        EXPECT_LT(norm(r.t - g.t * (1. / norm(g.t))), 1e-6);
-        const double tn = norm(g.t);
-        EXPECT_LT(norm(r.normal1 - g.n1), 1e-6);
-        EXPECT_LT(norm(r.normal2 - g.n2), 1e-6);
+        EXPECT_LT(cv::norm(rvec) * 180. / CV_PI, 1e-6);
+        EXPECT_LT(cv::norm(r.t - g.t * (1. / cv::norm(g.t))), 1e-6);
+        const double tn = cv::norm(g.t);
+        EXPECT_LT(cv::norm(r.normal1 - g.n1), 1e-6);
+        EXPECT_LT(cv::norm(r.normal2 - g.n2), 1e-6);
         EXPECT_NEAR(tn / g.d1, r.inverseDistance1, 1e-6);
         EXPECT_NEAR(tn / g.d2, r.inverseDistance2, 1e-6);
     }

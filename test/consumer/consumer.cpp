@@ -6,5 +6,5 @@ int main()
 {
     cv::Ptr<cv::HoughRecognizer> recognizer = cv::HoughRecognizer::create();
     std::cout << recognizer->getDefaultName() << std::endl;
-    return recognizer->getDefaultName() == "Recog3D.HoughRecognizer" ? 0 : 1;
+    return recognizer->getDefaultName() == "Recog3D_HoughRecognizer" ? 0 : 1;
 }

@@ -62,7 +62,7 @@ public:
     CV_WRAP virtual int getMaxIterations() const = 0;
     CV_WRAP virtual void setMaxIterations(int n) = 0;
 
-    String getDefaultName() const CV_OVERRIDE { return "Recog3D.AffineHoughVerifier"; }
+    String getDefaultName() const CV_OVERRIDE { return "Recog3D_AffineHoughVerifier"; }
 };
 
 //! @}

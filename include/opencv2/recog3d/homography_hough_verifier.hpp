@@ -83,7 +83,7 @@ public:
     CV_WRAP virtual double getMaxScaleChange() const = 0;
     CV_WRAP virtual void setMaxScaleChange(double factor) = 0;
 
-    String getDefaultName() const CV_OVERRIDE { return "Recog3D.HomographyHoughVerifier"; }
+    String getDefaultName() const CV_OVERRIDE { return "Recog3D_HomographyHoughVerifier"; }
 };
 
 //! @}

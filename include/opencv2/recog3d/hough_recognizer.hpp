@@ -99,7 +99,7 @@ public:
     CV_WRAP virtual Ptr<HomographyHoughVerifier> getHomographyVerifier() const = 0;
     CV_WRAP virtual Ptr<TwoPlaneEpipolarConsistency> getTwoPlane() const = 0;
 
-    String getDefaultName() const CV_OVERRIDE { return "Recog3D.HoughRecognizer"; }
+    String getDefaultName() const CV_OVERRIDE { return "Recog3D_HoughRecognizer"; }
 };
 
 //! @}

@@ -70,7 +70,7 @@ public:
     CV_WRAP static RocPoint draw(const RocOperatingPoint& op, RNG& rng);
     CV_WRAP virtual void clear() CV_OVERRIDE = 0;
 
-    String getDefaultName() const CV_OVERRIDE { return "Recog3D.RocConvexHull"; }
+    String getDefaultName() const CV_OVERRIDE { return "Recog3D_RocConvexHull"; }
 };
 
 //! @}

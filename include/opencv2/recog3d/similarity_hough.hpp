@@ -66,7 +66,7 @@ public:
     CV_WRAP virtual int getMinVotes() const = 0;
     CV_WRAP virtual void setMinVotes(int votes) = 0;
 
-    String getDefaultName() const CV_OVERRIDE { return "Recog3D.SimilarityHough"; }
+    String getDefaultName() const CV_OVERRIDE { return "Recog3D_SimilarityHough"; }
 };
 
 //! @}

@@ -135,7 +135,7 @@ public:
     CV_WRAP virtual double getMaskRadius() const = 0;
     CV_WRAP virtual void setMaskRadius(double px) = 0;
 
-    String getDefaultName() const CV_OVERRIDE { return "Recog3D.TwoPlaneEpipolarConsistency"; }
+    String getDefaultName() const CV_OVERRIDE { return "Recog3D_TwoPlaneEpipolarConsistency"; }
 };
 
 //! @}

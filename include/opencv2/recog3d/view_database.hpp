@@ -26,7 +26,7 @@ that view, `queryIdx` = query keypoint.
 
 The default matcher fits the descriptor type: a FLANN kd-tree for float
 descriptors, brute-force Hamming for binary ones. The kd-tree is built with a
-fixed seed so that training is repeatable.
+fixed seed (cv::theRNG() is saved and restored around it) so that training is repeatable.
 */
 class CV_EXPORTS_W ViewDatabase : public Algorithm
 {
@@ -85,7 +85,7 @@ public:
     //! Replaces the matcher; the database must be trained again.
     CV_WRAP virtual void setMatcher(const Ptr<DescriptorMatcher>& matcher) = 0;
 
-    String getDefaultName() const CV_OVERRIDE { return "Recog3D.ViewDatabase"; }
+    String getDefaultName() const CV_OVERRIDE { return "Recog3D_ViewDatabase"; }
 };
 
 //! @}

@@ -1,0 +1,356 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+#include "test_precomp.hpp"
+#include "test_synthetic.hpp"
+
+namespace opencv_test { namespace {
+
+using namespace recog3d_test;
+
+std::vector<Point2d> viewCorners(Size s)
+{
+    return { Point2d(0, 0), Point2d(s.width - 1, 0), Point2d(s.width - 1, s.height - 1), Point2d(0, s.height - 1) };
+}
+
+double maxCornerDistance(const Matx33d& A, const Matx33d& B, Size s)
+{
+    double d = 0;
+    for (const Point2d& c : viewCorners(s))
+        d = std::max(d, cv::norm(mapPoint(A, c) - mapPoint(B, c)));
+    return d;
+}
+
+struct GrafResult
+{
+    int correct = 0, inliers = 0;
+    double medianError = -1;
+};
+
+//! graf1 -> graf3 with ground truth H1to3p: correct inliers (< 3 px under the truth) and
+//! the median transfer error of the detection's transform over graf1 pixels that land in graf3.
+GrafResult runGraf(int method)
+{
+    GrafResult out;
+    const std::string p1 = docImage("graf1.png"), p3 = docImage("graf3.png"), ph = docImage("H1to3p.xml");
+    const Mat g1 = imread(p1, IMREAD_GRAYSCALE), g3 = imread(p3, IMREAD_GRAYSCALE);
+    FileStorage fs(ph, FileStorage::READ);
+    Mat Hm;
+    fs.getFirstTopLevelNode() >> Hm;
+    const Matx33d Hgt(Hm);
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->setMethod(method);
+    rec->addView(g1, "graf");
+    rec->train();
+    std::vector<KeyPoint> kps;
+    Mat desc;
+    rec->getDatabase()->detectAndCompute(g3, kps, desc);
+    std::vector<Detection> dets;
+    rec->recognizeFeatures(kps, desc, g3.size(), dets);
+    if (dets.empty())
+        return out;
+    const Detection& d = dets[0];
+    const std::vector<KeyPoint>& view = rec->getDatabase()->viewKeypoints()[0];
+    out.inliers = d.numInliers;
+    for (const DMatch& m : d.inliers)
+        out.correct += cv::norm(mapPoint(Hgt, Point2d(view[m.trainIdx].pt)) - Point2d(kps[m.queryIdx].pt)) < 3.;
+    std::vector<double> err;
+    for (int y = 0; y < g1.rows; y += 10)
+        for (int x = 0; x < g1.cols; x += 10)
+        {
+            const Point2d q = mapPoint(Hgt, Point2d(x, y));
+            if (q.x < 0 || q.y < 0 || q.x > g3.cols - 1 || q.y > g3.rows - 1)
+                continue;
+            err.push_back(cv::norm(mapPoint(d.transform, Point2d(x, y)) - q));
+        }
+    std::sort(err.begin(), err.end());
+    out.medianError = err[err.size() / 2];
+    return out;
+}
+
+TEST(Recog3D_HoughRecognizer, box_in_scene)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
+    const Mat box = imread(boxPath, IMREAD_GRAYSCALE), scene = imread(scenePath, IMREAD_GRAYSCALE);
+    for (int method : { RECOG3D_LOWE, RECOG3D_HOMOGRAPHY, RECOG3D_HOMOGRAPHY_3D })
+    {
+        Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+        rec->setMethod(method);
+        rec->addView(box, "box");
+        rec->train();
+        std::vector<KeyPoint> kps;
+        Mat desc;
+        rec->getDatabase()->detectAndCompute(scene, kps, desc);
+        std::vector<Detection> dets;
+        rec->recognizeFeatures(kps, desc, scene.size(), dets);
+        ASSERT_FALSE(dets.empty()) << "method " << method;
+        const Detection& d = dets[0];
+        EXPECT_EQ("box", d.label);
+        EXPECT_GE(d.numInliers, 10) << "method " << method;
+        // Outline against a least-squares model of the same kind fitted to all the detection's
+        // inliers (Lowe's affinity cannot follow the box's perspective: 10 px from the homography).
+        std::vector<Point2f> a, b;
+        for (const DMatch& m : d.inliers)
+        {
+            a.push_back(rec->getDatabase()->viewKeypoints()[0][m.trainIdx].pt);
+            b.push_back(kps[m.queryIdx].pt);
+        }
+        Matx33d Hls = Matx33d(findHomography(a, b, 0));
+        if (method == RECOG3D_LOWE)
+        {
+            Mat A(2 * (int)a.size(), 6, CV_64F, Scalar(0)), y(2 * (int)a.size(), 1, CV_64F), x;
+            for (int i = 0; i < (int)a.size(); i++)
+            {
+                A.at<double>(2 * i, 0) = A.at<double>(2 * i + 1, 3) = a[i].x;
+                A.at<double>(2 * i, 1) = A.at<double>(2 * i + 1, 4) = a[i].y;
+                A.at<double>(2 * i, 2) = A.at<double>(2 * i + 1, 5) = 1;
+                y.at<double>(2 * i) = b[i].x;
+                y.at<double>(2 * i + 1) = b[i].y;
+            }
+            solve(A, y, x, DECOMP_SVD);
+            Hls = Matx33d(x.at<double>(0), x.at<double>(1), x.at<double>(2), x.at<double>(3), x.at<double>(4),
+                          x.at<double>(5), 0, 0, 1);
+        }
+        EXPECT_EQ(1u, dets.size()) << "one box, one detection; method " << method;
+        const double outline = maxCornerDistance(d.transform, Hls, box.size());
+        std::cout << "box method " << method << ": " << d.numInliers << " inliers, outline " << outline << " px"
+                  << std::endl;
+        EXPECT_LT(outline, 5.) << "method " << method;
+    }
+}
+
+TEST(Recog3D_HoughRecognizer, graf_homography_beats_affine)
+{
+    RECOG3D_REQUIRE_IMAGE(g1, "graf1.png");
+    RECOG3D_REQUIRE_IMAGE(g3, "graf3.png");
+    RECOG3D_REQUIRE_IMAGE(h, "H1to3p.xml");
+    const GrafResult affine = runGraf(RECOG3D_LOWE), homography = runGraf(RECOG3D_HOMOGRAPHY);
+    std::cout << "graf1->graf3 affine: " << affine.correct << "/" << affine.inliers << " correct, median error "
+              << affine.medianError << " px; homography: " << homography.correct << "/" << homography.inliers
+              << " correct, median error " << homography.medianError << " px" << std::endl;
+    ASSERT_GE(homography.inliers, 1);
+    // Measured: affine 386/542 correct, median error 11.0 px; homography 341/463, 1.6 px.
+    // Lowe's half-bin tolerance (about 100 px here) sweeps in nearly every correct match but
+    // also 156 wrong ones; the homography's 3 px gate keeps precision and cuts the error 7x.
+    EXPECT_LT(homography.medianError, 2.5);
+    EXPECT_LT(homography.medianError, 0.5 * affine.medianError);
+    EXPECT_GE(homography.correct, 300);
+    EXPECT_GE((double)homography.correct / homography.inliers, 0.7);
+}
+
+
+TEST(Recog3D_HoughRecognizer, negative_image_gives_no_detection)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(otherPath, "graf1.png");
+    for (int method : { RECOG3D_LOWE, RECOG3D_HOMOGRAPHY, RECOG3D_HOMOGRAPHY_3D })
+    {
+        Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+        rec->setMethod(method);
+        rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
+        rec->train();
+        std::vector<Detection> dets;
+        rec->recognize(imread(otherPath, IMREAD_GRAYSCALE), dets);
+        EXPECT_TRUE(dets.empty()) << "method " << method << ": " << dets.size() << " false detections";
+    }
+}
+
+TEST(Recog3D_HoughRecognizer, synthetic_similarity_in_clutter)
+{
+    const Mat object = texturedImage(Size(240, 180), 1);
+    Mat scene = texturedImage(Size(640, 480), 2);
+    const double s = 1.3, a = 25.;
+    Mat M = getRotationMatrix2D(Point2f(0, 0), a, s);  // +a: counter-clockwise on screen
+    M.at<double>(0, 2) = 250;
+    M.at<double>(1, 2) = 120;
+    Mat warped, mask;
+    warpAffine(object, warped, M, scene.size(), INTER_LINEAR);
+    warpAffine(Mat(object.size(), CV_8U, Scalar(255)), mask, M, scene.size(), INTER_NEAREST);
+    erode(mask, mask, Mat());
+    warped.copyTo(scene, mask);
+    const Matx33d truth(M.at<double>(0, 0), M.at<double>(0, 1), M.at<double>(0, 2), M.at<double>(1, 0),
+                        M.at<double>(1, 1), M.at<double>(1, 2), 0, 0, 1);
+    for (int method : { RECOG3D_LOWE, RECOG3D_HOMOGRAPHY })
+    {
+        Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+        rec->setMethod(method);
+        rec->addView(object, "object");
+        rec->addView(texturedImage(Size(240, 180), 3), "other");
+        rec->train();
+        std::vector<Detection> dets;
+        rec->recognize(scene, dets);
+        ASSERT_FALSE(dets.empty()) << "method " << method;
+        EXPECT_EQ("object", dets[0].label);
+        EXPECT_LT(meanTransferError(dets[0].transform, truth, object.size()), 1.5) << "method " << method;
+        for (const Detection& d : dets)
+            EXPECT_EQ(0, d.view) << "the untouched view must not be detected";
+    }
+}
+
+void expectSameDetections(const std::vector<Detection>& a, const std::vector<Detection>& b)
+{
+    ASSERT_EQ(a.size(), b.size());
+    for (size_t i = 0; i < a.size(); i++)
+    {
+        EXPECT_EQ(a[i].view, b[i].view);
+        EXPECT_EQ(a[i].label, b[i].label);
+        EXPECT_EQ(a[i].score, b[i].score);
+        EXPECT_EQ(a[i].numInliers, b[i].numInliers);
+        EXPECT_EQ(0., cv::norm(a[i].transform - b[i].transform));
+    }
+}
+
+TEST(Recog3D_HoughRecognizer, persistence_round_trip_is_exact)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->setMethod(RECOG3D_HOMOGRAPHY);
+    rec->getHomographyVerifier()->setInlierThreshold(2.5);
+    rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
+    rec->train();
+    const Mat scene = imread(scenePath, IMREAD_GRAYSCALE);
+    std::vector<Detection> expected;
+    rec->recognize(scene, expected);
+    ASSERT_FALSE(expected.empty());
+    for (const char* ext : { ".yml", ".json", ".xml.gz" })
+    {
+        const std::string path = cv::tempfile(ext);
+        rec->save(path);
+        Ptr<HoughRecognizer> back = Algorithm::load<HoughRecognizer>(path);
+        ASSERT_TRUE(back) << ext;
+        EXPECT_EQ(RECOG3D_HOMOGRAPHY, back->getMethod());
+        EXPECT_EQ(2.5, back->getHomographyVerifier()->getInlierThreshold());
+        std::vector<Detection> got;
+        back->recognize(scene, got);
+        expectSameDetections(expected, got);
+        std::remove(path.c_str());
+    }
+}
+
+TEST(Recog3D_HoughRecognizer, bad_input)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    std::vector<Detection> dets;
+    EXPECT_THROW(rec->recognize(Mat(100, 100, CV_8U, Scalar(0)), dets), cv::Exception);  // untrained
+    rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
+    rec->train();
+    EXPECT_THROW(rec->recognize(Mat(), dets), cv::Exception);
+    rec->recognize(Mat(1, 1, CV_8U, Scalar(7)), dets);
+    EXPECT_TRUE(dets.empty());
+    rec->recognize(Mat(200, 200, CV_8U, Scalar(90)), dets);  // no keypoints
+    EXPECT_TRUE(dets.empty());
+    EXPECT_THROW(rec->recognizeFeatures({ KeyPoint(1.f, 1.f, 3.f) }, Mat::zeros(1, 32, CV_8U), Size(10, 10), dets),
+                 cv::Exception);  // binary descriptors against a SIFT database
+    EXPECT_THROW(rec->recognizeMatches({ KeyPoint(1.f, 1.f, 3.f) }, { DMatch(0, 0, 4, 0.f) }, Size(10, 10), dets),
+                 cv::Exception);  // no view 4
+    EXPECT_THROW(rec->setMethod(7), cv::Exception);
+
+    // Corrupt, truncated and wrong-version model files.
+    const std::string path = cv::tempfile(".yml");
+    rec->save(path);
+    std::string text;
+    {
+        std::ifstream in(path);
+        text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    auto loadText = [&](const std::string& t) {
+        {
+            std::ofstream out(path);
+            out << t;
+        }
+        return Algorithm::load<HoughRecognizer>(path);
+    };
+    EXPECT_THROW(loadText(text.substr(0, text.size() / 2)), cv::Exception);
+    std::string future = text;
+    const size_t v = future.find("format_version: 1");
+    ASSERT_NE(std::string::npos, v);
+    future.replace(v, 17, "format_version: 9");
+    EXPECT_THROW(loadText(future), cv::Exception);
+    std::string lying = text;
+    const size_t c = lying.find("count: ");
+    ASSERT_NE(std::string::npos, c);
+    lying.replace(c, 7, "count: 9");
+    EXPECT_THROW(loadText(lying), cv::Exception);
+    EXPECT_THROW(loadText("%YAML:1.0\n---\nname: \"Recog3D.HoughRecognizer\"\nformat_version: \"x\"\n"),
+                 cv::Exception);
+    std::remove(path.c_str());
+}
+
+// A textured box with two visible faces rendered from two known cameras. The faces are
+// two planes: H1 from one face, H2 from the other, and the 3D check must accept with the
+// right relative pose.
+struct BoxRender
+{
+    Mat image;
+    Matx33d R;  // world -> camera
+    Vec3d t;
+};
+
+BoxRender renderBox(const Matx33d& K, double azimuthDeg, const std::vector<Mat>& faces, uint64 backgroundSeed)
+{
+    BoxRender r;
+    const Size size(640, 480);
+    r.image = texturedImage(size, backgroundSeed);
+    const double az = azimuthDeg * CV_PI / 180.;
+    const Vec3d C(4.5 * std::sin(az), -1.2, -4.5 * std::cos(az));  // camera centre, looking at the origin
+    const Vec3d z = -C * (1. / cv::norm(C));
+    Vec3d x = Vec3d(0, 1, 0).cross(z);
+    x *= 1. / cv::norm(x);
+    const Vec3d y = z.cross(x);
+    r.R = Matx33d(x[0], x[1], x[2], y[0], y[1], y[2], z[0], z[1], z[2]);
+    r.t = -(r.R * C);
+    // Cube [-1, 1]^3: face 0 at z = -1 (u along +x), face 1 at x = -1 (u along -z... +z).
+    const Vec3d origin[2] = { Vec3d(-1, -1, -1), Vec3d(-1, -1, 1) };
+    const Vec3d U[2] = { Vec3d(2, 0, 0), Vec3d(0, 0, -2) };
+    const Vec3d V[2] = { Vec3d(0, 2, 0), Vec3d(0, 2, 0) };
+    for (int f = 0; f < 2; f++)
+    {
+        const Mat& tex = faces[f];
+        const Vec3d su = r.R * U[f] * (1. / (tex.cols - 1)), sv = r.R * V[f] * (1. / (tex.rows - 1));
+        const Vec3d o = r.R * origin[f] + r.t;
+        const Matx33d P = K * Matx33d(su[0], sv[0], o[0], su[1], sv[1], o[1], su[2], sv[2], o[2]);
+        Mat warped, mask;
+        warpPerspective(tex, warped, Mat(P), size, INTER_LINEAR);
+        warpPerspective(Mat(tex.size(), CV_8U, Scalar(255)), mask, Mat(P), size, INTER_NEAREST);
+        erode(mask, mask, Mat());
+        warped.copyTo(r.image, mask);
+    }
+    return r;
+}
+
+TEST(Recog3D_HoughRecognizer, rendered_box_is_3d_verified_with_pose)
+{
+    const Matx33d K = intrinsics(700, Size(640, 480));
+    const std::vector<Mat> faces = { texturedImage(Size(400, 400), 21), texturedImage(Size(400, 400), 22) };
+    const BoxRender view = renderBox(K, -45, faces, 30), query = renderBox(K, -30, faces, 31);
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->setMethod(RECOG3D_HOMOGRAPHY_3D);
+    // One face alone must not be enough: make the 3D check decide.
+    rec->getHomographyVerifier()->setAcceptFraction(0.95);
+    rec->setIntrinsics(K);
+    rec->addView(view.image, "box");
+    rec->train();
+    std::vector<Detection> dets;
+    rec->recognize(query.image, dets);
+    ASSERT_FALSE(dets.empty());
+    const Detection& d = dets[0];
+    ASSERT_TRUE(d.has3D);
+    ASSERT_EQ(TWO_PLANE_CONSISTENT, d.geometry.decision);
+    ASSERT_TRUE(d.geometry.hasPose);
+    // Relative motion view camera -> query camera: X_q = R X_v + t.
+    const Matx33d Rtrue = query.R * view.R.t();
+    const Vec3d ttrue = query.t - Rtrue * view.t;
+    Vec3d rvec;
+    Rodrigues(Mat(d.geometry.R * Rtrue.t()), rvec);
+    const double rotErr = cv::norm(rvec) * 180. / CV_PI;
+    const double tErr = std::acos(std::min(1., d.geometry.t.dot(ttrue) / cv::norm(ttrue))) * 180. / CV_PI;
+    std::cout << "rendered box: " << d.numInliers << " + " << d.geometry.inliers2.size() << " inliers, Eq.7 error "
+              << d.geometry.consistencyError << ", rotation error " << rotErr << " deg, translation direction error "
+              << tErr << " deg" << std::endl;
+    EXPECT_LT(rotErr, 2.);
+    EXPECT_LT(tErr, 5.);
+}
+
+}} // namespace
