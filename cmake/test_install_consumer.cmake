@@ -1,5 +1,5 @@
 # Installs the built module into a scratch prefix, then configures, builds and
-# runs test/consumer against it with find_package(recog3d).
+# runs cmake/install_consumer against it with find_package(recog3d).
 set(prefix "${BUILD_DIR}/install-test/prefix")
 set(consumer_build "${BUILD_DIR}/install-test/consumer")
 file(REMOVE_RECURSE "${BUILD_DIR}/install-test")
@@ -7,7 +7,7 @@ execute_process(COMMAND ${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${pr
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "install failed: ${rc}")
 endif()
-execute_process(COMMAND ${CMAKE_COMMAND} -S "${SOURCE_DIR}/test/consumer" -B "${consumer_build}"
+execute_process(COMMAND ${CMAKE_COMMAND} -S "${SOURCE_DIR}/cmake/install_consumer" -B "${consumer_build}"
                         "-DCMAKE_PREFIX_PATH=${prefix}" RESULT_VARIABLE rc)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "consumer configure failed: ${rc}")

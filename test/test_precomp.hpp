@@ -53,9 +53,16 @@ inline std::string docImage(const std::string& name)
 } // namespace recog3d_test
 } // namespace opencv_test
 
+#ifdef RECOG3D_STANDALONE_TESTS
+#define RECOG3D_SKIP(message) GTEST_SKIP() << (message)
+#else
+// opencv_ts bundles a GoogleTest without GTEST_SKIP; it skips through this exception.
+#define RECOG3D_SKIP(message) throw ::cvtest::SkipTestException(message)
+#endif
+
 #define RECOG3D_REQUIRE_IMAGE(var, name)                                                                               \
     const std::string var = ::opencv_test::recog3d_test::docImage(name);                                               \
     if (var.empty())                                                                                                   \
-        GTEST_SKIP() << name << " not found: install opencv-doc or set RECOG3D_TEST_DATA";
+        RECOG3D_SKIP(std::string(name) + " not found: install opencv-doc or set RECOG3D_TEST_DATA");
 
 #endif

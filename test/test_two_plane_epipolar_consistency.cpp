@@ -126,8 +126,7 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, error_grows_monotonically_with_noise)
         const double median = errors[errors.size() / 2];
         EXPECT_GT(median, last) << "noise " << noise;
         last = median;
-        if (noise <= 1.0)
-            EXPECT_LT(median, tp->getMaxError()) << "noise " << noise;
+        EXPECT_LT(median, tp->getMaxError()) << "noise " << noise;
     }
 }
 
