@@ -3,14 +3,20 @@
 //
 // Synthetic scenes with known geometry: planes seen by calibrated cameras,
 // keypoints carried through the true homography (position, local scale and
-// local rotation), plus outlier matches. Seeded.
+// local rotation), plus outlier matches. Seeded. Shared by test/ and perf/.
 #ifndef OPENCV_RECOG3D_TEST_SYNTHETIC_HPP
 #define OPENCV_RECOG3D_TEST_SYNTHETIC_HPP
 
-#include "test_precomp.hpp"
+#include "opencv2/recog3d.hpp"
+#include "opencv2/imgproc.hpp"
+
+#include <algorithm>
+#include <vector>
 
 namespace opencv_test {
 namespace recog3d_test {
+
+using namespace cv;
 
 inline Matx33d rotationY(double deg)
 {
