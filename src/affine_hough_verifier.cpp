@@ -117,15 +117,7 @@ public:
             e.logScale = std::log2((double)q.size / t.size);
             e.angle = keypointAngle(q) - keypointAngle(t);
         }
-        std::vector<int> set;
-        for (int i : seed)
-        {
-            CV_Check(i, i >= 0 && (size_t)i < matches.size(), "seed index out of range");
-            if (pool[i].usable)
-                set.push_back(i);
-        }
-        std::sort(set.begin(), set.end());
-        set.erase(std::unique(set.begin(), set.end()), set.end());
+        std::vector<int> set = usableSeed(seed, pool);
 
         const double maxDim = trainSize.area() > 0 ? std::max(trainSize.width, trainSize.height) : 1.;
         Matx33d A;

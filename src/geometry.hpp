@@ -203,6 +203,22 @@ inline void keepOnePerQuery(const std::vector<DMatch>& matches, std::vector<int>
     std::sort(idx.begin(), idx.end());
 }
 
+//! The seed's indices whose pool entries are usable, distinct and ascending; throws on an index outside the pool.
+template <typename Entry> inline std::vector<int> usableSeed(const std::vector<int>& seed, const std::vector<Entry>& pool)
+{
+    std::vector<int> set;
+    set.reserve(seed.size());
+    for (int i : seed)
+    {
+        CV_Check(i, i >= 0 && (size_t)i < pool.size(), "seed index out of range");
+        if (pool[i].usable)
+            set.push_back(i);
+    }
+    std::sort(set.begin(), set.end());
+    set.erase(std::unique(set.begin(), set.end()), set.end());
+    return set;
+}
+
 } // namespace recog3d
 } // namespace cv
 

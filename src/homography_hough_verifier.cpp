@@ -73,15 +73,7 @@ public:
             all1.push_back(e.p1);
             all2.push_back(e.p2);
         }
-        std::vector<int> set;
-        for (int i : seed)
-        {
-            CV_Check(i, i >= 0 && (size_t)i < matches.size(), "seed index out of range");
-            if (pool[i].usable)
-                set.push_back(i);
-        }
-        std::sort(set.begin(), set.end());
-        set.erase(std::unique(set.begin(), set.end()), set.end());
+        std::vector<int> set = usableSeed(seed, pool);
         if (set.empty() || !isFinite(seedTransform))
             return res;
 

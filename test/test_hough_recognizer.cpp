@@ -20,6 +20,20 @@ double maxCornerDistance(const Matx33d& A, const Matx33d& B, Size s)
     return d;
 }
 
+//! Trains on one view and recognizes one query with `method`; returns the query keypoints too.
+Ptr<HoughRecognizer> recognizeOne(int method, const Mat& view, const Mat& query, std::vector<KeyPoint>& kps,
+                                  std::vector<Detection>& dets)
+{
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->setMethod(method);
+    rec->addView(view, "view");
+    rec->train();
+    Mat desc;
+    rec->getDatabase()->detectAndCompute(query, kps, desc);
+    rec->recognizeFeatures(kps, desc, query.size(), dets);
+    return rec;
+}
+
 struct GrafResult
 {
     int correct = 0, inliers = 0;
@@ -37,15 +51,9 @@ GrafResult runGraf(int method)
     Mat Hm;
     fs.getFirstTopLevelNode() >> Hm;
     const Matx33d Hgt(Hm);
-    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
-    rec->setMethod(method);
-    rec->addView(g1, "graf");
-    rec->train();
     std::vector<KeyPoint> kps;
-    Mat desc;
-    rec->getDatabase()->detectAndCompute(g3, kps, desc);
     std::vector<Detection> dets;
-    rec->recognizeFeatures(kps, desc, g3.size(), dets);
+    Ptr<HoughRecognizer> rec = recognizeOne(method, g1, g3, kps, dets);
     if (dets.empty())
         return out;
     const Detection& d = dets[0];
@@ -74,18 +82,12 @@ TEST(Recog3D_HoughRecognizer, box_in_scene)
     const Mat box = imread(boxPath, IMREAD_GRAYSCALE), scene = imread(scenePath, IMREAD_GRAYSCALE);
     for (int method : { RECOG3D_LOWE, RECOG3D_HOMOGRAPHY, RECOG3D_HOMOGRAPHY_3D })
     {
-        Ptr<HoughRecognizer> rec = HoughRecognizer::create();
-        rec->setMethod(method);
-        rec->addView(box, "box");
-        rec->train();
         std::vector<KeyPoint> kps;
-        Mat desc;
-        rec->getDatabase()->detectAndCompute(scene, kps, desc);
         std::vector<Detection> dets;
-        rec->recognizeFeatures(kps, desc, scene.size(), dets);
+        Ptr<HoughRecognizer> rec = recognizeOne(method, box, scene, kps, dets);
         ASSERT_FALSE(dets.empty()) << "method " << method;
         const Detection& d = dets[0];
-        EXPECT_EQ("box", d.label);
+        EXPECT_EQ("view", d.label);
         EXPECT_GE(d.numInliers, 10) << "method " << method;
         // Outline against a least-squares model of the same kind fitted to all the detection's
         // inliers (Lowe's affinity cannot follow the box's perspective: 10 px from the homography).
