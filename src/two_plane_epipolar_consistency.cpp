@@ -151,25 +151,26 @@ public:
             return best;
 
         // Mask an epsilon region around every H1 inlier, in both images.
-        std::vector<Point2f> in1, in2;
+        // H1's inlier points: masked below, and the first half of every pair evaluated.
+        std::vector<Point2d> in1, in2;
         for (int i : first.inliers)
         {
             checkMatch(matches[i], i, queryKeypoints.size(), trainKeypoints.size());
-            in1.push_back(trainKeypoints[matches[i].trainIdx].pt);
-            in2.push_back(queryKeypoints[matches[i].queryIdx].pt);
+            in1.push_back(Point2d(trainKeypoints[matches[i].trainIdx].pt));
+            in2.push_back(Point2d(queryKeypoints[matches[i].queryIdx].pt));
         }
-        const float r2 = (float)(maskRadius_ * maskRadius_);
+        const double r2 = maskRadius_ * maskRadius_;
         std::vector<int> toLocal(matches.size(), -1);
         std::vector<DMatch> pool;
         std::vector<int> toGlobal;
         for (size_t i = 0; i < matches.size(); i++)
         {
             checkMatch(matches[i], i, queryKeypoints.size(), trainKeypoints.size());
-            const Point2f a = trainKeypoints[matches[i].trainIdx].pt, b = queryKeypoints[matches[i].queryIdx].pt;
+            const Point2d a(trainKeypoints[matches[i].trainIdx].pt), b(queryKeypoints[matches[i].queryIdx].pt);
             bool masked = false;
             for (size_t k = 0; k < in1.size() && !masked; k++)
             {
-                const Point2f da = a - in1[k], db = b - in2[k];
+                const Point2d da = a - in1[k], db = b - in2[k];
                 masked = da.dot(da) <= r2 || db.dot(db) <= r2;
             }
             if (masked)
@@ -198,13 +199,8 @@ public:
                                                          trainSize, querySize);
             if (second.decision == VERIFY_REJECT)
                 continue;
-            std::vector<Point2d> a, b;
+            std::vector<Point2d> a(in1), b(in2);
             std::vector<int> inliers2;
-            for (int i : first.inliers)
-            {
-                a.push_back(Point2d(trainKeypoints[matches[i].trainIdx].pt));
-                b.push_back(Point2d(queryKeypoints[matches[i].queryIdx].pt));
-            }
             for (int i : second.inliers)
             {
                 const DMatch& m = pool[i];

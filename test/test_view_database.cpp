@@ -14,6 +14,17 @@ Mat row(float a, float b)
 
 std::vector<KeyPoint> oneKeypoint() { return { KeyPoint(5.f, 5.f, 4.f) }; }
 
+//! Views: object A's descriptor, a near-duplicate of it labelled `secondLabel`, and a distant one of B.
+Ptr<ViewDatabase> threeViews(const Ptr<DescriptorMatcher>& matcher, const String& secondLabel)
+{
+    Ptr<ViewDatabase> db = ViewDatabase::create(Ptr<Feature2D>(), matcher);
+    db->addViewFeatures(oneKeypoint(), row(10.f, 0.f), "A", Size(10, 10));
+    db->addViewFeatures(oneKeypoint(), row(10.f, 0.1f), secondLabel, Size(10, 10));
+    db->addViewFeatures(oneKeypoint(), row(0.f, 10.f), "B", Size(10, 10));
+    db->train();
+    return db;
+}
+
 // Two views of object A hold nearly the same descriptor; object B holds a distant one.
 // The plain ratio test (1st vs 2nd neighbour) would reject the query's match; the
 // other-label test compares with B and keeps it.
@@ -21,12 +32,8 @@ TEST(Recog3D_ViewDatabase, ratio_test_uses_nearest_other_label)
 {
     for (int brute = 0; brute < 2; brute++)
     {
-        Ptr<ViewDatabase> db = ViewDatabase::create(Ptr<Feature2D>(), brute ? Ptr<DescriptorMatcher>(BFMatcher::create(NORM_L2))
-                                                                            : Ptr<DescriptorMatcher>());
-        db->addViewFeatures(oneKeypoint(), row(10.f, 0.f), "A", Size(10, 10));
-        db->addViewFeatures(oneKeypoint(), row(10.f, 0.1f), "A", Size(10, 10));
-        db->addViewFeatures(oneKeypoint(), row(0.f, 10.f), "B", Size(10, 10));
-        db->train();
+        Ptr<ViewDatabase> db = threeViews(brute ? Ptr<DescriptorMatcher>(BFMatcher::create(NORM_L2))
+                                                : Ptr<DescriptorMatcher>(), "A");
         std::vector<DMatch> matches;
         db->match(row(9.9f, 0.05f), matches);
         ASSERT_EQ(1u, matches.size());
@@ -35,13 +42,8 @@ TEST(Recog3D_ViewDatabase, ratio_test_uses_nearest_other_label)
         EXPECT_EQ(0, matches[0].queryIdx);
     }
     // The same near-duplicate under another label is evidence against the match.
-    Ptr<ViewDatabase> db = ViewDatabase::create();
-    db->addViewFeatures(oneKeypoint(), row(10.f, 0.f), "A", Size(10, 10));
-    db->addViewFeatures(oneKeypoint(), row(10.f, 0.1f), "C", Size(10, 10));
-    db->addViewFeatures(oneKeypoint(), row(0.f, 10.f), "B", Size(10, 10));
-    db->train();
     std::vector<DMatch> matches;
-    db->match(row(9.9f, 0.05f), matches);
+    threeViews(Ptr<DescriptorMatcher>(), "C")->match(row(9.9f, 0.05f), matches);
     EXPECT_TRUE(matches.empty());
 }
 
