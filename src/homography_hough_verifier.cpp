@@ -87,38 +87,41 @@ public:
                 project(T2, e.p2, e.n2);
             }
 
-        Matx33d H;
-        if (!initialTransform(pool, set, seedTransform, queryKeypoints, trainKeypoints, matches, H))
+        Matx33d H0;
+        if (!initialTransform(pool, set, seedTransform, queryKeypoints, trainKeypoints, matches, H0))
             return res;
         HomographyParams h;
-        if (!matrixToParams(T2 * H * T1.inv(), h))
+        if (!matrixToParams(T2 * H0 * T1.inv(), h))
             return res;
 
-        std::vector<Point2d> b1, b2;
-        b1.reserve(pool.size());
-        b2.reserve(pool.size());
-        std::vector<int> next;
-        next.reserve(pool.size());
-        const bool affineFirst = (int)set.size() < kAffineFirstBelow;
-        for (int it = 0; it < maxIterations_; it++)
+        std::vector<int> inliers = set;
+        int iterations = refine(pool, matches, T1, T2, pxPerUnit, (int)set.size() < kAffineFirstBelow, h, inliers);
+        // Restarts from each half of a large support, kept when they score better
+        // (truncated quadratic loss over the whole pool, as MSAC): a broad Hough bin can
+        // mix two nearby surfaces, and one fit then bends to both. On graf1->graf3 the
+        // pavement below the wall pulled in 121 wrong matches this way.
+        if (restartSupport_ > 0 && (int)inliers.size() >= restartSupport_)
         {
-            b1.clear();
-            b2.clear();
-            for (int i : set)
+            const std::vector<int> first = inliers;
+            double best = poolLoss(pool, T1, T2, h);
+            std::vector<int> halves[2];
+            splitSupport(pool, inliers, halves[0], halves[1]);
+            for (std::vector<int>& half : halves)
             {
-                b1.push_back(pool[i].n1);
-                b2.push_back(pool[i].n2);
+                HomographyParams hr = h;
+                iterations += refine(pool, matches, T1, T2, pxPerUnit, false, hr, half, &first);
+                const double loss = poolLoss(pool, T1, T2, hr);
+                if ((int)half.size() >= minInliers_ && loss < best && !sameBasin(half, first))
+                {
+                    best = loss;
+                    h = hr;
+                    inliers.swap(half);
+                }
             }
-            minimiseDampedCost(h, b1.data(), b2.data(), (int)b1.size(), pxPerUnit, sigma_, maxFitIterations_,
-                                      affineFirst && it == 0);
-            res.iterations = it + 1;
-            H = T2.inv() * paramsToMatrix(h) * T1;
-            collect(pool, matches, H, next);
-            const bool same = next == set;
-            set.swap(next);
-            if (same || (int)set.size() < minInliers_)
-                break;
         }
+        set.swap(inliers);
+        res.iterations = iterations;
+        Matx33d H = T2.inv() * paramsToMatrix(h) * T1;
         // `set` now holds the inliers of the final H.
         if ((int)set.size() < minInliers_ || !isFinite(H))
             return res;
@@ -130,13 +133,8 @@ public:
         res.transform = H;
         res.inliers = set;
         res.numInliers = (int)set.size();
-        b1.clear();
-        b2.clear();
-        for (int i : set)
-        {
-            b1.push_back(pool[i].n1);
-            b2.push_back(pool[i].n2);
-        }
+        std::vector<Point2d> b1, b2;
+        gather(pool, set, b1, b2);
         res.cost = dampedCost(h, b1.data(), b2.data(), (int)b1.size(), pxPerUnit, sigma_) / (2. * set.size());
         const int visible = countVisible(H, trainKeypoints, queryKeypoints, querySize);
         res.inlierFraction = (double)res.numInliers / std::max(visible, res.numInliers);
@@ -200,20 +198,27 @@ public:
         maxScaleChange_ = f;
     }
 
+    int getRestartSupport() const CV_OVERRIDE { return restartSupport_; }
+    void setRestartSupport(int n) CV_OVERRIDE
+    {
+        CV_CheckGE(n, 0, "restartSupport must be >= 0 (0 disables the restarts)");
+        restartSupport_ = n;
+    }
+
     void write(FileStorage& fs) const CV_OVERRIDE
     {
         writeFormatHeader(fs, getDefaultName(), 1);
         fs << "sigma" << sigma_ << "inlierThreshold" << threshold_ << "scaleTolerance" << scaleTol_
            << "orientationTolerance" << orientTol_ << "minInliers" << minInliers_ << "acceptFraction"
            << acceptFraction_ << "maxIterations" << maxIterations_ << "maxFitIterations" << maxFitIterations_
-           << "maxScaleChange" << maxScaleChange_;
+           << "maxScaleChange" << maxScaleChange_ << "restartSupport" << restartSupport_;
     }
 
     void read(const FileNode& fn) CV_OVERRIDE
     {
         checkFormatHeader(fn, getDefaultName(), 1);
         double s = sigma_, t = threshold_, st = scaleTol_, ot = orientTol_, af = acceptFraction_, ms = maxScaleChange_;
-        int mi = minInliers_, it = maxIterations_, fi = maxFitIterations_;
+        int mi = minInliers_, it = maxIterations_, fi = maxFitIterations_, rs = restartSupport_;
         readOptional(fn, "sigma", s);
         readOptional(fn, "inlierThreshold", t);
         readOptional(fn, "scaleTolerance", st);
@@ -223,6 +228,7 @@ public:
         readOptional(fn, "maxIterations", it);
         readOptional(fn, "maxFitIterations", fi);
         readOptional(fn, "maxScaleChange", ms);
+        readOptional(fn, "restartSupport", rs);
         setSigma(s);
         setInlierThreshold(t);
         setScaleTolerance(st);
@@ -232,6 +238,7 @@ public:
         setMaxIterations(it);
         setMaxFitIterations(fi);
         setMaxScaleChange(ms);
+        setRestartSupport(rs);
     }
 
 private:
@@ -327,6 +334,111 @@ private:
         keepOnePerQuery(matches, out);
     }
 
+    /** Outer iterations: fit to `set`, re-collect the inliers of the fit from the pool,
+    until the set no longer changes (or is in the basin of `known`, a solution found before).
+    Returns the iterations run; `set` receives the inliers of the final `h`. */
+    int refine(const std::vector<PoolEntry>& pool, const std::vector<DMatch>& matches, const Matx33d& T1,
+               const Matx33d& T2, double pxPerUnit, bool affineFirst, HomographyParams& h, std::vector<int>& set,
+               const std::vector<int>* known = 0) const
+    {
+        std::vector<Point2d> b1, b2;
+        std::vector<int> next;
+        next.reserve(pool.size());
+        int it = 0;
+        while (it < maxIterations_)
+        {
+            gather(pool, set, b1, b2);
+            minimiseDampedCost(h, b1.data(), b2.data(), (int)b1.size(), pxPerUnit, sigma_, maxFitIterations_,
+                               affineFirst && it == 0);
+            it++;
+            collect(pool, matches, T2.inv() * paramsToMatrix(h) * T1, next);
+            const bool same = next == set || (known && sameBasin(next, *known));
+            set.swap(next);
+            if (same || (int)set.size() < minInliers_)
+                break;
+        }
+        return it;
+    }
+
+    //! Sorted index sets that differ in at most 10% of `b` (and at least 2 elements may differ).
+    static bool sameBasin(const std::vector<int>& a, const std::vector<int>& b)
+    {
+        const size_t allowed = std::max<size_t>(2, b.size() / 10);
+        size_t i = 0, j = 0, diff = 0;
+        while ((i < a.size() || j < b.size()) && diff <= allowed)
+        {
+            if (j == b.size() || (i < a.size() && a[i] < b[j]))
+                i++, diff++;
+            else if (i == a.size() || b[j] < a[i])
+                j++, diff++;
+            else
+                i++, j++;
+        }
+        return diff <= allowed;
+    }
+
+    static void gather(const std::vector<PoolEntry>& pool, const std::vector<int>& set, std::vector<Point2d>& b1,
+                       std::vector<Point2d>& b2)
+    {
+        b1.clear();
+        b2.clear();
+        b1.reserve(set.size());
+        b2.reserve(set.size());
+        for (int i : set)
+        {
+            b1.push_back(pool[i].n1);
+            b2.push_back(pool[i].n2);
+        }
+    }
+
+    //! Sum over the usable pool of min(d^2, t^2) / t^2, d the transfer error in pixels.
+    double poolLoss(const std::vector<PoolEntry>& pool, const Matx33d& T1, const Matx33d& T2,
+                    const HomographyParams& h) const
+    {
+        const Matx33d H = T2.inv() * paramsToMatrix(h) * T1;
+        const double t2 = threshold_ * threshold_;
+        double loss = 0;
+        for (const PoolEntry& e : pool)
+        {
+            if (!e.usable)
+                continue;
+            Point2d q;
+            loss += project(H, e.p1, q) ? std::min((q - e.p2).dot(q - e.p2), t2) / t2 : 1.;
+        }
+        return loss;
+    }
+
+    //! Splits a support at the median of its training points along their major axis.
+    static void splitSupport(const std::vector<PoolEntry>& pool, const std::vector<int>& set, std::vector<int>& a,
+                             std::vector<int>& b)
+    {
+        Point2d mean(0, 0);
+        for (int i : set)
+            mean += pool[i].p1;
+        mean *= 1. / set.size();
+        double sxx = 0, sxy = 0, syy = 0;
+        for (int i : set)
+        {
+            const Point2d d = pool[i].p1 - mean;
+            sxx += d.x * d.x;
+            sxy += d.x * d.y;
+            syy += d.y * d.y;
+        }
+        const double angle = 0.5 * std::atan2(2 * sxy, sxx - syy);
+        const Point2d axis(std::cos(angle), std::sin(angle));
+        std::vector<std::pair<double, int> > order;
+        order.reserve(set.size());
+        for (int i : set)
+            order.emplace_back((pool[i].p1 - mean).dot(axis), i);
+        std::sort(order.begin(), order.end());
+        a.clear();
+        b.clear();
+        for (size_t k = 0; k < order.size(); k++)
+            (k < order.size() / 2 ? a : b).push_back(order[k].second);
+        std::sort(a.begin(), a.end());
+        std::sort(b.begin(), b.end());
+    }
+
     //! Degeneracy checks on the final model and its support.
     bool isValid(const Matx33d& H, const std::vector<PoolEntry>& pool, const std::vector<int>& set, Size trainSize,
                  const std::vector<KeyPoint>& trainKeypoints) const
@@ -377,6 +489,7 @@ private:
     double acceptFraction_ = 0.3;
     int maxIterations_ = 5, maxFitIterations_ = 10;
     double maxScaleChange_ = 10.;
+    int restartSupport_ = 40;
 };
 
 } // namespace

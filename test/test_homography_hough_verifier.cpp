@@ -71,7 +71,7 @@ TEST_P(Recog3D_HomographyHoughVerifier_Perspective, recovers_true_homography)
     const PerspectiveCase pc = GetParam();
     const Size size(640, 480);
     const Matx33d K = intrinsics(600, size);
-    int totalIterations = 0, runs = 0;
+    int totalIterations = 0, paperIterations = 0, runs = 0;
     for (uint64 seed = 1; seed <= 5; seed++)
     {
         Matx33d R;
@@ -84,9 +84,15 @@ TEST_P(Recog3D_HomographyHoughVerifier_Perspective, recovers_true_homography)
         std::vector<HoughCluster> clusters;
         SimilarityHough::create()->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
         ASSERT_FALSE(clusters.empty());
-        const Verification v = HomographyHoughVerifier::create()->verify(s.query, s.train, s.matches,
-                                                                         clusters[0].matches, Matx33d::zeros(),
-                                                                         s.trainSize, s.querySize);
+        Ptr<HomographyHoughVerifier> verifier = HomographyHoughVerifier::create();
+        const Verification v = verifier->verify(s.query, s.train, s.matches, clusters[0].matches, Matx33d::zeros(),
+                                                s.trainSize, s.querySize);
+        // The paper's loop alone, without the restarts from the support halves.
+        verifier->setRestartSupport(0);
+        const Verification single = verifier->verify(s.query, s.train, s.matches, clusters[0].matches,
+                                                     Matx33d::zeros(), s.trainSize, s.querySize);
+        EXPECT_EQ(v.inliers, single.inliers) << "seed " << seed << ": a restart changed a clean solution";
+        paperIterations += single.iterations;
         ASSERT_NE(VERIFY_REJECT, v.decision) << "seed " << seed;
         int tp = 0;
         for (int i : v.inliers)
@@ -100,7 +106,10 @@ TEST_P(Recog3D_HomographyHoughVerifier_Perspective, recovers_true_homography)
         totalIterations += v.iterations;
         runs++;
     }
-    EXPECT_LE((double)totalIterations / runs, 3.0);
+    EXPECT_LE((double)paperIterations / runs, 3.0);
+    // Each restart from half the support needs about two rounds to show it is in the same
+    // basin (measured: 6.8-8.0 in all, over these cases).
+    EXPECT_LE((double)totalIterations / runs, 8.5);
 }
 
 INSTANTIATE_TEST_CASE_P(Recog3D, Recog3D_HomographyHoughVerifier_Perspective,

@@ -131,13 +131,16 @@ TEST(Recog3D_HoughRecognizer, graf_homography_beats_affine)
               << affine.medianError << " px; homography: " << homography.correct << "/" << homography.inliers
               << " correct, median error " << homography.medianError << " px" << std::endl;
     ASSERT_GE(homography.inliers, 1);
-    // Measured: affine 386/542 correct, median error 11.0 px; homography 341/463, 1.6 px.
-    // Lowe's half-bin tolerance (about 100 px here) sweeps in nearly every correct match but
-    // also 156 wrong ones; the homography's 3 px gate keeps precision and cuts the error 7x.
-    EXPECT_LT(homography.medianError, 2.5);
-    EXPECT_LT(homography.medianError, 0.5 * affine.medianError);
-    EXPECT_GE(homography.correct, 300);
-    EXPECT_GE((double)homography.correct / homography.inliers, 0.7);
+    // Measured: affine 377/532 correct, median error 10.97 px; homography 395/396, 0.34 px.
+    // Lowe's half-bin tolerance (about 100 px here) sweeps in most correct matches and 155
+    // wrong ones. The homography's first fit bends to the wall and the pavement below it
+    // (332/453 correct, 1.67 px); the restart from the upper half of its support finds
+    // the wall alone, with a lower pool loss.
+    EXPECT_GT(homography.correct, affine.correct);
+    EXPECT_GE(homography.correct, 360);
+    EXPECT_GE((double)homography.correct / homography.inliers, 0.97);
+    EXPECT_LT(homography.medianError, 0.8);
+    EXPECT_LT(homography.medianError, 0.1 * affine.medianError);
 }
 
 

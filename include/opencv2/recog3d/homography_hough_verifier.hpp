@@ -31,6 +31,15 @@ loop stops when the set no longer changes or after `maxIterations` rounds; the
 paper reports that two rounds are typical. The returned inliers are those of the
 final H.
 
+A broad Hough bin can hold two nearby surfaces (graf1/graf3: the wall and the
+pavement below it), and one fit then bends to both. When the converged support
+has at least `restartSupport` inliers (0: never), the loop is run again from each
+half of it (split at the median along its major axis) and the solution with the
+lowest truncated quadratic loss over the whole pool, sum min(d^2, t^2) (MSAC),
+is kept. A restart whose inliers differ from the first solution's in at most 10% is in
+the same basin: it stops there and is dropped.
+`iterations` counts the rounds of all runs.
+
 A homography is invalid (reject) with fewer than `minInliers` inliers, inlier
 points in either image that are nearly collinear, an orientation flip or a
 singular Jacobian over the training view, a local scale that varies by more than
@@ -82,6 +91,9 @@ public:
     CV_WRAP virtual void setMaxFitIterations(int n) = 0;
     CV_WRAP virtual double getMaxScaleChange() const = 0;
     CV_WRAP virtual void setMaxScaleChange(double factor) = 0;
+    //! Supports at least this large are refitted from each half (0: off). Default 40.
+    CV_WRAP virtual int getRestartSupport() const = 0;
+    CV_WRAP virtual void setRestartSupport(int n) = 0;
 
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_HomographyHoughVerifier"; }
 };

@@ -42,7 +42,7 @@ struct CV_EXPORTS_W_SIMPLE Verification
     CV_PROP_RW double score;
     CV_PROP_RW double probability;    //!< affine only: Lowe's P(m|f) (Lowe 2004, 7.4); 0 elsewhere
     CV_PROP_RW double cost;           //!< final cost: mean squared damped residual (homography) or residual (affine), px^2
-    CV_PROP_RW int iterations;        //!< outer (re-collection) iterations run
+    CV_PROP_RW int iterations;        //!< outer (fit + re-collection) rounds run, restarts included
     CV_PROP_RW Matx33d transform;     //!< query = transform * train
     CV_PROP_RW std::vector<int> inliers; //!< indices into the match pool
 };
