@@ -87,6 +87,17 @@ if(RECOG3D_BUILD_SAMPLES)
     add_executable(example_recog3d_${name} "${source}")
     target_link_libraries(example_recog3d_${name} PRIVATE opencv_recog3d)
   endforeach()
+  if(RECOG3D_BUILD_TESTS)
+    set(RECOG3D_DOC_DATA "/usr/share/doc/opencv-doc/examples/data")
+    if(DEFINED ENV{RECOG3D_TEST_DATA})
+      set(RECOG3D_DOC_DATA "$ENV{RECOG3D_TEST_DATA}")
+    endif()
+    add_test(NAME evaluation_tools
+             COMMAND ${CMAKE_COMMAND} -DBIN=${CMAKE_RUNTIME_OUTPUT_DIRECTORY} -DDATA=${RECOG3D_DOC_DATA}
+                     -DWORK=${CMAKE_BINARY_DIR}/evaluation_tools_test
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/test/tools/test_evaluation_tools.cmake)
+    set_tests_properties(evaluation_tools PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP:")
+  endif()
 endif()
 
 include(CMakePackageConfigHelpers)

@@ -4,11 +4,15 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "sample_common.hpp"
+
 #include <fstream>
 #include <iostream>
 #include <sstream>
 
 namespace {
+
+using namespace recog3d_samples;
 
 const char* kKeys =
     "{help h usage ? |      | print this help }"
@@ -23,61 +27,22 @@ struct View
     std::string path, label;
 };
 
-std::string stem(const std::string& path)
-{
-    const size_t slash = path.find_last_of("/\\");
-    std::string name = slash == std::string::npos ? path : path.substr(slash + 1);
-    const size_t dot = name.find_last_of('.');
-    return dot == std::string::npos ? name : name.substr(0, dot);
-}
-
-std::string dirname(const std::string& path)
-{
-    const size_t slash = path.find_last_of("/\\");
-    return slash == std::string::npos ? std::string(".") : path.substr(0, slash);
-}
-
 std::vector<View> readTrain(const std::string& train)
 {
     std::vector<View> views;
     if (train.size() > 4 && train.substr(train.size() - 4) == ".csv")
     {
-        std::ifstream in(train);
-        if (!in)
-            CV_Error(cv::Error::StsError, "cannot open " + train);
-        std::string line;
-        std::getline(in, line);  // header image,label
-        while (std::getline(in, line))
+        for (const CsvRow& row : readCsv(train))
         {
-            if (line.empty())
-                continue;
-            const size_t comma = line.find(',');
             View v;
-            v.path = dirname(train) + "/" + line.substr(0, comma);
-            v.label = comma == std::string::npos ? stem(v.path) : line.substr(comma + 1);
+            v.path = joinPath(dirname(train), row.at("image"));
+            v.label = row.count("label") && !row.at("label").empty() ? row.at("label") : stem(v.path);
             views.push_back(v);
         }
     }
     else
         views.push_back(View{ train, stem(train) });
     return views;
-}
-
-std::string jsonEscape(const std::string& s)
-{
-    std::string o;
-    for (char c : s)
-    {
-        if (c == '"' || c == '\\')
-            o += '\\';
-        o += c;
-    }
-    return o;
-}
-
-const char* methodName(int m)
-{
-    return m == cv::RECOG3D_LOWE ? "lowe" : m == cv::RECOG3D_HOMOGRAPHY ? "homography" : "homography3d";
 }
 
 cv::Mat annotate(const cv::Mat& query, const cv::Mat& view, const std::vector<cv::KeyPoint>& viewKps,

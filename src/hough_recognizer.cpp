@@ -161,6 +161,7 @@ public:
             det.decision = ver.decision;
             det.transform = ver.transform;
             det.numInliers = ver.numInliers;
+            det.inlierFraction = ver.inlierFraction;
             det.score = ver.score;
             for (int i : ver.inliers)
             {

@@ -27,14 +27,15 @@ enum RecognitionMethod
 /** @brief One recognized object instance. */
 struct CV_EXPORTS_W_SIMPLE Detection
 {
-    CV_WRAP Detection() : view(-1), score(0.), numInliers(0), method(RECOG3D_LOWE), decision(VERIFY_REJECT),
-        transform(Matx33d::eye()), has3D(false) {}
+    CV_WRAP Detection() : view(-1), score(0.), numInliers(0), inlierFraction(0.), method(RECOG3D_LOWE),
+        decision(VERIFY_REJECT), transform(Matx33d::eye()), has3D(false) {}
     CV_PROP_RW int view;          //!< training view index
     CV_PROP_RW String label;      //!< label of the view
     /** Confidence, higher is better: Lowe's log-odds (RECOG3D_LOWE), or the inlier count of H1
     (RECOG3D_HOMOGRAPHY; RECOG3D_HOMOGRAPHY_3D adds the H2 inliers when the 3D check passed). */
     CV_PROP_RW double score;
     CV_PROP_RW int numInliers;
+    CV_PROP_RW double inlierFraction; //!< Verification::inlierFraction of the first transform
     CV_PROP_RW int method;        //!< the RecognitionMethod that produced it
     CV_PROP_RW int decision;      //!< the VerificationDecision of the first transform
     CV_PROP_RW Matx33d transform; //!< query = transform * view (affinity or H1)

@@ -1,0 +1,559 @@
+// example_recog3d_evaluate: the recognition experiments of the paper (sections 3.3
+// and 4) on a dataset of training views and test images, every method on the same
+// keypoints, descriptors and matches, in one run.
+#include <opencv2/recog3d.hpp>
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/core/utils/filesystem.hpp>
+
+#include "sample_common.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <mutex>
+
+namespace {
+
+using namespace recog3d_samples;
+
+const char* kKeys =
+    "{help h usage ? |      | print this help }"
+    "{dataset        |      | folder with train.csv and test.csv }"
+    "{out            |      | output folder (created) }"
+    "{methods        | lowe,homography,homography3d,combined,opencv_ransac,opencv_magsac | methods to run }"
+    "{threads        | -1   | worker threads (-1: OpenCV's default) }"
+    "{cost-ratio     | 1    | C_fp / C_fn for the combined operating point (Eq. 8) }"
+    "{peer-min-inliers | 10 | default acceptance of the opencv_* peers: at least this many inliers }"
+    "{accept-fraction | -1  | HomographyHoughVerifier acceptFraction (-1: the library default) }"
+    "{limit          | 0    | use only the first N test images (0: all) }";
+
+const char* kDefinitions =
+    "Every method gives each test image its best detection (label, view, score; higher = more\n"
+    "confident) or none. lowe: Hough + affine (score: Lowe's log-odds); homography: Hough +\n"
+    "HomographyHoughVerifier (score: inliers); homography3d: accepted homographies or undecided\n"
+    "ones confirmed by the two-plane check (score: inliers of H1 + H2); combined: the ROC-hull\n"
+    "combination of lowe and homography3d at the slope m = cost-ratio * NEG / POS (Eq. 8), a\n"
+    "seeded coin toss per image; opencv_ransac / opencv_magsac: findHomography (RANSAC /\n"
+    "USAC_MAGSAC, 3 px) on each training view's matches, score = inliers, best view wins.\n"
+    "TPR(t): positives whose best detection has the right label and score >= t, over positives.\n"
+    "FPR(t): negatives with a detection of score >= t, over negatives.\n"
+    "MIR(t): positives with a wrong label at score >= t, over positives (false positives too).\n"
+    "tpr_at_fpr0: the largest TPR(t) with FPR(t) = 0 and MIR(t) = 0.\n"
+    "auc: area under (FPR, TPR) from (0,0) over all thresholds, then flat to FPR = 1.\n"
+    "product_accuracy: positives whose best detection at the method's default acceptance\n"
+    "has the right label (ours: what the recognizer returns; peers: >= peer-min-inliers).\n"
+    "view_accuracy: the same for the training view, where test.csv has a view column.\n";
+
+struct Features
+{
+    std::vector<cv::KeyPoint> keypoints;
+    cv::Mat descriptors;
+    cv::Size size;
+};
+
+struct Best
+{
+    bool found = false;
+    std::string label;
+    int view = -1;
+    double score = 0;
+    int inliers = 0;
+    double inlierFraction = -1;  // ours only
+    bool verified3d = false;
+    bool accepted = false; // at the method's default acceptance
+};
+
+struct Curve
+{
+    std::vector<double> threshold, fpr, tpr, mir;
+};
+
+struct MethodResult
+{
+    std::string name;
+    std::vector<Best> best;
+    double verifyMs = 0;
+    Curve curve;
+};
+
+double nowMs()
+{
+    return cv::getTickCount() * 1000. / cv::getTickFrequency();
+}
+
+//! Parallel loop with a progress line on stderr.
+template <typename Body> void runParallel(const std::string& what, int n, const Body& body)
+{
+    std::atomic<int> done(0);
+    std::mutex printing;
+    cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
+        for (int i = r.start; i < r.end; i++)
+        {
+            body(i);
+            const int d = ++done;
+            if (d == n || d % std::max(1, n / 10) == 0)
+            {
+                std::lock_guard<std::mutex> lock(printing);
+                std::cerr << "  " << what << ": " << d << "/" << n << std::endl;
+            }
+        }
+    });
+}
+
+Features extract(const cv::Ptr<cv::ViewDatabase>& db, const std::string& path)
+{
+    Features f;
+    const cv::Mat image = cv::imread(path, cv::IMREAD_GRAYSCALE);
+    if (image.empty())
+        CV_Error(cv::Error::StsError, "cannot read image " + path);
+    f.size = image.size();
+    db->detectAndCompute(image, f.keypoints, f.descriptors);
+    return f;
+}
+
+//! What an OpenCV user writes today: findHomography per training view, most inliers wins.
+Best peerBest(int method, const Features& q, const std::vector<cv::DMatch>& matches,
+              const cv::Ptr<cv::ViewDatabase>& db, int minInliers)
+{
+    std::map<int, std::pair<std::vector<cv::Point2f>, std::vector<cv::Point2f> > > byView;
+    for (const cv::DMatch& m : matches)
+    {
+        auto& pts = byView[m.imgIdx];
+        pts.first.push_back(db->viewKeypoints()[m.imgIdx][m.trainIdx].pt);
+        pts.second.push_back(q.keypoints[m.queryIdx].pt);
+    }
+    Best b;
+    for (const auto& kv : byView)
+    {
+        if (kv.second.first.size() < 4)
+            continue;
+        std::vector<uchar> mask;
+        cv::setRNGSeed(0x5eed);  // RANSAC samples through cv::theRNG(): repeatable per call
+        const cv::Mat H = cv::findHomography(kv.second.first, kv.second.second, method, 3., mask);
+        if (H.empty())
+            continue;
+        const int inliers = cv::countNonZero(mask);
+        if (inliers >= 4 && (!b.found || inliers > b.inliers))
+        {
+            b.found = true;
+            b.view = kv.first;
+            b.label = db->getLabel(kv.first);
+            b.inliers = inliers;
+            b.score = inliers;
+            b.accepted = inliers >= minInliers;
+        }
+    }
+    return b;
+}
+
+Curve rocCurve(const std::vector<Best>& best, const std::vector<std::string>& truth)
+{
+    std::vector<double> scores;
+    for (const Best& b : best)
+        if (b.found)
+            scores.push_back(b.score);
+    std::sort(scores.begin(), scores.end(), std::greater<double>());
+    scores.erase(std::unique(scores.begin(), scores.end()), scores.end());
+    int pos = 0, neg = 0;
+    for (const std::string& t : truth)
+        (t.empty() ? neg : pos)++;
+    Curve c;
+    for (double t : scores)
+    {
+        int tp = 0, fp = 0, mi = 0;
+        for (size_t i = 0; i < best.size(); i++)
+        {
+            if (!best[i].found || best[i].score < t)
+                continue;
+            if (truth[i].empty())
+                fp++;
+            else if (best[i].label == truth[i])
+                tp++;
+            else
+                mi++;
+        }
+        c.threshold.push_back(t);
+        c.fpr.push_back(neg ? (double)fp / neg : 0.);
+        c.tpr.push_back(pos ? (double)tp / pos : 0.);
+        c.mir.push_back(pos ? (double)mi / pos : 0.);
+    }
+    return c;
+}
+
+double tprAtFpr0(const Curve& c)
+{
+    double best = 0;
+    for (size_t k = 0; k < c.tpr.size(); k++)
+        if (c.fpr[k] == 0 && c.mir[k] == 0)
+            best = std::max(best, c.tpr[k]);
+    return best;
+}
+
+double auc(const Curve& c)
+{
+    double area = 0, x = 0, y = 0;
+    for (size_t k = 0; k < c.fpr.size(); k++)
+    {
+        area += (c.fpr[k] - x) * (c.tpr[k] + y) * 0.5;
+        x = c.fpr[k];
+        y = c.tpr[k];
+    }
+    return area + (1. - x) * y;
+}
+
+//! The combined classifier: per image, a seeded coin toss between the two hull vertices.
+std::vector<Best> combine(const cv::RocOperatingPoint& op, const std::map<std::string, const MethodResult*>& byName,
+                          size_t n)
+{
+    std::vector<Best> out(n);
+    for (size_t i = 0; i < n; i++)
+    {
+        cv::RNG rng(0x5eed + (uint64)i);
+        const cv::RocPoint p = cv::RocConvexHull::draw(op, rng);
+        if (p.classifier == "never")
+            continue;
+        // "always" is the hull's corner (1,1): accept every image's best homography3d detection.
+        const MethodResult* m = byName.at(p.classifier == "always" ? std::string("homography3d") : p.classifier);
+        const Best& b = m->best[i];
+        if (b.found && (p.classifier == "always" || b.score >= p.threshold))
+        {
+            out[i] = b;
+            out[i].accepted = true;
+        }
+    }
+    return out;
+}
+
+void drawRoc(const std::vector<MethodResult>& methods, const std::vector<cv::RocPoint>& hull,
+             const std::string& path)
+{
+    const int W = 720, H = 640, left = 70, right = 200, top = 30, bottom = 60;
+    const int pw = W - left - right, ph = H - top - bottom;
+    cv::Mat img(H, W, CV_8UC3, cv::Scalar::all(255));
+    auto toPx = [&](double fpr, double tpr) {
+        return cv::Point(left + cvRound(fpr * pw), top + cvRound((1 - tpr) * ph));
+    };
+    for (int k = 0; k <= 10; k++)
+    {
+        const double v = k / 10.;
+        cv::line(img, toPx(v, 0), toPx(v, 1), cv::Scalar::all(230), 1);
+        cv::line(img, toPx(0, v), toPx(1, v), cv::Scalar::all(230), 1);
+        cv::putText(img, cv::format("%.1f", v), toPx(v, 0) + cv::Point(-10, 18), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                    cv::Scalar::all(0), 1, cv::LINE_AA);
+        cv::putText(img, cv::format("%.1f", v), toPx(0, v) + cv::Point(-32, 4), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                    cv::Scalar::all(0), 1, cv::LINE_AA);
+    }
+    cv::rectangle(img, toPx(0, 1), toPx(1, 0), cv::Scalar::all(0), 1);
+    cv::putText(img, "false positive rate", cv::Point(left + pw / 2 - 70, H - 15), cv::FONT_HERSHEY_SIMPLEX, 0.55,
+                cv::Scalar::all(0), 1, cv::LINE_AA);
+    cv::Mat label(20, ph, CV_8UC3, cv::Scalar::all(255));
+    cv::putText(label, "true positive rate", cv::Point(ph / 2 - 75, 15), cv::FONT_HERSHEY_SIMPLEX, 0.55,
+                cv::Scalar::all(0), 1, cv::LINE_AA);
+    cv::rotate(label, label, cv::ROTATE_90_COUNTERCLOCKWISE);
+    label.copyTo(img(cv::Rect(5, top, 20, ph)));
+    const cv::Scalar colors[] = { cv::Scalar(200, 80, 0), cv::Scalar(0, 140, 0), cv::Scalar(0, 0, 220),
+                                  cv::Scalar(160, 0, 160), cv::Scalar(0, 140, 200), cv::Scalar(120, 120, 0) };
+    int legend = 0;
+    for (size_t k = 0; k < methods.size(); k++)
+    {
+        const Curve& c = methods[k].curve;
+        const cv::Scalar col = colors[k % 6];
+        std::vector<cv::Point> poly = { toPx(0, 0) };
+        for (size_t j = 0; j < c.fpr.size(); j++)
+            poly.push_back(toPx(c.fpr[j], c.tpr[j]));
+        if (c.fpr.size() == 1 && methods[k].name == "combined")
+            cv::circle(img, poly.back(), 6, col, 2, cv::LINE_AA);
+        else
+            cv::polylines(img, poly, false, col, 2, cv::LINE_AA);
+        cv::line(img, cv::Point(W - right + 15, top + 20 + 22 * legend), cv::Point(W - right + 40, top + 20 + 22 * legend),
+                 col, 2, cv::LINE_AA);
+        cv::putText(img, methods[k].name, cv::Point(W - right + 45, top + 25 + 22 * legend), cv::FONT_HERSHEY_SIMPLEX,
+                    0.45, cv::Scalar::all(0), 1, cv::LINE_AA);
+        legend++;
+    }
+    for (size_t j = 0; j + 1 < hull.size(); j++)
+    {
+        // dashed hull
+        const cv::Point a = toPx(hull[j].fpr, hull[j].tpr), b = toPx(hull[j + 1].fpr, hull[j + 1].tpr);
+        const double len = cv::norm(b - a);
+        for (double s = 0; s < len; s += 10)
+            cv::line(img, a + (b - a) * (s / len), a + (b - a) * (std::min(s + 5, len) / len), cv::Scalar::all(0), 1,
+                     cv::LINE_AA);
+    }
+    if (!hull.empty())
+    {
+        cv::line(img, cv::Point(W - right + 15, top + 20 + 22 * legend), cv::Point(W - right + 40, top + 20 + 22 * legend),
+                 cv::Scalar::all(0), 1);
+        cv::putText(img, "ROC convex hull", cv::Point(W - right + 45, top + 25 + 22 * legend), cv::FONT_HERSHEY_SIMPLEX,
+                    0.45, cv::Scalar::all(0), 1, cv::LINE_AA);
+    }
+    cv::imwrite(path, img);
+}
+
+bool parseMethods(const std::string& list, std::vector<std::string>& out)
+{
+    const char* known[] = { "lowe", "homography", "homography3d", "combined", "opencv_ransac", "opencv_magsac" };
+    std::stringstream ss(list);
+    std::string m;
+    while (std::getline(ss, m, ','))
+    {
+        if (std::find(std::begin(known), std::end(known), m) == std::end(known))
+        {
+            std::cerr << "unknown method " << m << std::endl;
+            return false;
+        }
+        out.push_back(m);
+    }
+    return !out.empty();
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+    cv::CommandLineParser parser(argc, argv, kKeys);
+    parser.about("Evaluate recognition methods on a dataset (train.csv, test.csv) in one run.\n\n" +
+                 std::string(kDefinitions));
+    if (parser.has("help") || !parser.has("dataset") || !parser.has("out"))
+    {
+        parser.printMessage();
+        return parser.has("help") ? 0 : 1;
+    }
+    const std::string dataset = parser.get<std::string>("dataset"), outDir = parser.get<std::string>("out");
+    const int threads = parser.get<int>("threads"), limit = parser.get<int>("limit");
+    const double costRatio = parser.get<double>("cost-ratio");
+    const int peerMinInliers = parser.get<int>("peer-min-inliers");
+    std::vector<std::string> methodNames;
+    if (!parser.check() || !parseMethods(parser.get<std::string>("methods"), methodNames) || !(costRatio > 0))
+    {
+        parser.printErrors();
+        std::cerr << "bad arguments (see --help)" << std::endl;
+        return 1;
+    }
+    if (threads >= 0)
+        cv::setNumThreads(threads);
+    cv::utils::fs::createDirectories(outDir);
+    const bool wantCombined = std::count(methodNames.begin(), methodNames.end(), "combined") > 0;
+    if (wantCombined)
+        for (const char* need : { "lowe", "homography3d" })
+            if (!std::count(methodNames.begin(), methodNames.end(), need))
+                methodNames.insert(methodNames.begin(), need);
+
+    try
+    {
+        const std::vector<CsvRow> train = readCsv(dataset + "/train.csv");
+        std::vector<CsvRow> test = readCsv(dataset + "/test.csv");
+        if (limit > 0 && (size_t)limit < test.size())
+            test.resize(limit);
+        if (train.empty() || test.empty())
+            CV_Error(cv::Error::StsBadArg, "train.csv and test.csv need at least one row each");
+        const int nTest = (int)test.size();
+        std::vector<std::string> truth(nTest), truthView(nTest);
+        bool hasView = false;
+        int nPos = 0;
+        for (int i = 0; i < nTest; i++)
+        {
+            truth[i] = test[i].count("label") ? test[i].at("label") : std::string();
+            nPos += !truth[i].empty();
+            if (test[i].count("view") && !test[i].at("view").empty())
+            {
+                truthView[i] = test[i].at("view");
+                hasView = true;
+            }
+        }
+        const int nNeg = nTest - nPos;
+        std::cerr << dataset << ": " << train.size() << " views, " << nTest << " test images (" << nPos
+                  << " positive, " << nNeg << " negative)" << std::endl;
+
+        cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
+        cv::Ptr<cv::ViewDatabase> db = rec->getDatabase();
+        if (parser.get<double>("accept-fraction") >= 0)
+            rec->getHomographyVerifier()->setAcceptFraction(parser.get<double>("accept-fraction"));
+        std::vector<Features> trainF(train.size()), testF(nTest);
+        std::vector<double> extractMs(train.size() + nTest);
+        runParallel("training views", (int)train.size(), [&](int i) {
+            const double t0 = nowMs();
+            trainF[i] = extract(db, joinPath(dataset, train[i].at("image")));
+            extractMs[i] = nowMs() - t0;
+        });
+        for (size_t i = 0; i < train.size(); i++)
+            rec->addViewFeatures(trainF[i].keypoints, trainF[i].descriptors, train[i].at("label"), trainF[i].size);
+        rec->train();
+        runParallel("test images", nTest, [&](int i) {
+            const double t0 = nowMs();
+            testF[i] = extract(db, joinPath(dataset, test[i].at("image")));
+            extractMs[train.size() + i] = nowMs() - t0;
+        });
+        std::vector<std::vector<cv::DMatch> > matches(nTest);
+        std::vector<double> matchMs(nTest);
+        runParallel("matching", nTest, [&](int i) {
+            const double t0 = nowMs();
+            db->match(testF[i].descriptors, matches[i]);
+            matchMs[i] = nowMs() - t0;
+        });
+
+        std::vector<MethodResult> results;
+        for (const std::string& name : methodNames)
+        {
+            if (name == "combined")
+                continue;
+            MethodResult r;
+            r.name = name;
+            r.best.resize(nTest);
+            std::vector<double> ms(nTest);
+            if (name.rfind("opencv_", 0) == 0)
+            {
+                const int method = name == "opencv_ransac" ? cv::RANSAC : cv::USAC_MAGSAC;
+                // findHomography seeds through the global RNG: one image at a time keeps it repeatable.
+                for (int i = 0; i < nTest; i++)
+                {
+                    const double t0 = nowMs();
+                    r.best[i] = peerBest(method, testF[i], matches[i], db, peerMinInliers);
+                    ms[i] = nowMs() - t0;
+                    if ((i + 1) % std::max(1, nTest / 10) == 0 || i + 1 == nTest)
+                        std::cerr << "  " << name << ": " << i + 1 << "/" << nTest << std::endl;
+                }
+            }
+            else
+            {
+                rec->setMethod(name == "lowe" ? cv::RECOG3D_LOWE
+                                              : name == "homography" ? cv::RECOG3D_HOMOGRAPHY : cv::RECOG3D_HOMOGRAPHY_3D);
+                runParallel(name, nTest, [&](int i) {
+                    const double t0 = nowMs();
+                    std::vector<cv::Detection> dets;
+                    rec->recognizeMatches(testF[i].keypoints, matches[i], testF[i].size, dets);
+                    ms[i] = nowMs() - t0;
+                    if (dets.empty())
+                        return;
+                    Best& b = r.best[i];
+                    b.found = b.accepted = true;
+                    b.view = dets[0].view;
+                    b.label = dets[0].label;
+                    b.score = dets[0].score;
+                    b.inliers = dets[0].numInliers;
+                    b.inlierFraction = dets[0].inlierFraction;
+                    b.verified3d = dets[0].has3D && dets[0].geometry.decision == cv::TWO_PLANE_CONSISTENT;
+                });
+            }
+            double sum = 0;
+            for (double v : ms)
+                sum += v;
+            r.verifyMs = sum / nTest;
+            r.curve = rocCurve(r.best, truth);
+            results.push_back(r);
+        }
+
+        cv::Ptr<cv::RocConvexHull> hull = cv::RocConvexHull::create();
+        for (const MethodResult& r : results)
+            if (r.name == "lowe" || r.name == "homography3d")
+                hull->addCurve(r.name, r.curve.fpr, r.curve.tpr, r.curve.threshold);
+        cv::RocOperatingPoint op;
+        const double slope = cv::RocConvexHull::isoPerformanceSlope(costRatio, 1., std::max(nNeg, 1), std::max(nPos, 1));
+        if (wantCombined)
+        {
+            std::map<std::string, const MethodResult*> byName;
+            for (const MethodResult& r : results)
+                byName[r.name] = &r;
+            op = hull->optimalPoint(slope);
+            MethodResult c;
+            c.name = "combined";
+            c.best = combine(op, byName, nTest);
+            // The combined classifier is one operating point; its "curve" is that point.
+            int tp = 0, fp = 0, mi = 0;
+            for (int i = 0; i < nTest; i++)
+                if (c.best[i].found)
+                    (truth[i].empty() ? fp : c.best[i].label == truth[i] ? tp : mi)++;
+            c.curve.threshold.push_back(0);
+            c.curve.fpr.push_back(nNeg ? (double)fp / nNeg : 0.);
+            c.curve.tpr.push_back(nPos ? (double)tp / nPos : 0.);
+            c.curve.mir.push_back(nPos ? (double)mi / nPos : 0.);
+            c.verifyMs = byName["lowe"]->verifyMs + byName["homography3d"]->verifyMs;
+            results.push_back(c);
+        }
+
+        // Outputs.
+        double extractSum = 0, matchSum = 0;
+        for (double v : extractMs)
+            extractSum += v;
+        for (double v : matchMs)
+            matchSum += v;
+        std::ofstream roc(outDir + "/roc.csv");
+        roc << "method,threshold,fpr,tpr,mir\n";
+        std::ofstream det(outDir + "/detections.csv");
+        det << "image,label,method,detected_label,view,score,inliers,inlier_fraction,verified_3d,accepted,correct\n";
+        std::ostringstream js;
+        js << "{\n  \"dataset\": " << jsonString(dataset) << ",\n  \"n_train\": " << train.size()
+           << ",\n  \"n_test\": " << nTest << ",\n  \"n_positive\": " << nPos << ",\n  \"n_negative\": " << nNeg
+           << ",\n  \"threads\": " << cv::getNumThreads() << ",\n  \"timing\": {\"extract_ms_per_image\": "
+           << jsonNumber(extractSum / extractMs.size()) << ", \"match_ms_per_query\": " << jsonNumber(matchSum / nTest)
+           << "},\n";
+        if (wantCombined)
+            js << "  \"combined_operating_point\": {\"cost_ratio\": " << jsonNumber(costRatio)
+               << ", \"slope\": " << jsonNumber(slope) << ", \"first\": " << jsonString(op.first.classifier)
+               << ", \"first_threshold\": " << jsonNumber(op.first.threshold) << ", \"second\": "
+               << jsonString(op.second.classifier) << ", \"second_threshold\": " << jsonNumber(op.second.threshold)
+               << ", \"weight_first\": " << jsonNumber(op.weightFirst) << ", \"expected_fpr\": " << jsonNumber(op.fpr)
+               << ", \"expected_tpr\": " << jsonNumber(op.tpr) << "},\n";
+        js << "  \"methods\": {";
+        std::cout << std::left << std::setw(15) << "method" << std::setw(13) << "tpr@fpr0" << std::setw(8) << "auc"
+                  << std::setw(11) << "product" << std::setw(10) << "fpr_def" << std::setw(10) << "tpr_def"
+                  << "verify_ms" << std::endl;
+        for (size_t k = 0; k < results.size(); k++)
+        {
+            const MethodResult& r = results[k];
+            int correct = 0, viewCorrect = 0, fpDefault = 0, tpDefault = 0;
+            for (int i = 0; i < nTest; i++)
+            {
+                const Best& b = r.best[i];
+                const bool acc = b.found && b.accepted;
+                if (truth[i].empty())
+                    fpDefault += acc;
+                else if (acc && b.label == truth[i])
+                {
+                    correct++;
+                    tpDefault++;
+                    viewCorrect += b.view >= 0 && train[b.view].at("image") == truthView[i];
+                }
+                det << csvField(test[i].at("image")) << "," << csvField(truth[i]) << "," << r.name << ","
+                    << csvField(b.found ? b.label : "") << "," << (b.found ? std::to_string(b.view) : "") << ","
+                    << (b.found ? jsonNumber(b.score) : "") << "," << (b.found ? std::to_string(b.inliers) : "") << ","
+                    << (b.found && b.inlierFraction >= 0 ? jsonNumber(b.inlierFraction) : "") << ","
+                    << (b.verified3d ? 1 : 0) << "," << (acc ? 1 : 0) << "," << (truth[i].empty() ? (acc ? 0 : 1) : (acc && b.label == truth[i] ? 1 : 0))
+                    << "\n";
+            }
+            for (size_t j = 0; j < r.curve.fpr.size(); j++)
+                roc << r.name << "," << r.curve.threshold[j] << "," << r.curve.fpr[j] << "," << r.curve.tpr[j] << ","
+                    << r.curve.mir[j] << "\n";
+            const double t0 = r.name == "combined"
+                                  ? (r.curve.fpr[0] == 0 && r.curve.mir[0] == 0 ? r.curve.tpr[0] : 0.)
+                                  : tprAtFpr0(r.curve);
+            const double area = r.name == "combined" ? std::nan("") : auc(r.curve);
+            const double pa = nPos ? (double)correct / nPos : std::nan("");
+            const double va = hasView && nPos ? (double)viewCorrect / nPos : std::nan("");
+            const double fd = nNeg ? (double)fpDefault / nNeg : std::nan(""), td = nPos ? (double)tpDefault / nPos : std::nan("");
+            js << (k ? ",\n" : "\n") << "    " << jsonString(r.name) << ": {\"tpr_at_fpr0\": " << jsonNumber(t0)
+               << ", \"auc\": " << jsonNumber(area) << ", \"product_accuracy\": " << jsonNumber(pa)
+               << ", \"view_accuracy\": " << jsonNumber(va) << ", \"fpr_at_default\": " << jsonNumber(fd)
+               << ", \"tpr_at_default\": " << jsonNumber(td) << ", \"verify_ms_per_query\": " << jsonNumber(r.verifyMs)
+               << "}";
+            std::cout << std::left << std::setw(15) << r.name << std::setw(13) << t0 << std::setw(8)
+                      << (std::isfinite(area) ? cv::format("%.3f", area) : std::string("-")) << std::setw(11) << pa
+                      << std::setw(10) << fd << std::setw(10) << td << r.verifyMs << std::endl;
+        }
+        js << "\n  }\n}\n";
+        std::ofstream(outDir + "/summary.json") << js.str();
+        drawRoc(results, hull->hull(), outDir + "/roc.png");
+        std::cout << "extract " << extractSum / extractMs.size() << " ms/image, match " << matchSum / nTest
+                  << " ms/query; wrote " << outDir << "/{summary.json,roc.csv,detections.csv,roc.png}" << std::endl;
+    }
+    catch (const cv::Exception& e)
+    {
+        std::cerr << "error: " << e.what() << std::endl;
+        return 1;
+    }
+    return 0;
+}
