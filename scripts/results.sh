@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Runs both evaluation tools on every set in ../shared/data (or $RECOG3D_DATA) and
+# writes doc/results.md from their summaries. Outputs of the runs go to out/results/.
+#   bash scripts/results.sh            # all sets
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+data="${RECOG3D_DATA:-$root/../shared/data}"
+out="$root/out/results"
+bash "$root/scripts/build.sh" >/dev/null
+bin="$root/build/bin"
+[ -d "$data" ] || { echo "no dataset folder at $data (set RECOG3D_DATA)" >&2; exit 1; }
+mkdir -p "$out"
+for set in "$data"/recognition/*/; do
+  name="$(basename "$set")"
+  echo "== recognition/$name" >&2
+  "$bin/example_recog3d_evaluate" --dataset="$set" --out="$out/recognition/$name"
+done
+for set in "$data"/geometry/*/; do
+  name="$(basename "$set")"
+  echo "== geometry/$name" >&2
+  "$bin/example_recog3d_evaluate_geometry" --dataset="$set" --out="$out/geometry/$name"
+done
+python3 "$root/scripts/results_table.py" "$out" "$root/doc/results.md"
+echo "wrote $root/doc/results.md" >&2
