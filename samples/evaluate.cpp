@@ -80,11 +80,6 @@ struct MethodResult
     Curve curve;
 };
 
-double nowMs()
-{
-    return cv::getTickCount() * 1000. / cv::getTickFrequency();
-}
-
 //! Parallel loop with a progress line on stderr.
 template <typename Body> void runParallel(const std::string& what, int n, const Body& body)
 {

@@ -208,11 +208,6 @@ void drawFigure(const cv::Mat& im1, const cv::Mat& im2, const std::vector<cv::Po
     cv::imwrite(path, canvas);
 }
 
-double nowMs()
-{
-    return cv::getTickCount() * 1000. / cv::getTickFrequency();
-}
-
 } // namespace
 
 int main(int argc, char** argv)

@@ -126,6 +126,12 @@ inline std::string jsonNumber(double v)
     return o.str();
 }
 
+//! Wall-clock milliseconds, for the tools' timings.
+inline double nowMs()
+{
+    return cv::getTickCount() * 1000. / cv::getTickFrequency();
+}
+
 inline const char* methodName(int m)
 {
     return m == cv::RECOG3D_LOWE ? "lowe" : m == cv::RECOG3D_HOMOGRAPHY ? "homography" : "homography3d";
