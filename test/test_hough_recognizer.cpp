@@ -3,6 +3,8 @@
 #include "test_precomp.hpp"
 #include "test_synthetic.hpp"
 
+#include <thread>
+
 namespace opencv_test { namespace {
 
 using namespace recog3d_test;
@@ -356,6 +358,67 @@ TEST(Recog3D_HoughRecognizer, rendered_box_is_3d_verified_with_pose)
               << tErr << " deg" << std::endl;
     EXPECT_LT(rotErr, 2.);
     EXPECT_LT(tErr, 5.);
+}
+
+//! Same detections, bit for bit (transforms compared exactly).
+void expectSameDetections(const std::vector<Detection>& a, const std::vector<Detection>& b, const std::string& where)
+{
+    ASSERT_EQ(a.size(), b.size()) << where;
+    for (size_t k = 0; k < a.size(); k++)
+    {
+        EXPECT_EQ(a[k].view, b[k].view) << where;
+        EXPECT_EQ(a[k].score, b[k].score) << where;
+        EXPECT_EQ(a[k].numInliers, b[k].numInliers) << where;
+        EXPECT_EQ(0, std::memcmp(a[k].transform.val, b[k].transform.val, sizeof(a[k].transform.val))) << where;
+        ASSERT_EQ(a[k].inliers.size(), b[k].inliers.size()) << where;
+        for (size_t i = 0; i < a[k].inliers.size(); i++)
+            EXPECT_TRUE(a[k].inliers[i].queryIdx == b[k].inliers[i].queryIdx &&
+                        a[k].inliers[i].trainIdx == b[k].inliers[i].trainIdx)
+                << where;
+    }
+}
+
+// A trained recognizer is documented thread-safe for recognize*(): 8 threads x 200
+// queries must give exactly the serial results.
+TEST(Recog3D_HoughRecognizer, concurrent_queries_match_the_serial_run)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
+    rec->addView(texturedImage(Size(240, 180), 1), "texture");
+    rec->train();
+    const Mat scene = imread(scenePath, IMREAD_GRAYSCALE);
+    Mat rotated;
+    rotate(scene, rotated, ROTATE_90_CLOCKWISE);
+    const Mat queries[3] = { scene, rotated, texturedImage(Size(320, 240), 9) };
+    std::vector<KeyPoint> kps[3];
+    Mat desc[3];
+    std::vector<Detection> serial[3];
+    for (int q = 0; q < 3; q++)
+    {
+        rec->getDatabase()->detectAndCompute(queries[q], kps[q], desc[q]);
+        rec->recognizeFeatures(kps[q], desc[q], queries[q].size(), serial[q]);
+    }
+    ASSERT_FALSE(serial[0].empty());
+    ASSERT_FALSE(serial[1].empty());
+    const int threads = 8, perThread = 200;
+    std::vector<std::vector<Detection> > results(threads * perThread);
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; t++)
+        pool.emplace_back([&, t]() {
+            for (int i = 0; i < perThread; i++)
+            {
+                const int q = (t + i) % 3;
+                rec->recognizeFeatures(kps[q], desc[q], queries[q].size(), results[t * perThread + i]);
+            }
+        });
+    for (std::thread& th : pool)
+        th.join();
+    for (int t = 0; t < threads; t++)
+        for (int i = 0; i < perThread; i++)
+            expectSameDetections(serial[(t + i) % 3], results[t * perThread + i],
+                                 "thread " + std::to_string(t) + " query " + std::to_string(i));
 }
 
 }} // namespace
