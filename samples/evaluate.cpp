@@ -10,6 +10,7 @@
 #include "sample_common.hpp"
 
 #include <algorithm>
+#include <cfloat>
 #include <atomic>
 #include <fstream>
 #include <iomanip>
@@ -145,7 +146,39 @@ Best peerBest(int method, const Features& q, const std::vector<cv::DMatch>& matc
     return b;
 }
 
-Curve rocCurve(const std::vector<Best>& best, const std::vector<std::string>& truth)
+//! Best detections at score >= threshold (and accepted, when asked) by outcome.
+struct Outcome
+{
+    int tp = 0, fp = 0, mi = 0; // right label, detection on a negative, wrong label on a positive
+};
+
+Outcome countAt(const std::vector<Best>& best, const std::vector<std::string>& truth, double threshold,
+                bool acceptedOnly)
+{
+    Outcome o;
+    for (size_t i = 0; i < best.size(); i++)
+    {
+        if (!best[i].found || best[i].score < threshold || (acceptedOnly && !best[i].accepted))
+            continue;
+        if (truth[i].empty())
+            o.fp++;
+        else if (best[i].label == truth[i])
+            o.tp++;
+        else
+            o.mi++;
+    }
+    return o;
+}
+
+void addPoint(Curve& c, double threshold, const Outcome& o, int pos, int neg)
+{
+    c.threshold.push_back(threshold);
+    c.fpr.push_back(neg ? (double)o.fp / neg : 0.);
+    c.tpr.push_back(pos ? (double)o.tp / pos : 0.);
+    c.mir.push_back(pos ? (double)o.mi / pos : 0.);
+}
+
+Curve rocCurve(const std::vector<Best>& best, const std::vector<std::string>& truth, int pos, int neg)
 {
     std::vector<double> scores;
     for (const Best& b : best)
@@ -153,29 +186,9 @@ Curve rocCurve(const std::vector<Best>& best, const std::vector<std::string>& tr
             scores.push_back(b.score);
     std::sort(scores.begin(), scores.end(), std::greater<double>());
     scores.erase(std::unique(scores.begin(), scores.end()), scores.end());
-    int pos = 0, neg = 0;
-    for (const std::string& t : truth)
-        (t.empty() ? neg : pos)++;
     Curve c;
     for (double t : scores)
-    {
-        int tp = 0, fp = 0, mi = 0;
-        for (size_t i = 0; i < best.size(); i++)
-        {
-            if (!best[i].found || best[i].score < t)
-                continue;
-            if (truth[i].empty())
-                fp++;
-            else if (best[i].label == truth[i])
-                tp++;
-            else
-                mi++;
-        }
-        c.threshold.push_back(t);
-        c.fpr.push_back(neg ? (double)fp / neg : 0.);
-        c.tpr.push_back(pos ? (double)tp / pos : 0.);
-        c.mir.push_back(pos ? (double)mi / pos : 0.);
-    }
+        addPoint(c, t, countAt(best, truth, t, false), pos, neg);
     return c;
 }
 
@@ -313,11 +326,9 @@ int main(int argc, char** argv)
     cv::CommandLineParser parser(argc, argv, kKeys);
     parser.about("Evaluate recognition methods on a dataset (train.csv, test.csv) in one run.\n\n" +
                  std::string(kDefinitions));
-    if (parser.has("help") || !parser.has("dataset") || !parser.has("out"))
-    {
-        parser.printMessage();
-        return parser.has("help") ? 0 : 1;
-    }
+    const int helpRc = helpExitCode(parser, { "dataset", "out" });
+    if (helpRc >= 0)
+        return helpRc;
     const std::string dataset = parser.get<std::string>("dataset"), outDir = parser.get<std::string>("out");
     const int threads = parser.get<int>("threads"), limit = parser.get<int>("limit");
     const double costRatio = parser.get<double>("cost-ratio");
@@ -438,7 +449,7 @@ int main(int argc, char** argv)
             for (double v : ms)
                 sum += v;
             r.verifyMs = sum / nTest;
-            r.curve = rocCurve(r.best, truth);
+            r.curve = rocCurve(r.best, truth, nPos, nNeg);
             results.push_back(r);
         }
 
@@ -458,14 +469,7 @@ int main(int argc, char** argv)
             c.name = "combined";
             c.best = combine(op, byName, nTest);
             // The combined classifier is one operating point; its "curve" is that point.
-            int tp = 0, fp = 0, mi = 0;
-            for (int i = 0; i < nTest; i++)
-                if (c.best[i].found)
-                    (truth[i].empty() ? fp : c.best[i].label == truth[i] ? tp : mi)++;
-            c.curve.threshold.push_back(0);
-            c.curve.fpr.push_back(nNeg ? (double)fp / nNeg : 0.);
-            c.curve.tpr.push_back(nPos ? (double)tp / nPos : 0.);
-            c.curve.mir.push_back(nPos ? (double)mi / nPos : 0.);
+            addPoint(c.curve, 0, countAt(c.best, truth, -DBL_MAX, false), nPos, nNeg);
             c.verifyMs = byName["lowe"]->verifyMs + byName["homography3d"]->verifyMs;
             results.push_back(c);
         }
@@ -500,19 +504,14 @@ int main(int argc, char** argv)
         for (size_t k = 0; k < results.size(); k++)
         {
             const MethodResult& r = results[k];
-            int correct = 0, viewCorrect = 0, fpDefault = 0, tpDefault = 0;
+            const Outcome atDefault = countAt(r.best, truth, -DBL_MAX, true);
+            int viewCorrect = 0;
             for (int i = 0; i < nTest; i++)
             {
                 const Best& b = r.best[i];
                 const bool acc = b.found && b.accepted;
-                if (truth[i].empty())
-                    fpDefault += acc;
-                else if (acc && b.label == truth[i])
-                {
-                    correct++;
-                    tpDefault++;
+                if (acc && !truth[i].empty() && b.label == truth[i])
                     viewCorrect += b.view >= 0 && train[b.view].at("image") == truthView[i];
-                }
                 det << csvField(test[i].at("image")) << "," << csvField(truth[i]) << "," << r.name << ","
                     << csvField(b.found ? b.label : "") << "," << (b.found ? std::to_string(b.view) : "") << ","
                     << (b.found ? jsonNumber(b.score) : "") << "," << (b.found ? std::to_string(b.inliers) : "") << ","
@@ -523,13 +522,12 @@ int main(int argc, char** argv)
             for (size_t j = 0; j < r.curve.fpr.size(); j++)
                 roc << r.name << "," << r.curve.threshold[j] << "," << r.curve.fpr[j] << "," << r.curve.tpr[j] << ","
                     << r.curve.mir[j] << "\n";
-            const double t0 = r.name == "combined"
-                                  ? (r.curve.fpr[0] == 0 && r.curve.mir[0] == 0 ? r.curve.tpr[0] : 0.)
-                                  : tprAtFpr0(r.curve);
+            const double t0 = tprAtFpr0(r.curve);
             const double area = r.name == "combined" ? std::nan("") : auc(r.curve);
-            const double pa = nPos ? (double)correct / nPos : std::nan("");
+            // Product accuracy is the TPR at the default acceptance.
+            const double pa = nPos ? (double)atDefault.tp / nPos : std::nan("");
             const double va = hasView && nPos ? (double)viewCorrect / nPos : std::nan("");
-            const double fd = nNeg ? (double)fpDefault / nNeg : std::nan(""), td = nPos ? (double)tpDefault / nPos : std::nan("");
+            const double fd = nNeg ? (double)atDefault.fp / nNeg : std::nan(""), td = pa;
             js << (k ? ",\n" : "\n") << "    " << jsonString(r.name) << ": {\"tpr_at_fpr0\": " << jsonNumber(t0)
                << ", \"auc\": " << jsonNumber(area) << ", \"product_accuracy\": " << jsonNumber(pa)
                << ", \"view_accuracy\": " << jsonNumber(va) << ", \"fpr_at_default\": " << jsonNumber(fd)

@@ -163,10 +163,18 @@ bool consistent(const Pair& p, const cv::Point2d& a, const cv::Point2d& b, doubl
     return sampson(p.model, a, b) < fThr;
 }
 
-void drawFigure(const cv::Mat& im1, const cv::Mat& im2, const std::vector<cv::Point2d>& a1,
-                const std::vector<cv::Point2d>& b1, const std::vector<cv::Point2d>& a2,
-                const std::vector<cv::Point2d>& b2, const cv::Matx33d* F, const std::string& path)
+//! What a pair's picture shows: inliers of H1 (a1 -> b1) and H2 (a2 -> b2), F when 3D-verified.
+struct Figure
 {
+    std::vector<cv::Point2d> a1, b1, a2, b2;
+    bool hasF = false;
+    cv::Matx33d F;
+};
+
+void drawFigure(const cv::Mat& im1, const cv::Mat& im2, const Figure& fig, const std::string& path)
+{
+    const std::vector<cv::Point2d>&a1 = fig.a1, &b1 = fig.b1, &a2 = fig.a2, &b2 = fig.b2;
+    const cv::Matx33d* F = fig.hasF ? &fig.F : 0;
     cv::Mat c1, c2, canvas;
     cv::cvtColor(im1, c1, cv::COLOR_GRAY2BGR);
     cv::cvtColor(im2, c2, cv::COLOR_GRAY2BGR);
@@ -208,17 +216,208 @@ void drawFigure(const cv::Mat& im1, const cv::Mat& im2, const std::vector<cv::Po
     cv::imwrite(path, canvas);
 }
 
+//! One pair's matches and ground-truth references, shared by every method.
+struct PairData
+{
+    Pair p;
+    cv::Size size2;
+    std::vector<cv::KeyPoint> kps;
+    std::vector<cv::DMatch> matches;
+    std::vector<cv::Point2d> m1, m2;      // matched points in image1 / image2
+    std::vector<cv::Point2d> g1, g2;      // ground-truth-consistent correspondences
+    std::vector<cv::Point2d> hErrPoints;  // where H errors are measured
+    std::map<std::pair<int, int>, int> poolIndex; // (queryIdx, trainIdx) -> index into matches
+    double hThr = 3, fThr = 2;
+
+    //! Ground-truth-consistent share of the matches `idx`; `correct` receives their number.
+    double precision(const std::vector<int>& idx, int& correct) const
+    {
+        if (!p.hasModel || idx.empty())
+            return std::nan("");
+        correct = 0;
+        for (int i : idx)
+            correct += consistent(p, m1[i], m2[i], hThr, fThr);
+        return (double)correct / idx.size();
+    }
+    double hError(const cv::Matx33d& H) const
+    {
+        std::vector<double> e;
+        for (const cv::Point2d& x : hErrPoints)
+            e.push_back(cv::norm(mapH(H, x) - mapH(p.model, x)));
+        return median(e);
+    }
+    double sampsonError(const cv::Matx33d& F) const
+    {
+        std::vector<double> e;
+        for (size_t i = 0; i < g1.size(); i++)
+            e.push_back(sampson(F, g1[i], g2[i]));
+        return median(e);
+    }
+    void poseErrors(const cv::Matx33d& R, const cv::Vec3d& t, Row& r) const
+    {
+        if (!p.hasPose)
+            return;
+        r.rotErr = rotationErrorDeg(R, p.R);
+        r.tErr = angleDeg(t, cv::Vec3d(p.t(0, 0), p.t(1, 0), p.t(2, 0)));
+    }
+};
+
+//! Matches the pair with `rec` (image1 is its only view) and derives the ground-truth references.
+PairData preparePair(const Pair& p, const cv::Mat& im1, const cv::Mat& im2, const cv::Ptr<cv::HoughRecognizer>& rec,
+                     double hThr, double fThr)
+{
+    PairData d;
+    d.p = p;
+    d.size2 = im2.size();
+    d.hThr = hThr;
+    d.fThr = fThr;
+    cv::Mat desc;
+    rec->getDatabase()->detectAndCompute(im2, d.kps, desc);
+    rec->getDatabase()->match(desc, d.matches);
+    const std::vector<cv::KeyPoint>& view = rec->getDatabase()->viewKeypoints()[0];
+    for (size_t i = 0; i < d.matches.size(); i++)
+    {
+        const cv::DMatch& m = d.matches[i];
+        d.m1.emplace_back(view[m.trainIdx].pt);
+        d.m2.emplace_back(d.kps[m.queryIdx].pt);
+        d.poolIndex[std::make_pair(m.queryIdx, m.trainIdx)] = (int)i;
+    }
+    for (size_t i = 0; i < p.p1.size(); i++)
+        if (p.label[i] == 1)
+        {
+            d.g1.push_back(p.p1[i]);
+            d.g2.push_back(p.p2[i]);
+        }
+    if (d.g1.empty())
+        for (size_t i = 0; i < d.m1.size(); i++)
+            if (consistent(p, d.m1[i], d.m2[i], hThr, fThr))
+            {
+                d.g1.push_back(d.m1[i]);
+                d.g2.push_back(d.m2[i]);
+            }
+    if (p.kind == "H" && p.hasModel)
+    {
+        if (!d.g1.empty() && !p.p1.empty())
+            d.hErrPoints = d.g1;
+        else
+            for (int y = 0; y < im1.rows; y += 10)
+                for (int x = 0; x < im1.cols; x += 10)
+                {
+                    const cv::Point2d q = mapH(p.model, cv::Point2d(x, y));
+                    if (q.x >= 0 && q.y >= 0 && q.x <= im2.cols - 1 && q.y <= im2.rows - 1)
+                        d.hErrPoints.emplace_back(x, y);
+                }
+    }
+    return d;
+}
+
+//! USAC_MAGSAC on the same matches: findHomography (kind H) or findFundamentalMat (kind F).
+Row runMagsac(const PairData& d)
+{
+    Row r;
+    r.method = "opencv_magsac";
+    const Pair& p = d.p;
+    const double s0 = nowMs();
+    std::vector<uchar> mask;
+    cv::Mat M;
+    cv::setRNGSeed(0x5eed);
+    if (d.m1.size() >= 8 || (p.kind == "H" && d.m1.size() >= 4))
+        M = p.kind == "H" ? cv::findHomography(d.m1, d.m2, cv::USAC_MAGSAC, d.hThr, mask)
+                          : cv::findFundamentalMat(d.m1, d.m2, cv::USAC_MAGSAC, 1.0, 0.999, mask);
+    r.ms = nowMs() - s0;
+    if (M.rows != 3 || M.cols != 3)
+        return r;
+    r.success = true;
+    const cv::Matx33d G(M);
+    std::vector<int> idx;
+    for (size_t i = 0; i < mask.size(); i++)
+        if (mask[i])
+            idx.push_back((int)i);
+    r.inliers = (int)idx.size();
+    r.precision = d.precision(idx, r.correct);
+    if (p.kind == "H")
+    {
+        r.hError = p.hasModel ? d.hError(G) : std::nan("");
+        return r;
+    }
+    r.sampson = d.sampsonError(G);
+    if (p.hasK && idx.size() >= 5)
+    {
+        const cv::Matx33d E = p.K2.t() * G * p.K1;
+        std::vector<cv::Point2d> n1, n2;
+        for (int i : idx)
+        {
+            n1.push_back(mapH(p.K1.inv(), d.m1[i]));
+            n2.push_back(mapH(p.K2.inv(), d.m2[i]));
+        }
+        cv::Mat R, t;
+        if (cv::recoverPose(cv::Mat(E), n1, n2, cv::Mat::eye(3, 3, CV_64F), R, t) > 0)
+            d.poseErrors(cv::Matx33d(R), cv::Vec3d(t), r);
+    }
+    return r;
+}
+
+/** One recognizer method on the pair's matches, scored by its best detection. The
+figure takes the first 3D-verified detection, else the first detection's inliers. */
+Row runRecognizer(const cv::Ptr<cv::HoughRecognizer>& rec, const std::string& name, const PairData& d, Figure& fig)
+{
+    Row r;
+    r.method = name;
+    rec->setMethod(name == "lowe" ? cv::RECOG3D_LOWE
+                                  : name == "homography" ? cv::RECOG3D_HOMOGRAPHY : cv::RECOG3D_HOMOGRAPHY_3D);
+    const double s0 = nowMs();
+    std::vector<cv::Detection> dets;
+    rec->recognizeMatches(d.kps, d.matches, d.size2, dets);
+    r.ms = nowMs() - s0;
+    if (dets.empty())
+        return r;
+    const cv::Detection& det = dets[0];
+    r.success = true;
+    std::vector<int> idx;
+    for (const cv::DMatch& m : det.inliers)
+        idx.push_back(d.poolIndex.at(std::make_pair(m.queryIdx, m.trainIdx)));
+    r.has3D = det.has3D && det.geometry.decision == cv::TWO_PLANE_CONSISTENT;
+    const std::vector<int> idx2 = r.has3D ? det.geometry.inliers2 : std::vector<int>(); // indices into matches
+    r.inliers = (int)(idx.size() + idx2.size());
+    std::vector<int> both(idx);
+    both.insert(both.end(), idx2.begin(), idx2.end());
+    r.precision = d.precision(both, r.correct);
+    if (d.p.kind == "H" && d.p.hasModel)
+        r.hError = d.hError(det.transform);
+    if (r.has3D)
+    {
+        r.sampson = d.sampsonError(det.geometry.F);
+        if (det.geometry.hasPose)
+            d.poseErrors(det.geometry.R, det.geometry.t, r);
+    }
+    if ((r.has3D && !fig.hasF) || fig.a1.empty())
+    {
+        fig = Figure();
+        for (int i : idx)
+        {
+            fig.a1.push_back(d.m1[i]);
+            fig.b1.push_back(d.m2[i]);
+        }
+        for (int i : idx2)
+        {
+            fig.a2.push_back(d.m1[i]);
+            fig.b2.push_back(d.m2[i]);
+        }
+        fig.hasF = r.has3D;
+        fig.F = det.geometry.F;
+    }
+    return r;
+}
+
 } // namespace
 
 int main(int argc, char** argv)
 {
     cv::CommandLineParser parser(argc, argv, kKeys);
     parser.about("Two-view geometry of recog3d against ground truth and USAC_MAGSAC.\n\n" + std::string(kDefinitions));
-    if (parser.has("help") || !parser.has("dataset") || !parser.has("out"))
-    {
-        parser.printMessage();
-        return parser.has("help") ? 0 : 1;
-    }
+    const int helpRc = helpExitCode(parser, { "dataset", "out" });
+    if (helpRc >= 0)
+        return helpRc;
     const std::string dataset = parser.get<std::string>("dataset"), outDir = parser.get<std::string>("out");
     const double hThr = parser.get<double>("h-threshold"), fThr = parser.get<double>("f-threshold");
     const int limit = parser.get<int>("limit");
@@ -254,187 +453,12 @@ int main(int argc, char** argv)
                 rec->setIntrinsics(p.K2);
                 rec->setViewIntrinsics(0, p.K1);
             }
-            std::vector<cv::KeyPoint> kps;
-            cv::Mat desc;
-            rec->getDatabase()->detectAndCompute(im2, kps, desc);
-            std::vector<cv::DMatch> matches;
-            rec->getDatabase()->match(desc, matches);
+            const PairData d = preparePair(p, im1, im2, rec, hThr, fThr);
             prepMs += nowMs() - t0;
-            const std::vector<cv::KeyPoint>& view = rec->getDatabase()->viewKeypoints()[0];
-            std::vector<cv::Point2d> m1, m2;
-            for (const cv::DMatch& m : matches)
-            {
-                m1.emplace_back(view[m.trainIdx].pt);
-                m2.emplace_back(kps[m.queryIdx].pt);
-            }
-            // Ground-truth-consistent correspondences.
-            std::vector<cv::Point2d> g1, g2;
-            for (size_t i = 0; i < p.p1.size(); i++)
-                if (p.label[i] == 1)
-                {
-                    g1.push_back(p.p1[i]);
-                    g2.push_back(p.p2[i]);
-                }
-            if (g1.empty())
-                for (size_t i = 0; i < m1.size(); i++)
-                    if (consistent(p, m1[i], m2[i], hThr, fThr))
-                    {
-                        g1.push_back(m1[i]);
-                        g2.push_back(m2[i]);
-                    }
-            std::vector<cv::Point2d> hErrPoints;
-            if (p.kind == "H" && p.hasModel)
-            {
-                if (!g1.empty() && !p.p1.empty())
-                    hErrPoints = g1;
-                else
-                    for (int y = 0; y < im1.rows; y += 10)
-                        for (int x = 0; x < im1.cols; x += 10)
-                        {
-                            const cv::Point2d q = mapH(p.model, cv::Point2d(x, y));
-                            if (q.x >= 0 && q.y >= 0 && q.x <= im2.cols - 1 && q.y <= im2.rows - 1)
-                                hErrPoints.emplace_back(x, y);
-                        }
-            }
-            auto precisionOf = [&](const std::vector<int>& idx, Row& r) {
-                if (!p.hasModel || idx.empty())
-                    return std::nan("");
-                int ok = 0;
-                for (int i : idx)
-                    ok += consistent(p, m1[i], m2[i], hThr, fThr);
-                r.correct = ok;
-                return (double)ok / idx.size();
-            };
-            auto hError = [&](const cv::Matx33d& H) {
-                std::vector<double> e;
-                for (const cv::Point2d& x : hErrPoints)
-                    e.push_back(cv::norm(mapH(H, x) - mapH(p.model, x)));
-                return median(e);
-            };
-            auto sampsonOf = [&](const cv::Matx33d& F) {
-                std::vector<double> e;
-                for (size_t i = 0; i < g1.size(); i++)
-                    e.push_back(sampson(F, g1[i], g2[i]));
-                return median(e);
-            };
-            auto poseErrors = [&](const cv::Matx33d& R, const cv::Vec3d& t, Row& r) {
-                if (!p.hasPose)
-                    return;
-                r.rotErr = rotationErrorDeg(R, p.R);
-                r.tErr = angleDeg(t, cv::Vec3d(p.t(0, 0), p.t(1, 0), p.t(2, 0)));
-            };
-
-            std::vector<cv::Point2d> f1a, f1b, f2a, f2b;
-            const cv::Matx33d* figF = 0;
-            cv::Matx33d Ffig;
+            Figure fig;
             for (const char* name : methods)
             {
-                Row r;
-                r.method = name;
-                const double s0 = nowMs();
-                if (std::string(name) == "opencv_magsac")
-                {
-                    std::vector<uchar> mask;
-                    cv::Mat M;
-                    cv::setRNGSeed(0x5eed);
-                    if (m1.size() >= 8 || (p.kind == "H" && m1.size() >= 4))
-                        M = p.kind == "H" ? cv::findHomography(m1, m2, cv::USAC_MAGSAC, hThr, mask)
-                                          : cv::findFundamentalMat(m1, m2, cv::USAC_MAGSAC, 1.0, 0.999, mask);
-                    r.ms = nowMs() - s0;
-                    if (M.rows == 3 && M.cols == 3)
-                    {
-                        r.success = true;
-                        const cv::Matx33d G(M);
-                        std::vector<int> idx;
-                        for (size_t i = 0; i < mask.size(); i++)
-                            if (mask[i])
-                                idx.push_back((int)i);
-                        r.inliers = (int)idx.size();
-                        r.precision = precisionOf(idx, r);
-                        if (p.kind == "H")
-                            r.hError = p.hasModel ? hError(G) : std::nan("");
-                        else
-                        {
-                            r.sampson = sampsonOf(G);
-                            if (p.hasK && idx.size() >= 5)
-                            {
-                                const cv::Matx33d E = p.K2.t() * G * p.K1;
-                                std::vector<cv::Point2d> n1, n2;
-                                for (int i : idx)
-                                {
-                                    n1.push_back(mapH(p.K1.inv(), m1[i]));
-                                    n2.push_back(mapH(p.K2.inv(), m2[i]));
-                                }
-                                cv::Mat R, t;
-                                if (cv::recoverPose(cv::Mat(E), n1, n2, cv::Mat::eye(3, 3, CV_64F), R, t) > 0)
-                                    poseErrors(cv::Matx33d(R), cv::Vec3d(t), r);
-                            }
-                        }
-                    }
-                }
-                else
-                {
-                    const std::string n(name);
-                    rec->setMethod(n == "lowe" ? cv::RECOG3D_LOWE
-                                               : n == "homography" ? cv::RECOG3D_HOMOGRAPHY : cv::RECOG3D_HOMOGRAPHY_3D);
-                    std::vector<cv::Detection> dets;
-                    rec->recognizeMatches(kps, matches, im2.size(), dets);
-                    r.ms = nowMs() - s0;
-                    if (!dets.empty())
-                    {
-                        const cv::Detection& d = dets[0];
-                        r.success = true;
-                        std::vector<int> idx;
-                        // Detection inliers are matches (queryIdx, trainIdx); find them in the pool.
-                        std::map<std::pair<int, int>, int> where;
-                        for (size_t i = 0; i < matches.size(); i++)
-                            where[std::make_pair(matches[i].queryIdx, matches[i].trainIdx)] = (int)i;
-                        for (const cv::DMatch& m : d.inliers)
-                            idx.push_back(where[std::make_pair(m.queryIdx, m.trainIdx)]);
-                        const bool threeD = d.has3D && d.geometry.decision == cv::TWO_PLANE_CONSISTENT;
-                        std::vector<int> idx2;
-                        if (threeD)
-                            idx2 = d.geometry.inliers2;  // global match indices
-                        r.has3D = threeD;
-                        r.inliers = (int)(idx.size() + idx2.size());
-                        std::vector<int> both(idx);
-                        both.insert(both.end(), idx2.begin(), idx2.end());
-                        r.precision = precisionOf(both, r);
-                        if (p.kind == "H" && p.hasModel)
-                            r.hError = hError(d.transform);
-                        if (threeD)
-                        {
-                            r.sampson = sampsonOf(d.geometry.F);
-                            if (d.geometry.hasPose)
-                                poseErrors(d.geometry.R, d.geometry.t, r);
-                            if (!figF)
-                            {
-                                f1a.clear();
-                                f1b.clear();
-                                f2a.clear();
-                                f2b.clear();
-                                for (int i : idx)
-                                {
-                                    f1a.push_back(m1[i]);
-                                    f1b.push_back(m2[i]);
-                                }
-                                for (int i : idx2)
-                                {
-                                    f2a.push_back(m1[i]);
-                                    f2b.push_back(m2[i]);
-                                }
-                                Ffig = d.geometry.F;
-                                figF = &Ffig;
-                            }
-                        }
-                        else if (f1a.empty())
-                            for (int i : idx)
-                            {
-                                f1a.push_back(m1[i]);
-                                f1b.push_back(m2[i]);
-                            }
-                    }
-                }
+                const Row r = std::string(name) == "opencv_magsac" ? runMagsac(d) : runRecognizer(rec, name, d, fig);
                 out << csvField(rows[k].at("image1")) << "," << csvField(rows[k].at("image2")) << "," << p.kind << ","
                     << r.method << "," << (r.success ? 1 : 0) << "," << r.inliers << "," << r.correct << "," << (r.has3D ? 1 : 0) << ","
                     << jsonNumber(r.hError) << "," << jsonNumber(r.sampson) << "," << jsonNumber(r.precision) << ","
@@ -442,10 +466,10 @@ int main(int argc, char** argv)
                 all[r.method].push_back(r);
             }
             if (figures)
-                drawFigure(im1, im2, f1a, f1b, f2a, f2b, figF,
-                           outDir + "/pairs/" + stem(p.image1) + "__" + stem(p.image2) + ".jpg");
+                drawFigure(im1, im2, fig, outDir + "/pairs/" + stem(p.image1) + "__" + stem(p.image2) + ".jpg");
             std::cerr << "  pair " << k + 1 << "/" << rows.size() << ": " << stem(p.image1) << " / " << stem(p.image2)
-                      << ", " << matches.size() << " matches, " << g1.size() << " ground-truth-consistent" << std::endl;
+                      << ", " << d.matches.size() << " matches, " << d.g1.size() << " ground-truth-consistent"
+                      << std::endl;
         }
 
         std::ostringstream js;

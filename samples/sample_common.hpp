@@ -7,6 +7,7 @@
 #include <opencv2/recog3d.hpp>
 
 #include <cmath>
+#include <initializer_list>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -16,6 +17,19 @@
 namespace recog3d_samples {
 
 typedef std::map<std::string, std::string> CsvRow;
+
+/** Prints the usage when --help is given or a required key is missing. Returns the exit
+code to leave with (0 after --help, 1 for a missing key), or -1 to go on. */
+inline int helpExitCode(const cv::CommandLineParser& parser, std::initializer_list<const char*> required)
+{
+    bool missing = false;
+    for (const char* key : required)
+        missing = missing || !parser.has(key);
+    if (!parser.has("help") && !missing)
+        return -1;
+    parser.printMessage();
+    return parser.has("help") ? 0 : 1;
+}
 
 inline std::vector<std::string> splitCsvLine(const std::string& line)
 {
