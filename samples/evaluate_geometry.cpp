@@ -358,7 +358,8 @@ Row runMagsac(const PairData& d)
 }
 
 /** One recognizer method on the pair's matches, scored by its best detection. The
-figure takes the first 3D-verified detection, else the first detection's inliers. */
+figure takes the first 3D-verified detection, else the first homography's inliers
+(never the affine fit of "lowe": the picture labels them H1). */
 Row runRecognizer(const cv::Ptr<cv::HoughRecognizer>& rec, const std::string& name, const PairData& d, Figure& fig)
 {
     Row r;
@@ -390,7 +391,7 @@ Row runRecognizer(const cv::Ptr<cv::HoughRecognizer>& rec, const std::string& na
         if (det.geometry.hasPose)
             d.poseErrors(det.geometry.R, det.geometry.t, r);
     }
-    if ((r.has3D && !fig.hasF) || fig.a1.empty())
+    if (name != "lowe" && ((r.has3D && !fig.hasF) || fig.a1.empty()))
     {
         fig = Figure();
         for (int i : idx)
