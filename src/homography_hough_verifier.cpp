@@ -487,7 +487,7 @@ private:
     double sigma_ = 1.5, threshold_ = 3., scaleTol_ = 0.5, orientTol_ = 30.;
     int minInliers_ = 6;
     double acceptFraction_ = 0.3;
-    int maxIterations_ = 5, maxFitIterations_ = 10;
+    int maxIterations_ = 5, maxFitIterations_ = 20;
     double maxScaleChange_ = 10.;
     int restartSupport_ = 40;
 };

@@ -118,9 +118,11 @@ INSTANTIATE_TEST_CASE_P(Recog3D, Recog3D_HomographyHoughVerifier_Perspective,
                                           PerspectiveCase{ 70, 0.9 }));
 
 // Why the default seed is the least-squares similarity of the cluster, not the bin
-// centre S_b: over 0-70 degrees of slant and 50-90% outliers (180 scenes, measured)
-// the LS seed succeeds in 180 (mean error 0.53 px, 6.4 rounds), the bin centre in 178
-// (0.64 px, 8.0 rounds). This subset keeps the comparison honest in CI.
+// centre S_b: over 0-70 degrees of slant and 50-90% outliers (180 scenes, measured
+// with 20 fit steps) both succeed in 180, mean error 0.526 px each, and the LS seed
+// needs slightly fewer rounds (6.74 vs 6.80). With 10 fit steps the gap was larger:
+// 180 vs 178, 0.53 vs 0.64 px, 6.4 vs 8.0 rounds. The LS seed also needs no Hough
+// bin. This subset keeps the comparison honest in CI.
 TEST(Recog3D_HomographyHoughVerifier, least_squares_seed_beats_bin_centre)
 {
     const Size size(640, 480);
@@ -158,6 +160,59 @@ TEST(Recog3D_HomographyHoughVerifier, least_squares_seed_beats_bin_centre)
     EXPECT_GE(success[0], success[1]);
     EXPECT_LE(error[0], error[1]);
     EXPECT_LE(rounds[0], rounds[1]);
+}
+
+// A fit to one part of a plane extrapolates badly elsewhere (the homogr pairs
+// BostonLib and WhiteBoard split into partial detections this way). Started from
+// such a fit on the whole support, the damped fit must reach the full plane within
+// the default number of Levenberg-Marquardt steps.
+TEST(Recog3D_HomographyHoughVerifier, fit_from_a_partial_plane_reaches_the_whole_plane)
+{
+    const Size size(640, 480);
+    const Matx33d K = intrinsics(600, size);
+    Matx33d R;
+    Vec3d t;
+    orbitCamera(65., 3., R, t, 10.);
+    const Matx33d H = planeHomography(K, K, R, t, Vec3d(0, 0, 1), 3.);
+    const PlaneScene s = makePlaneScene(H, 300, 100, 77, 1.5);
+    std::vector<Point2f> part1, part2;
+    std::vector<int> support;
+    for (size_t i = 0; i < s.matches.size(); i++)
+    {
+        if (!s.isInlier[i])
+            continue;
+        support.push_back((int)i);
+        const Point2f p1 = s.train[s.matches[i].trainIdx].pt;
+        if (p1.x < size.width / 5 && p1.y < size.height / 2)
+        {
+            part1.push_back(p1);
+            part2.push_back(s.query[s.matches[i].queryIdx].pt);
+        }
+    }
+    ASSERT_GE(part1.size(), 12u);
+    const Matx33d partial(findHomography(part1, part2, 0));
+    int startInliers = 0;
+    for (int i : support)
+    {
+        const Vec3d q = partial * Vec3d(s.train[s.matches[i].trainIdx].pt.x, s.train[s.matches[i].trainIdx].pt.y, 1.);
+        const Point2d d = Point2d(q[0] / q[2], q[1] / q[2]) - Point2d(s.query[s.matches[i].queryIdx].pt);
+        startInliers += d.dot(d) <= 9.;
+    }
+    ASSERT_LT(startInliers, 200) << "the start must explain only part of the plane at 3 px";
+    const double startError = meanTransferError(partial, H, size);
+
+    Ptr<HomographyHoughVerifier> verifier = HomographyHoughVerifier::create();
+    verifier->setRestartSupport(0);
+    const Verification v = verifier->verify(s.query, s.train, s.matches, support, partial, s.trainSize, s.querySize);
+    ASSERT_NE(VERIFY_REJECT, v.decision);
+    int tp = 0;
+    for (int i : v.inliers)
+        tp += s.isInlier[i];
+    std::cout << "start: " << startInliers << "/300 within 3 px, error " << startError << " px -> " << meanTransferError(v.transform, H, size) << " px, "
+              << tp << "/300 inliers recovered" << std::endl;
+    EXPECT_LT(meanTransferError(v.transform, H, size), 1.0);
+    // 1.5 px noise per axis leaves 1 - exp(-2) = 86% of the true matches within 3 px.
+    EXPECT_GE(tp, 240);
 }
 
 TEST(Recog3D_HomographyHoughVerifier, numerically_stable_for_large_coordinates)

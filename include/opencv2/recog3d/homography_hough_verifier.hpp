@@ -29,7 +29,11 @@ ratio agrees with the local scale of H at that point, sqrt|det J_H(x1)|, within
 difference agrees with the local rotation of H within that many degrees. The
 loop stops when the set no longer changes or after `maxIterations` rounds; the
 paper reports that two rounds are typical. The returned inliers are those of the
-final H.
+final H. Each fit runs at most `maxFitIterations` Levenberg-Marquardt steps (it
+stops earlier once the cost no longer falls). The default, 20, is measured: from a
+fit to one part of a plane, 10 steps stopped half-way on the homogr pairs BostonLib
+and WhiteBoard (173 of 423 and 150 of 218 ground-truth-consistent matches), while
+14-16 steps reach the minimum that a start from the true H reaches (421 and 214).
 
 A broad Hough bin can hold two nearby surfaces (graf1/graf3: the wall and the
 pavement below it), and one fit then bends to both. When the converged support
@@ -54,7 +58,7 @@ public:
     CV_WRAP static Ptr<HomographyHoughVerifier> create(double sigma = 1.5, double inlierThreshold = 3.,
                                                        double scaleTolerance = 0.5, double orientationTolerance = 30.,
                                                        int minInliers = 6, double acceptFraction = 0.3,
-                                                       int maxIterations = 5, int maxFitIterations = 10,
+                                                       int maxIterations = 5, int maxFitIterations = 20,
                                                        double maxScaleChange = 10.);
 
     /** @brief Fits and verifies one cluster.
