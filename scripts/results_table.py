@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
 """Writes doc/results.md from the summary.json files of scripts/results.sh."""
+import csv
 import json
 import os
 import platform
@@ -20,6 +21,30 @@ def opencv_version():
         return subprocess.run(["pkg-config", "--modversion", "opencv4"], capture_output=True, text=True).stdout.strip()
     except OSError:
         return "?"
+
+
+def pair_table(path, methods):
+    """Per pair of a plane set: correct / inliers and H error of every method."""
+    rows = list(csv.DictReader(open(path))) if os.path.exists(path) else []
+    if not rows or any(r["kind"] != "H" for r in rows):
+        return []
+    pairs = {}
+    for r in rows:
+        name = os.path.splitext(os.path.basename(r["image1"]))[0]
+        pairs.setdefault(name, {})[r["method"]] = r
+    lines = ["Per pair: correct / inliers (median H error px).", "",
+             "| pair | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
+    for name, by in pairs.items():
+        cells = []
+        for m in methods:
+            r = by.get(m)
+            if r is None or r["success"] != "1":
+                cells.append("-")
+            else:
+                err = "-" if r["h_error"] in ("", "null") else f"{float(r['h_error']):.2f}"
+                cells.append(f"{r['correct']} / {r['inliers']} ({err})")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines + [""]
 
 
 def main(out, md):
@@ -57,6 +82,7 @@ def main(out, md):
                          f"{fmt(v['median_h_error'], 2)} | {fmt(v['median_sampson'], 2)} | {fmt(v['median_precision'])} | "
                          f"{fmt(v['median_rot_err_deg'], 2)} | {fmt(v['median_t_err_deg'], 2)} | {fmt(v['median_ms'], 2)} |")
         lines.append("")
+        lines += pair_table(os.path.join(geo, name, "pairs.csv"), list(s["methods"]))
     with open(md, "w") as f:
         f.write("\n".join(lines))
 
