@@ -2,7 +2,8 @@
 # Installs the Debian packages recog3d needs, only when something is missing.
 set -euo pipefail
 packages=(build-essential cmake pkg-config ccache libopencv-dev opencv-doc libeigen3-dev
-          libgtest-dev libbenchmark-dev dpkg-dev xz-utils zlib1g-dev libpng-dev libjpeg-dev python3)
+          libgtest-dev libbenchmark-dev libceres-dev libopengv-dev dpkg-dev xz-utils zlib1g-dev libpng-dev
+          libjpeg-dev python3)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

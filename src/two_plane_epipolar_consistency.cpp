@@ -10,8 +10,10 @@
 #include "precomp.hpp"
 #include "geometry.hpp"
 #include "persistence.hpp"
+#include "pose_refinement.hpp"
 
 #include <complex>
+#include <opencv2/core/utils/logger.hpp>
 
 namespace cv {
 namespace {
@@ -19,6 +21,9 @@ namespace {
 using namespace recog3d;
 
 typedef std::complex<double> Complex;
+
+// Robust scale (Ceres' Cauchy loss) and minimum gate (OpenGV) of the pose refinement, px.
+const double kRefineScalePx = 1.;
 
 inline Matx33d skew(const Vec3d& a) { return Matx33d(0, -a[2], a[1], a[2], 0, -a[0], -a[1], a[0], 0); }
 
@@ -253,6 +258,8 @@ public:
         result.E = E;
         result.R = Matx33d(R);
         result.t = Vec3d(t);
+        if (poseRefinement_ != POSE_REFINE_NONE && refinePose(p1, p2, K1, K2, result.R, result.t))
+            adoptPose(result, K1, K2, p1, p2);
         // H_c = K2^-1 H K1 ~ R + t m^T with m = n / d: solve lambda H_c - t m^T = R in least squares.
         for (int k = 0; k < 2; k++)
         {
@@ -277,6 +284,18 @@ public:
         }
         result.hasPose = true;
         return true;
+    }
+
+    int getPoseRefinement() const CV_OVERRIDE { return poseRefinement_; }
+    void setPoseRefinement(int method) CV_OVERRIDE
+    {
+        CV_Check(method, method >= POSE_REFINE_NONE && method <= POSE_REFINE_OPENGV,
+                 "poseRefinement must be POSE_REFINE_NONE, POSE_REFINE_CERES or POSE_REFINE_OPENGV");
+        if (!isPoseRefinementAvailable(method))
+            CV_Error(Error::StsNotImplemented, method == POSE_REFINE_CERES
+                                                   ? "recog3d was built without Ceres (POSE_REFINE_CERES)"
+                                                   : "recog3d was built without OpenGV (POSE_REFINE_OPENGV)");
+        poseRefinement_ = method;
     }
 
     double getMaxError() const CV_OVERRIDE { return maxError_; }
@@ -308,7 +327,7 @@ public:
     {
         writeFormatHeader(fs, getDefaultName(), 1);
         fs << "maxError" << maxError_ << "minEigenGap" << minEigenGap_ << "maxSecondClusters" << maxSecondClusters_
-           << "maskRadius" << maskRadius_;
+           << "maskRadius" << maskRadius_ << "poseRefinement" << poseRefinement_;
     }
 
     void read(const FileNode& fn) CV_OVERRIDE
@@ -320,13 +339,54 @@ public:
         readOptional(fn, "minEigenGap", g);
         readOptional(fn, "maxSecondClusters", n);
         readOptional(fn, "maskRadius", r);
+        int refinement = POSE_REFINE_NONE;
+        readOptional(fn, "poseRefinement", refinement);
         setMaxError(e);
         setMinEigenGap(g);
         setMaxSecondClusters(n);
         setMaskRadius(r);
+        if (refinement != POSE_REFINE_NONE && refinement >= 0 && refinement <= POSE_REFINE_OPENGV &&
+            !isPoseRefinementAvailable(refinement))
+        {
+            CV_LOG_WARNING(NULL, "recog3d: the model asks for pose refinement " << refinement
+                                 << ", which this build lacks; using POSE_REFINE_NONE");
+            refinement = POSE_REFINE_NONE;
+        }
+        setPoseRefinement(refinement);
     }
 
 private:
+    bool refinePose(const std::vector<Point2d>& p1, const std::vector<Point2d>& p2, const Matx33d& K1,
+                    const Matx33d& K2, Matx33d& R, Vec3d& t) const
+    {
+#ifdef HAVE_CERES
+        if (poseRefinement_ == POSE_REFINE_CERES)
+            return refinePoseCeres(p1, p2, K1, K2, kRefineScalePx, R, t);
+#endif
+#ifdef HAVE_OPENGV
+        if (poseRefinement_ == POSE_REFINE_OPENGV)
+            return refinePoseOpenGV(p1, p2, K1, K2, kRefineScalePx, R, t);
+#endif
+        CV_UNUSED(p1); CV_UNUSED(p2); CV_UNUSED(K1); CV_UNUSED(K2); CV_UNUSED(R); CV_UNUSED(t);
+        return false;
+    }
+
+    //! E, F, epipoles and the Sampson error of the points from a refined result.R, result.t.
+    static void adoptPose(TwoPlaneResult& result, const Matx33d& K1, const Matx33d& K2,
+                          const std::vector<Point2d>& p1, const std::vector<Point2d>& p2)
+    {
+        result.E = unitFrobenius(skew(result.t) * result.R);
+        result.F = canonicalSign(unitFrobenius(K2.inv().t() * result.E * K1.inv()));
+        const Vec3d e1 = K1 * (-(result.R.t() * result.t)), e2 = K2 * result.t;
+        result.epipole1 = e1 * (1. / norm(e1));
+        result.epipole2 = e2 * (1. / norm(e2));
+        std::vector<double> s(p1.size());
+        for (size_t i = 0; i < p1.size(); i++)
+            s[i] = sampson(result.F, p1[i], p2[i]);
+        std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
+        result.sampsonError = s[s.size() / 2];
+    }
+
     TwoPlaneResult evaluatePoints(const Matx33d& H1, const Matx33d& H2, const std::vector<Point2d>& p1,
                                   const std::vector<Point2d>& p2) const
     {
@@ -414,11 +474,31 @@ private:
     }
 
     double maxError_ = 0.03, minEigenGap_ = 0.02;
-    int maxSecondClusters_ = 5;
+    int maxSecondClusters_ = 10;
     double maskRadius_ = 4.;
+    int poseRefinement_ = POSE_REFINE_NONE;
 };
 
 } // namespace
+
+bool TwoPlaneEpipolarConsistency::isPoseRefinementAvailable(int method)
+{
+    switch (method)
+    {
+    case POSE_REFINE_NONE:
+        return true;
+#ifdef HAVE_CERES
+    case POSE_REFINE_CERES:
+        return true;
+#endif
+#ifdef HAVE_OPENGV
+    case POSE_REFINE_OPENGV:
+        return true;
+#endif
+    default:
+        return false;
+    }
+}
 
 Ptr<TwoPlaneEpipolarConsistency> TwoPlaneEpipolarConsistency::create(double maxError, double minEigenGap,
                                                                      int maxSecondClusters, double maskRadius)

@@ -31,6 +31,22 @@ enum TwoPlaneFlags
     TWO_PLANE_NO_SECOND = 16      //!< no second homography was found (verify() only)
 };
 
+/** @brief Refinement of the relative pose after the closed form of computePose().
+
+The optional backends exist only when recog3d was built with the library (CMake
+options RECOG3D_WITH_CERES, RECOG3D_WITH_OPENGV, on by default, used when the
+Debian packages libceres-dev / libopengv-dev are found); ask
+TwoPlaneEpipolarConsistency::isPoseRefinementAvailable(). Both refine R and t on the
+points given to computePose() (the recognizer gives the inliers of both planes),
+and then E, F, the epipoles and the plane parameters are recomputed from the
+refined pose. */
+enum PoseRefinement
+{
+    POSE_REFINE_NONE = 0,  //!< closed form only: E = K2^T F K1 of the two-plane F, cv::recoverPose
+    POSE_REFINE_CERES = 1, //!< Ceres: Sampson error in pixels, Cauchy loss of scale 1 px, R and t on their manifolds
+    POSE_REFINE_OPENGV = 2 //!< OpenGV: relative_pose::optimize_nonlinear on the bearing vectors, gated by Sampson error
+};
+
 /** @brief Two homographies, the epipolar geometry they imply, and its 3D pose.
 
 Matrices map training-view (image 1) points to query (image 2) points.
@@ -90,10 +106,12 @@ class CV_EXPORTS_W TwoPlaneEpipolarConsistency : public Algorithm
 public:
     /** @param maxError accept when Eq. 7 (normalised coordinates) is below this.
     @param minEigenGap relative eigen-gap below which the pair is ill-conditioned.
-    @param maxSecondClusters how many further clusters verify() tries for H2.
+    @param maxSecondClusters how many further clusters verify() tries for H2. An object votes into
+           up to 16 bins, and many of the next ones re-find H1; 10 tries (measured) find the
+           second plane of strecha-dev in 30 of 32 pairs, 5 tries in 28.
     @param maskRadius radius (px) masked around every H1 inlier, in both images, before fitting H2. */
     CV_WRAP static Ptr<TwoPlaneEpipolarConsistency> create(double maxError = 0.03, double minEigenGap = 0.02,
-                                                           int maxSecondClusters = 5, double maskRadius = 4.);
+                                                           int maxSecondClusters = 10, double maskRadius = 4.);
 
     /** @brief Evaluates Eq. 4-7 for a homography pair.
     @param H1 first homography (query = H1 * train).
@@ -122,6 +140,9 @@ public:
 
     /** @brief Relative pose from F and intrinsics: E, R, t (cheirality-checked on the points with
     cv::recoverPose), and both plane normals and inverse distances.
+    With a pose refinement set (setPoseRefinement()), R and t are then refined on the
+    points, and E, F, the epipoles and sampsonError follow the refined pose; when the
+    backend fails the closed-form pose is kept.
     @return false (result unchanged but hasPose = false) when the pose cannot be recovered. */
     CV_WRAP virtual bool computePose(CV_IN_OUT TwoPlaneResult& result, const Matx33d& K1, const Matx33d& K2,
                                      InputArray points1, InputArray points2) const = 0;
@@ -134,6 +155,14 @@ public:
     CV_WRAP virtual void setMaxSecondClusters(int n) = 0;
     CV_WRAP virtual double getMaskRadius() const = 0;
     CV_WRAP virtual void setMaskRadius(double px) = 0;
+    //! A PoseRefinement; default POSE_REFINE_NONE.
+    CV_WRAP virtual int getPoseRefinement() const = 0;
+    /** @brief Selects the pose refinement of computePose().
+    Throws (Error::StsNotImplemented) when this build lacks the backend. A model file that asks
+    for a missing backend loads with POSE_REFINE_NONE and a warning. */
+    CV_WRAP virtual void setPoseRefinement(int method) = 0;
+    //! Whether this build of recog3d has the backend (POSE_REFINE_NONE always is).
+    CV_WRAP static bool isPoseRefinementAvailable(int method);
 
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_TwoPlaneEpipolarConsistency"; }
 };
