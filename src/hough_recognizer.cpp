@@ -138,7 +138,8 @@ public:
                 ver = homography_->verify(keypoints, viewKps[v], pool, seed, Matx33d::zeros(), viewSizes[v], imageSize);
                 detected = ver.decision == VERIFY_ACCEPT ||
                            (method_ == RECOG3D_HOMOGRAPHY && ver.decision == VERIFY_UNDECIDED);
-                if (method_ == RECOG3D_HOMOGRAPHY_3D && ver.decision == VERIFY_UNDECIDED)
+                const bool seekPose = ver.decision == VERIFY_ACCEPT && hasIntrinsics(v);
+                if (method_ == RECOG3D_HOMOGRAPHY_3D && (ver.decision == VERIFY_UNDECIDED || seekPose))
                 {
                     std::vector<std::vector<int> > candidates;
                     const int maxCandidates = kCandidatesPerSecondCluster * twoPlane_->getMaxSecondClusters();
@@ -148,7 +149,7 @@ public:
                     det.geometry = twoPlane_->verify(keypoints, viewKps[v], pool, ver, candidates, homography_,
                                                      viewSizes[v], imageSize);
                     det.has3D = det.geometry.decision != TWO_PLANE_NO_3D_EVIDENCE;
-                    detected = det.geometry.decision == TWO_PLANE_CONSISTENT;
+                    detected = seekPose || det.geometry.decision == TWO_PLANE_CONSISTENT;
                 }
             }
             for (int i : ver.inliers)
@@ -336,11 +337,13 @@ private:
         return out;
     }
 
+    bool hasIntrinsics(int view) const { return hasK_ || viewK_.count(view) > 0; }
+
     void addPose(Detection& det, const std::vector<KeyPoint>& keypoints, const std::vector<DMatch>& matches) const
     {
-        std::map<int, Matx33d>::const_iterator it = viewK_.find(det.view);
-        if (!hasK_ && it == viewK_.end())
+        if (!hasIntrinsics(det.view))
             return;
+        std::map<int, Matx33d>::const_iterator it = viewK_.find(det.view);
         const Matx33d K1 = it != viewK_.end() ? it->second : K_;
         const Matx33d K2 = hasK_ ? K_ : K1;
         const std::vector<KeyPoint>& viewKps = db_->viewKeypoints()[det.view];

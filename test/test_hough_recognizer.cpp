@@ -339,25 +339,85 @@ TEST(Recog3D_HoughRecognizer, rendered_box_is_3d_verified_with_pose)
     rec->setIntrinsics(K);
     rec->addView(view.image, "box");
     rec->train();
-    std::vector<Detection> dets;
-    rec->recognize(query.image, dets);
-    ASSERT_FALSE(dets.empty());
-    const Detection& d = dets[0];
-    ASSERT_TRUE(d.has3D);
-    ASSERT_EQ(TWO_PLANE_CONSISTENT, d.geometry.decision);
-    ASSERT_TRUE(d.geometry.hasPose);
+    std::vector<KeyPoint> kps;
+    Mat desc;
+    rec->getDatabase()->detectAndCompute(query.image, kps, desc);
     // Relative motion view camera -> query camera: X_q = R X_v + t.
     const Matx33d Rtrue = query.R * view.R.t();
     const Vec3d ttrue = query.t - Rtrue * view.t;
+    double closedRot = 0, closedT = 0;
+    for (int refinement : { POSE_REFINE_NONE, POSE_REFINE_CERES, POSE_REFINE_OPENGV })
+    {
+        if (!TwoPlaneEpipolarConsistency::isPoseRefinementAvailable(refinement))
+            continue;
+        rec->getTwoPlane()->setPoseRefinement(refinement);
+        std::vector<Detection> dets;
+        rec->recognizeFeatures(kps, desc, query.image.size(), dets);
+        ASSERT_FALSE(dets.empty());
+        const Detection& d = dets[0];
+        ASSERT_TRUE(d.has3D);
+        ASSERT_EQ(TWO_PLANE_CONSISTENT, d.geometry.decision);
+        ASSERT_TRUE(d.geometry.hasPose);
+        Vec3d rvec;
+        Rodrigues(Mat(d.geometry.R * Rtrue.t()), rvec);
+        const double rotErr = cv::norm(rvec) * 180. / CV_PI;
+        const double tErr = std::acos(std::min(1., d.geometry.t.dot(ttrue) / cv::norm(ttrue))) * 180. / CV_PI;
+        std::cout << "rendered box, pose refinement " << refinement << ": " << d.numInliers << " + "
+                  << d.geometry.inliers2.size() << " inliers, Eq.7 error " << d.geometry.consistencyError
+                  << ", rotation error " << rotErr << " deg, translation direction error " << tErr << " deg"
+                  << std::endl;
+        EXPECT_LT(rotErr, 2.);
+        EXPECT_LT(tErr, 5.);
+        if (refinement == POSE_REFINE_NONE)
+        {
+            closedRot = rotErr;
+            closedT = tErr;
+        }
+        else
+        {
+            // Measured: translation 0.96 -> 0.22 (Ceres) / 0.77 deg (OpenGV); rotation
+            // 0.51 -> 0.30 / 0.67 deg (OpenGV's angular error does not favour rotation here).
+            EXPECT_LT(tErr, closedT) << "refinement " << refinement;
+            if (refinement == POSE_REFINE_CERES)
+                EXPECT_LT(rotErr, closedRot);
+        }
+    }
+}
+
+// With intrinsics, a detection accepted on its inlier fraction alone still gets the
+// second-plane search for its pose; without them it does not.
+TEST(Recog3D_HoughRecognizer, accepted_detection_gets_a_pose_when_intrinsics_are_set)
+{
+    const Matx33d K = intrinsics(700, Size(640, 480));
+    const std::vector<Mat> faces = { texturedImage(Size(400, 400), 21), texturedImage(Size(400, 400), 22) };
+    const BoxRender view = renderBox(K, -45, faces, 30), query = renderBox(K, -30, faces, 31);
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->setMethod(RECOG3D_HOMOGRAPHY_3D);
+    rec->getHomographyVerifier()->setAcceptFraction(0.05);
+    rec->addView(view.image, "box");
+    rec->train();
+    std::vector<KeyPoint> kps;
+    Mat desc;
+    rec->getDatabase()->detectAndCompute(query.image, kps, desc);
+    std::vector<Detection> plain, posed;
+    rec->recognizeFeatures(kps, desc, query.image.size(), plain);
+    ASSERT_FALSE(plain.empty());
+    EXPECT_EQ(VERIFY_ACCEPT, plain[0].decision);
+    EXPECT_FALSE(plain[0].has3D);
+    rec->setIntrinsics(K);
+    rec->recognizeFeatures(kps, desc, query.image.size(), posed);
+    ASSERT_FALSE(posed.empty());
+    const Detection& d = posed[0];
+    EXPECT_EQ(VERIFY_ACCEPT, d.decision);
+    std::cout << "accepted: " << d.numInliers << " inliers, fraction " << d.inlierFraction << "; second plane "
+              << d.geometry.inliers2.size() << " inliers, decision " << d.geometry.decision << " flags "
+              << d.geometry.flags << ", Eq.7 " << d.geometry.consistencyError << std::endl;
+    ASSERT_EQ(TWO_PLANE_CONSISTENT, d.geometry.decision);
+    ASSERT_TRUE(d.geometry.hasPose);
+    const Matx33d Rtrue = query.R * view.R.t();
     Vec3d rvec;
     Rodrigues(Mat(d.geometry.R * Rtrue.t()), rvec);
-    const double rotErr = cv::norm(rvec) * 180. / CV_PI;
-    const double tErr = std::acos(std::min(1., d.geometry.t.dot(ttrue) / cv::norm(ttrue))) * 180. / CV_PI;
-    std::cout << "rendered box: " << d.numInliers << " + " << d.geometry.inliers2.size() << " inliers, Eq.7 error "
-              << d.geometry.consistencyError << ", rotation error " << rotErr << " deg, translation direction error "
-              << tErr << " deg" << std::endl;
-    EXPECT_LT(rotErr, 2.);
-    EXPECT_LT(tErr, 5.);
+    EXPECT_LT(cv::norm(rvec) * 180. / CV_PI, 2.);
 }
 
 //! Same detections, bit for bit (transforms compared exactly).

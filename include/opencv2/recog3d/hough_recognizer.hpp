@@ -52,7 +52,9 @@ cluster, in vote order:
 - RECOG3D_HOMOGRAPHY: HomographyHoughVerifier; accepted and undecided clusters detect.
 - RECOG3D_HOMOGRAPHY_3D: accepted clusters detect; undecided ones detect only when
   TwoPlaneEpipolarConsistency finds a second homography in a further cluster of the
-  same view and the pair is consistent.
+  same view and the pair is consistent. When intrinsics are set for the view,
+  accepted clusters get the same second-plane search, for their pose only: its
+  outcome does not change their acceptance.
 
 Clusters whose matches are mostly explained by an earlier detection of the same
 view are skipped, and a detection's inliers leave the pool, so several instances
@@ -89,7 +91,7 @@ public:
     CV_WRAP virtual void setMethod(int method) = 0;
     CV_WRAP virtual int getMaxClusters() const = 0;
     CV_WRAP virtual void setMaxClusters(int n) = 0;
-    /** Intrinsics used for the pose of 3D-verified detections (empty: no pose). One K for
+    /** Intrinsics used for the pose of 3D-verified detections (none set: no pose). One K for
     every camera; setViewIntrinsics() overrides it for one training view. */
     CV_WRAP virtual void setIntrinsics(const Matx33d& K) = 0;
     CV_WRAP virtual void setViewIntrinsics(int view, const Matx33d& K) = 0;
