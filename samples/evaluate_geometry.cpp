@@ -30,7 +30,8 @@ const char* kKeys =
 
 const char* kDefinitions =
     "Methods: lowe (the best detection's affinity), homography (its H1), homography3d (detections accepted by inlier\n"
-    "fraction or by the two-plane check; F, R, t when the check passed), opencv_magsac\n"
+    "fraction or by the two-plane check; F, R, t when the check passed), homography3d_ceres and\n"
+    "homography3d_opengv (the same, with the pose refined by that backend, when this build has it), opencv_magsac\n"
     "(findHomography for kind H, findFundamentalMat for kind F, USAC_MAGSAC, on the same matches).\n"
     "Ground-truth-consistent matches: labelled inliers of the points file, else the ratio-test\n"
     "matches within h-threshold (transfer) / f-threshold (Sampson) of the ground-truth model.\n"
@@ -366,6 +367,9 @@ Row runRecognizer(const cv::Ptr<cv::HoughRecognizer>& rec, const std::string& na
     r.method = name;
     rec->setMethod(name == "lowe" ? cv::RECOG3D_LOWE
                                   : name == "homography" ? cv::RECOG3D_HOMOGRAPHY : cv::RECOG3D_HOMOGRAPHY_3D);
+    rec->getTwoPlane()->setPoseRefinement(name == "homography3d_ceres"    ? cv::POSE_REFINE_CERES
+                                          : name == "homography3d_opengv" ? cv::POSE_REFINE_OPENGV
+                                                                          : cv::POSE_REFINE_NONE);
     const double s0 = nowMs();
     std::vector<cv::Detection> dets;
     rec->recognizeMatches(d.kps, d.matches, d.size2, dets);
@@ -429,7 +433,12 @@ int main(int argc, char** argv)
     }
     const bool figures = parser.get<int>("figures") != 0;
     cv::utils::fs::createDirectories(figures ? outDir + "/pairs" : outDir);
-    const char* methods[] = { "lowe", "homography", "homography3d", "opencv_magsac" };
+    std::vector<std::string> methods = { "lowe", "homography", "homography3d" };
+    if (cv::TwoPlaneEpipolarConsistency::isPoseRefinementAvailable(cv::POSE_REFINE_CERES))
+        methods.push_back("homography3d_ceres");
+    if (cv::TwoPlaneEpipolarConsistency::isPoseRefinementAvailable(cv::POSE_REFINE_OPENGV))
+        methods.push_back("homography3d_opengv");
+    methods.push_back("opencv_magsac");
     try
     {
         std::vector<CsvRow> rows = readCsv(dataset + "/pairs.csv");
@@ -457,9 +466,9 @@ int main(int argc, char** argv)
             const PairData d = preparePair(p, im1, im2, rec, hThr, fThr);
             prepMs += nowMs() - t0;
             Figure fig;
-            for (const char* name : methods)
+            for (const std::string& name : methods)
             {
-                const Row r = std::string(name) == "opencv_magsac" ? runMagsac(d) : runRecognizer(rec, name, d, fig);
+                const Row r = name == "opencv_magsac" ? runMagsac(d) : runRecognizer(rec, name, d, fig);
                 out << csvField(rows[k].at("image1")) << "," << csvField(rows[k].at("image2")) << "," << p.kind << ","
                     << r.method << "," << (r.success ? 1 : 0) << "," << r.inliers << "," << r.correct << "," << (r.has3D ? 1 : 0) << ","
                     << jsonNumber(r.hError) << "," << jsonNumber(r.sampson) << "," << jsonNumber(r.precision) << ","
@@ -477,11 +486,11 @@ int main(int argc, char** argv)
         js << "{\n  \"dataset\": " << jsonString(dataset) << ",\n  \"n_pairs\": " << rows.size()
            << ",\n  \"extract_match_ms_per_pair\": " << jsonNumber(prepMs / std::max<size_t>(1, rows.size()))
            << ",\n  \"methods\": {";
-        std::cout << std::left << std::setw(15) << "method" << std::setw(9) << "success" << std::setw(8) << "3D" << std::setw(9) << "correct"
+        std::cout << std::left << std::setw(21) << "method" << std::setw(9) << "success" << std::setw(8) << "3D" << std::setw(9) << "correct"
                   << std::setw(10) << "h_err" << std::setw(10) << "sampson" << std::setw(11) << "precision"
                   << std::setw(9) << "rot" << std::setw(9) << "t" << "ms" << std::endl;
         bool firstMethod = true;
-        for (const char* name : methods)
+        for (const std::string& name : methods)
         {
             const std::vector<Row>& rs = all[name];
             std::vector<double> he, sa, pr, re, te, ms;
@@ -506,7 +515,7 @@ int main(int argc, char** argv)
                << jsonNumber(median(re)) << ", \"median_t_err_deg\": " << jsonNumber(median(te))
                << ", \"median_ms\": " << jsonNumber(median(ms)) << "}";
             firstMethod = false;
-            std::cout << std::left << std::setw(15) << name << std::setw(9) << ok / n << std::setw(8) << threeD / n << std::setw(9) << correct
+            std::cout << std::left << std::setw(21) << name << std::setw(9) << ok / n << std::setw(8) << threeD / n << std::setw(9) << correct
                       << std::setw(10) << median(he) << std::setw(10) << median(sa) << std::setw(11) << median(pr)
                       << std::setw(9) << median(re) << std::setw(9) << median(te) << median(ms) << std::endl;
         }
