@@ -39,7 +39,9 @@ const char* kDefinitions =
     "image1 pixels that H_gt maps into image2. sampson: median Sampson distance (px) of the\n"
     "ground-truth-consistent matches to the method's F. precision: the method's inliers that\n"
     "are ground-truth-consistent, over its inliers; correct: their number (summed over pairs\n"
-    "in the summary). rot_err, t_err: degrees, relative pose\n"
+    "in the summary). eq7_error (pairs.csv): the two-plane self-consistency error of the best detection\n"
+    "whenever a second homography was evaluated (consistent or not), own_sampson the median Sampson error\n"
+    "(px) of its own H1 and H2 inliers against its F. rot_err, t_err: degrees, relative pose\n"
     "against the cameras/ files (t: angle between translation directions).\n";
 
 struct Pair
@@ -56,7 +58,7 @@ struct Row
     std::string method;
     bool success = false;
     double hError = std::nan(""), sampson = std::nan(""), precision = std::nan(""), rotErr = std::nan(""),
-           tErr = std::nan(""), ms = 0;
+           tErr = std::nan(""), ms = 0, consistency = std::nan(""), ownSampson = std::nan("");
     int inliers = 0, correct = 0;
     bool has3D = false;
 };
@@ -382,6 +384,11 @@ Row runRecognizer(const cv::Ptr<cv::HoughRecognizer>& rec, const std::string& na
     for (const cv::DMatch& m : det.inliers)
         idx.push_back(d.poolIndex.at(std::make_pair(m.queryIdx, m.trainIdx)));
     r.has3D = det.has3D && det.geometry.decision == cv::TWO_PLANE_CONSISTENT;
+    if (det.has3D)
+    {
+        r.consistency = det.geometry.consistencyError;
+        r.ownSampson = det.geometry.sampsonError;
+    }
     const std::vector<int> idx2 = r.has3D ? det.geometry.inliers2 : std::vector<int>(); // indices into matches
     r.inliers = (int)(idx.size() + idx2.size());
     std::vector<int> both(idx);
@@ -445,7 +452,8 @@ int main(int argc, char** argv)
         if (limit > 0 && (size_t)limit < rows.size())
             rows.resize(limit);
         std::ofstream out(outDir + "/pairs.csv");
-        out << "image1,image2,kind,method,success,inliers,correct,has_3d,h_error,sampson,precision,rot_err,t_err,ms\n";
+        out << "image1,image2,kind,method,success,inliers,correct,has_3d,h_error,sampson,precision,rot_err,t_err,ms,"
+               "eq7_error,own_sampson\n";
         std::map<std::string, std::vector<Row> > all;
         double prepMs = 0;
         for (size_t k = 0; k < rows.size(); k++)
@@ -472,7 +480,8 @@ int main(int argc, char** argv)
                 out << csvField(rows[k].at("image1")) << "," << csvField(rows[k].at("image2")) << "," << p.kind << ","
                     << r.method << "," << (r.success ? 1 : 0) << "," << r.inliers << "," << r.correct << "," << (r.has3D ? 1 : 0) << ","
                     << jsonNumber(r.hError) << "," << jsonNumber(r.sampson) << "," << jsonNumber(r.precision) << ","
-                    << jsonNumber(r.rotErr) << "," << jsonNumber(r.tErr) << "," << jsonNumber(r.ms) << "\n";
+                    << jsonNumber(r.rotErr) << "," << jsonNumber(r.tErr) << "," << jsonNumber(r.ms) << ","
+                    << jsonNumber(r.consistency) << "," << jsonNumber(r.ownSampson) << "\n";
                 all[r.method].push_back(r);
             }
             if (figures)

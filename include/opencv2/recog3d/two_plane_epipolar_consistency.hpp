@@ -96,7 +96,11 @@ The decision uses `consistencyError` (dimensionless) against `maxError`. The def
 is calibrated on 1000 seeded synthetic pairs (homographies fitted to 40 points with 0.5 px
 noise; see test_two_plane_epipolar_consistency.cpp): consistent pairs have a median error of
 0.003 (90th percentile 0.0095), pairs from two different motions a minimum of 0.021 and a
-10th percentile of 0.16;
+10th percentile of 0.16. On real pairs (the recognizer's H1 and H2, ground-truth cameras) it
+keeps every true pair: strecha-dev's 30 evaluated pairs range from 0.0006 to 0.023 (median
+0.009). A small error does not guarantee an accurate F away from the two planes: on 4 of 18
+kusvod2 pairs the error was 0.010-0.026 while the ground-truth matches lay 49-143 px (median
+Sampson) from F, with the planes' own inliers under 1.1 px;
 `sampsonError` is reported, not used. Pairs that are nearly the same plane, with
 singular matrices or with an eigen-gap below `minEigenGap` give
 TWO_PLANE_NO_3D_EVIDENCE: they neither accept nor reject.
