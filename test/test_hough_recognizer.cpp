@@ -439,9 +439,20 @@ void expectSameDetections(const std::vector<Detection>& a, const std::vector<Det
 }
 
 // A trained recognizer is documented thread-safe for recognize*(): 8 threads x 200
-// queries must give exactly the serial results.
+// queries must give exactly the serial results. RECOG3D_TEST_OPENCV_THREADS, when set,
+// is passed to cv::setNumThreads() first: scripts/sanitize.sh sets 0 under
+// ThreadSanitizer, which cannot see the synchronisation of Debian's (uninstrumented)
+// TBB inside OpenCV and would report OpenCV's own worker threads.
 TEST(Recog3D_HoughRecognizer, concurrent_queries_match_the_serial_run)
 {
+    const int savedThreads = getNumThreads();
+    if (const char* n = getenv("RECOG3D_TEST_OPENCV_THREADS"))
+        setNumThreads(atoi(n));
+    struct Restore
+    {
+        int n;
+        ~Restore() { setNumThreads(n); }
+    } restore{ savedThreads };
     RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
     RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
     Ptr<HoughRecognizer> rec = HoughRecognizer::create();
