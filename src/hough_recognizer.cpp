@@ -375,6 +375,48 @@ private:
 
 } // namespace
 
+namespace {
+
+Ptr<HoughRecognizer> readModel(const String& source, int flags, const Ptr<Feature2D>& features,
+                               const Ptr<DescriptorMatcher>& matcher, const String& nodeName, const String& what)
+{
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create(features, matcher);
+    try
+    {
+        FileStorage fs(source, flags);
+        if (!fs.isOpened())
+            CV_Error(Error::StsError, what + ": cannot open the model");
+        const FileNode fn = nodeName.empty() ? fs.getFirstTopLevelNode() : fs[nodeName];
+        if (fn.empty())
+            CV_Error(Error::StsParseError, what + ": no model node" + (nodeName.empty() ? String() : " '" + nodeName + "'"));
+        rec->read(fn);
+    }
+    catch (const cv::Exception&)
+    {
+        throw;
+    }
+    catch (const std::exception& e)
+    {
+        CV_Error(Error::StsParseError, what + ": not a valid model file (" + e.what() + ")");
+    }
+    return rec;
+}
+
+} // namespace
+
+Ptr<HoughRecognizer> HoughRecognizer::load(const String& filepath, const Ptr<Feature2D>& features,
+                                           const Ptr<DescriptorMatcher>& matcher, const String& nodeName)
+{
+    return readModel(filepath, FileStorage::READ, features, matcher, nodeName, "HoughRecognizer::load(" + filepath + ")");
+}
+
+Ptr<HoughRecognizer> HoughRecognizer::loadFromString(const String& model, const Ptr<Feature2D>& features,
+                                                     const Ptr<DescriptorMatcher>& matcher, const String& nodeName)
+{
+    return readModel(model, FileStorage::READ | FileStorage::MEMORY, features, matcher, nodeName,
+                     "HoughRecognizer::loadFromString");
+}
+
 Ptr<HoughRecognizer> HoughRecognizer::create(const Ptr<Feature2D>& features, const Ptr<DescriptorMatcher>& matcher)
 {
     return makePtr<HoughRecognizerImpl>(features, matcher);

@@ -194,16 +194,22 @@ TEST(Recog3D_HoughRecognizer, synthetic_similarity_in_clutter)
     }
 }
 
-void expectSameDetections(const std::vector<Detection>& a, const std::vector<Detection>& b)
+//! Same detections, bit for bit (transforms compared exactly).
+void expectSameDetections(const std::vector<Detection>& a, const std::vector<Detection>& b, const std::string& where)
 {
-    ASSERT_EQ(a.size(), b.size());
-    for (size_t i = 0; i < a.size(); i++)
+    ASSERT_EQ(a.size(), b.size()) << where;
+    for (size_t k = 0; k < a.size(); k++)
     {
-        EXPECT_EQ(a[i].view, b[i].view);
-        EXPECT_EQ(a[i].label, b[i].label);
-        EXPECT_EQ(a[i].score, b[i].score);
-        EXPECT_EQ(a[i].numInliers, b[i].numInliers);
-        EXPECT_EQ(0., cv::norm(a[i].transform - b[i].transform));
+        EXPECT_EQ(a[k].view, b[k].view) << where;
+        EXPECT_EQ(a[k].label, b[k].label) << where;
+        EXPECT_EQ(a[k].score, b[k].score) << where;
+        EXPECT_EQ(a[k].numInliers, b[k].numInliers) << where;
+        EXPECT_EQ(0, std::memcmp(a[k].transform.val, b[k].transform.val, sizeof(a[k].transform.val))) << where;
+        ASSERT_EQ(a[k].inliers.size(), b[k].inliers.size()) << where;
+        for (size_t i = 0; i < a[k].inliers.size(); i++)
+            EXPECT_TRUE(a[k].inliers[i].queryIdx == b[k].inliers[i].queryIdx &&
+                        a[k].inliers[i].trainIdx == b[k].inliers[i].trainIdx)
+                << where;
     }
 }
 
@@ -220,17 +226,21 @@ TEST(Recog3D_HoughRecognizer, persistence_round_trip_is_exact)
     std::vector<Detection> expected;
     rec->recognize(scene, expected);
     ASSERT_FALSE(expected.empty());
-    for (const char* ext : { ".yml", ".json", ".xml.gz" })
+    for (const char* ext : { ".yml", ".json", ".xml", ".yml.gz", ".json.gz", ".xml.gz" })
     {
         const std::string path = cv::tempfile(ext);
         rec->save(path);
-        Ptr<HoughRecognizer> back = Algorithm::load<HoughRecognizer>(path);
-        ASSERT_TRUE(back) << ext;
-        EXPECT_EQ(RECOG3D_HOMOGRAPHY, back->getMethod());
-        EXPECT_EQ(2.5, back->getHomographyVerifier()->getInlierThreshold());
-        std::vector<Detection> got;
-        back->recognize(scene, got);
-        expectSameDetections(expected, got);
+        for (int loader = 0; loader < 2; loader++)
+        {
+            Ptr<HoughRecognizer> back =
+                loader == 0 ? Algorithm::load<HoughRecognizer>(path) : HoughRecognizer::load(path);
+            ASSERT_TRUE(back) << ext;
+            EXPECT_EQ(RECOG3D_HOMOGRAPHY, back->getMethod());
+            EXPECT_EQ(2.5, back->getHomographyVerifier()->getInlierThreshold());
+            std::vector<Detection> got;
+            back->recognize(scene, got);
+            expectSameDetections(expected, got, std::string(ext) + (loader ? " load()" : " Algorithm::load()"));
+        }
         std::remove(path.c_str());
     }
 }
@@ -282,6 +292,19 @@ TEST(Recog3D_HoughRecognizer, bad_input)
     EXPECT_THROW(loadText(lying), cv::Exception);
     EXPECT_THROW(loadText("%YAML:1.0\n---\nname: \"Recog3D.HoughRecognizer\"\nformat_version: \"x\"\n"),
                  cv::Exception);
+    // HoughRecognizer::load() turns every failure into a cv::Exception, also where
+    // OpenCV 4.6's own parser throws std::length_error (this 16-byte file, found by
+    // fuzz/fuzz_model_load.cpp).
+    const std::string fuzzFinding("%YAML:1.\n m:e\n :", 16);
+    EXPECT_THROW(HoughRecognizer::loadFromString(fuzzFinding), cv::Exception);
+    EXPECT_THROW(HoughRecognizer::loadFromString(""), cv::Exception);
+    EXPECT_THROW(HoughRecognizer::load(path + ".missing"), cv::Exception);
+    for (size_t cut : { text.size() / 5, text.size() / 2, text.size() - 10 })
+        EXPECT_THROW(HoughRecognizer::loadFromString(text.substr(0, cut)), cv::Exception) << "cut at " << cut;
+    EXPECT_THROW(HoughRecognizer::loadFromString(lying), cv::Exception);
+    EXPECT_THROW(HoughRecognizer::loadFromString(text, Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), "nothing"),
+                 cv::Exception);
+    EXPECT_NO_THROW(HoughRecognizer::loadFromString(text));
     std::remove(path.c_str());
 }
 
@@ -418,24 +441,6 @@ TEST(Recog3D_HoughRecognizer, accepted_detection_gets_a_pose_when_intrinsics_are
     Vec3d rvec;
     Rodrigues(Mat(d.geometry.R * Rtrue.t()), rvec);
     EXPECT_LT(cv::norm(rvec) * 180. / CV_PI, 2.);
-}
-
-//! Same detections, bit for bit (transforms compared exactly).
-void expectSameDetections(const std::vector<Detection>& a, const std::vector<Detection>& b, const std::string& where)
-{
-    ASSERT_EQ(a.size(), b.size()) << where;
-    for (size_t k = 0; k < a.size(); k++)
-    {
-        EXPECT_EQ(a[k].view, b[k].view) << where;
-        EXPECT_EQ(a[k].score, b[k].score) << where;
-        EXPECT_EQ(a[k].numInliers, b[k].numInliers) << where;
-        EXPECT_EQ(0, std::memcmp(a[k].transform.val, b[k].transform.val, sizeof(a[k].transform.val))) << where;
-        ASSERT_EQ(a[k].inliers.size(), b[k].inliers.size()) << where;
-        for (size_t i = 0; i < a[k].inliers.size(); i++)
-            EXPECT_TRUE(a[k].inliers[i].queryIdx == b[k].inliers[i].queryIdx &&
-                        a[k].inliers[i].trainIdx == b[k].inliers[i].trainIdx)
-                << where;
-    }
 }
 
 // A trained recognizer is documented thread-safe for recognize*(): 8 threads x 200

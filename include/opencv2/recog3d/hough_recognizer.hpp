@@ -69,6 +69,24 @@ public:
     CV_WRAP static Ptr<HoughRecognizer> create(const Ptr<Feature2D>& features = Ptr<Feature2D>(),
                                                const Ptr<DescriptorMatcher>& matcher = Ptr<DescriptorMatcher>());
 
+    /** @brief Loads a recognizer saved with save() (YAML, JSON or XML, optionally .gz).
+    Unlike Algorithm::load(), every failure is a cv::Exception naming the file: OpenCV 4.6's
+    FileStorage parser throws std::length_error on some corrupt files (found by fuzzing), and
+    that is converted here. The feature type is not stored: pass the one the model was trained
+    with (default SIFT), and a matcher if not the default.
+    @param filepath the model file.
+    @param features detector/extractor for queries, as in create().
+    @param matcher descriptor matcher, as in create().
+    @param nodeName the model's node (empty: the first top-level node, as save() writes it). */
+    CV_WRAP static Ptr<HoughRecognizer> load(const String& filepath, const Ptr<Feature2D>& features = Ptr<Feature2D>(),
+                                             const Ptr<DescriptorMatcher>& matcher = Ptr<DescriptorMatcher>(),
+                                             const String& nodeName = String());
+    //! The same as load(), from the contents of a model file held in memory.
+    CV_WRAP static Ptr<HoughRecognizer> loadFromString(const String& model,
+                                                       const Ptr<Feature2D>& features = Ptr<Feature2D>(),
+                                                       const Ptr<DescriptorMatcher>& matcher = Ptr<DescriptorMatcher>(),
+                                                       const String& nodeName = String());
+
     //! Adds a training view from an image; returns its index.
     CV_WRAP virtual int addView(InputArray image, const String& label) = 0;
     //! Adds a training view from features; returns its index.
