@@ -42,7 +42,7 @@ inline bool nodeHasType(const FileNode& n, const bool*) { return n.isInt(); }
 inline bool nodeHasType(const FileNode& n, const double*) { return n.isReal() || n.isInt(); }
 inline bool nodeHasType(const FileNode& n, const String*) { return n.isString(); }
 inline bool nodeHasType(const FileNode& n, const Size*) { return n.isSeq() && n.size() == 2; }
-inline bool nodeHasType(const FileNode& n, const Mat*) { return n.isMap() || n.isSeq() || n.isNone(); }
+inline bool nodeHasType(const FileNode& n, const Mat*) { return n.isMap() || n.isNone(); }
 inline bool nodeHasType(const FileNode& n, const Matx33d*) { return n.isSeq() && n.size() == 9; }
 
 inline void readValue(const FileNode& n, bool& v)
@@ -52,6 +52,28 @@ inline void readValue(const FileNode& n, bool& v)
     v = i != 0;
 }
 template <typename T> inline void readValue(const FileNode& n, T& v) { n >> v; }
+/** A matrix node is checked before OpenCV reads it: FileStorage allocates rows x cols
+from the header first, so a corrupt header asked for terabytes (found by fuzzing). */
+inline void readValue(const FileNode& n, Mat& m)
+{
+    m.release();
+    if (n.isNone())
+        return;
+    const FileNode rows = n["rows"], cols = n["cols"], dt = n["dt"], data = n["data"];
+    if (!rows.isInt() || !cols.isInt() || !dt.isString() || !(data.isSeq() || data.empty()))
+        CV_Error(Error::StsParseError, "a matrix needs integer 'rows' and 'cols', a 'dt' string and a 'data' sequence");
+    const String type = (String)dt;
+    int channels = 0;
+    size_t i = 0;
+    while (i < type.size() && type[i] >= '0' && type[i] <= '9' && channels < 1000)
+        channels = channels * 10 + (type[i++] - '0');
+    channels = std::max(channels, 1);
+    const double claimed = (double)(int)rows * (int)cols * channels;
+    if ((int)rows < 0 || (int)cols < 0 || i >= type.size() || claimed != (double)(data.empty() ? 0 : data.size()))
+        CV_Error_(Error::StsParseError, ("a matrix claims %d x %d x %d elements and holds %d", (int)rows, (int)cols,
+                                         channels, data.empty() ? 0 : (int)data.size()));
+    n >> m;
+}
 inline void readValue(const FileNode& n, Matx33d& v)
 {
     std::vector<double> a;

@@ -304,6 +304,14 @@ TEST(Recog3D_HoughRecognizer, bad_input)
     EXPECT_THROW(HoughRecognizer::loadFromString(lying), cv::Exception);
     EXPECT_THROW(HoughRecognizer::loadFromString(text, Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), "nothing"),
                  cv::Exception);
+    // A descriptor header claiming 2e9 rows must fail before OpenCV allocates them
+    // (found by fuzz/fuzz_model_load.cpp: FileStorage allocates from the header).
+    std::string huge = text;
+    const size_t d = huge.find("descriptors: !!opencv-matrix");
+    ASSERT_NE(std::string::npos, d);
+    const size_t r = huge.find("rows: ", d);
+    huge.replace(r, huge.find('\n', r) - r, "rows: 2000000000");
+    EXPECT_THROW(HoughRecognizer::loadFromString(huge), cv::Exception);
     EXPECT_NO_THROW(HoughRecognizer::loadFromString(text));
     std::remove(path.c_str());
 }
