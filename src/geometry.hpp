@@ -29,6 +29,22 @@ inline bool isUsable(const KeyPoint& k)
 }
 
 //! Keypoint angle in degrees; detectors without orientation report -1, read as 0.
+/** Indices (ascending) of the `cap` keypoints with the strongest response; ties keep
+the earlier keypoint, so the choice depends only on the input. All when within the cap. */
+inline std::vector<int> strongestKeypoints(const std::vector<KeyPoint>& keypoints, int cap)
+{
+    std::vector<int> idx(keypoints.size());
+    for (size_t i = 0; i < idx.size(); i++)
+        idx[i] = (int)i;
+    if (cap <= 0 || (int)idx.size() <= cap)
+        return idx;
+    std::stable_sort(idx.begin(), idx.end(),
+                     [&](int a, int b) { return keypoints[a].response > keypoints[b].response; });
+    idx.resize(cap);
+    std::sort(idx.begin(), idx.end());
+    return idx;
+}
+
 inline double keypointAngle(const KeyPoint& k) { return k.angle < 0.f ? 0. : (double)k.angle; }
 
 //! Wraps an angle difference in degrees into [-180, 180).

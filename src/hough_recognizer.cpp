@@ -10,6 +10,8 @@
 #include "geometry.hpp"
 #include "persistence.hpp"
 
+#include <opencv2/core/utils/logger.hpp>
+
 #include <map>
 
 namespace cv {
@@ -71,7 +73,22 @@ public:
         Mat desc = descriptors.getMat();
         CV_CheckEQ((int)keypoints.size(), desc.empty() ? 0 : desc.rows, "one descriptor row per keypoint is required");
         std::vector<DMatch> matches;
-        db_->match(desc, matches);
+        const int cap = db_->getMaxKeypoints();
+        if (cap > 0 && (int)keypoints.size() > cap)
+        {
+            // Match only the strongest; the matches keep indexing the caller's keypoints.
+            const std::vector<int> keep = strongestKeypoints(keypoints, cap);
+            CV_LOG_WARNING(NULL, "recog3d: recognizeFeatures: " << keypoints.size() << " query keypoints, matching the "
+                                 << keep.size() << " strongest (ViewDatabase::setMaxKeypoints)");
+            Mat kept((int)keep.size(), desc.cols, desc.type());
+            for (size_t i = 0; i < keep.size(); i++)
+                desc.row(keep[i]).copyTo(kept.row((int)i));
+            db_->match(kept, matches);
+            for (DMatch& m : matches)
+                m.queryIdx = keep[m.queryIdx];
+        }
+        else
+            db_->match(desc, matches);
         recognizeMatches(keypoints, matches, imageSize, detections);
     }
 

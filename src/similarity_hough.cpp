@@ -9,6 +9,7 @@
 #include "geometry.hpp"
 #include "persistence.hpp"
 
+#include <opencv2/core/utils/logger.hpp>
 #include <unordered_map>
 
 namespace cv {
@@ -70,7 +71,9 @@ public:
         const int nOrient = cvRound(360. / orientationBin_);
         const double logScaleBin = std::log(scaleBin_);
         std::unordered_map<BinKey, std::vector<int>, BinKeyHash> bins;
-        bins.reserve(matches.size() * 16);
+        bins.reserve(std::min<size_t>(matches.size() * 16, (size_t)maxBinsPerView_ * viewKeypoints.size()));
+        std::vector<int> binsOfView(viewKeypoints.size(), 0);
+        size_t refused = 0;
 
         for (size_t i = 0; i < matches.size(); i++)
         {
@@ -113,11 +116,27 @@ public:
                             int bo = (o0 + dor) % nOrient;
                             if (bo < 0)
                                 bo += nOrient;
-                            bins[BinKey{ m.imgIdx, x0 + dx, y0 + dy, bs, bo }].push_back((int)i);
+                            const BinKey key{ m.imgIdx, x0 + dx, y0 + dy, bs, bo };
+                            auto it = bins.find(key);
+                            if (it == bins.end())
+                            {
+                                // A full view takes votes into its existing bins only.
+                                if (binsOfView[m.imgIdx] >= maxBinsPerView_)
+                                {
+                                    refused++;
+                                    continue;
+                                }
+                                binsOfView[m.imgIdx]++;
+                                it = bins.emplace(key, std::vector<int>()).first;
+                            }
+                            it->second.push_back((int)i);
                         }
             }
         }
 
+        if (refused)
+            CV_LOG_WARNING(NULL, "recog3d: SimilarityHough: a view reached maxBinsPerView (" << maxBinsPerView_ << "); "
+                                 << refused << " votes for new bins were dropped");
         std::vector<std::pair<BinKey, std::vector<int>*> > kept;
         for (auto& b : bins)
         {
@@ -180,11 +199,18 @@ public:
         minVotes_ = votes;
     }
 
+    int getMaxBinsPerView() const CV_OVERRIDE { return maxBinsPerView_; }
+    void setMaxBinsPerView(int n) CV_OVERRIDE
+    {
+        CV_CheckGE(n, 1, "maxBinsPerView must be at least 1");
+        maxBinsPerView_ = n;
+    }
+
     void write(FileStorage& fs) const CV_OVERRIDE
     {
         writeFormatHeader(fs, getDefaultName(), 1);
         fs << "orientationBin" << orientationBin_ << "scaleBin" << scaleBin_ << "locationBin" << locationBin_
-           << "minVotes" << minVotes_;
+           << "minVotes" << minVotes_ << "maxBinsPerView" << maxBinsPerView_;
     }
 
     void read(const FileNode& fn) CV_OVERRIDE
@@ -196,10 +222,13 @@ public:
         readOptional(fn, "scaleBin", s);
         readOptional(fn, "locationBin", l);
         readOptional(fn, "minVotes", v);
+        int maxBins = maxBinsPerView_;
+        readOptional(fn, "maxBinsPerView", maxBins);
         setOrientationBin(o);
         setScaleBin(s);
         setLocationBin(l);
         setMinVotes(v);
+        setMaxBinsPerView(maxBins);
     }
 
 private:
@@ -227,6 +256,7 @@ private:
 
     double orientationBin_, scaleBin_, locationBin_;
     int minVotes_;
+    int maxBinsPerView_ = 200000;
 };
 
 } // namespace

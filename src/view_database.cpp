@@ -6,7 +6,10 @@
 // indices stay stable) but never enter the matcher; `matcherView_` maps the
 // matcher's image index back to the view.
 #include "precomp.hpp"
+#include "geometry.hpp"
 #include "persistence.hpp"
+
+#include <opencv2/core/utils/logger.hpp>
 
 #include <map>
 
@@ -48,12 +51,14 @@ public:
         return addViewFeatures(kps, desc, label, image.size());
     }
 
-    int addViewFeatures(const std::vector<KeyPoint>& keypoints, InputArray descriptors, const String& label,
+    int addViewFeatures(const std::vector<KeyPoint>& keypointsIn, InputArray descriptors, const String& label,
                         Size imageSize) CV_OVERRIDE
     {
         Mat desc = descriptors.getMat();
-        CV_CheckEQ((int)keypoints.size(), desc.empty() ? 0 : desc.rows,
+        CV_CheckEQ((int)keypointsIn.size(), desc.empty() ? 0 : desc.rows,
                    "addViewFeatures: one descriptor row per keypoint is required");
+        std::vector<KeyPoint> keypoints = keypointsIn;
+        capFeatures(keypoints, desc, "addViewFeatures");
         CV_CheckGT(imageSize.width, 0, "addViewFeatures: imageSize must be positive");
         CV_CheckGT(imageSize.height, 0, "addViewFeatures: imageSize must be positive");
         if (!desc.empty())
@@ -146,7 +151,9 @@ public:
         if (img.empty())
             CV_Error(Error::StsBadArg, "detectAndCompute: the image is empty");
         if (img.depth() != CV_8U)
-            CV_Error_(Error::StsBadArg, ("detectAndCompute: image depth must be CV_8U (got depth %d)", img.depth()));
+            CV_Error_(Error::StsBadArg, ("detectAndCompute: the image must be 8-bit (CV_8U), got %s; convert it first, "
+                                         "e.g. img.convertTo(img8, CV_8U, 1/256.) for 16-bit data",
+                                         typeToString(img.type()).c_str()));
         Mat gray;
         if (img.channels() == 1)
             gray = img;
@@ -156,7 +163,17 @@ public:
             cvtColor(img, gray, COLOR_BGRA2GRAY);
         else
             CV_Error_(Error::StsBadArg, ("detectAndCompute: 1, 3 or 4 channels expected (got %d)", img.channels()));
-        features_->detectAndCompute(gray, noArray(), keypoints, descriptors);
+        Mat desc;
+        features_->detectAndCompute(gray, noArray(), keypoints, desc);
+        capFeatures(keypoints, desc, "detectAndCompute");
+        desc.copyTo(descriptors);
+    }
+
+    int getMaxKeypoints() const CV_OVERRIDE { return maxKeypoints_; }
+    void setMaxKeypoints(int n) CV_OVERRIDE
+    {
+        CV_CheckGE(n, 0, "maxKeypoints must be >= 0 (0: no cap)");
+        maxKeypoints_ = n;
     }
 
     void match(InputArray queryDescriptors, std::vector<DMatch>& matches) const CV_OVERRIDE
@@ -235,7 +252,7 @@ public:
     void write(FileStorage& fs) const CV_OVERRIDE
     {
         writeFormatHeader(fs, getDefaultName(), kDatabaseFormatVersion);
-        fs << "ratio" << ratio_ << "knn" << knn_;
+        fs << "ratio" << ratio_ << "knn" << knn_ << "maxKeypoints" << maxKeypoints_;
         fs << "features" << (features_ ? String(features_->getDefaultName()) : String());
         fs << "views" << "[";
         for (size_t v = 0; v < labels_.size(); v++)
@@ -251,8 +268,11 @@ public:
         checkFormatHeader(fn, getDefaultName(), kDatabaseFormatVersion);
         readOptional(fn, "ratio", ratio_);
         readOptional(fn, "knn", knn_);
+        int maxKeypoints = maxKeypoints_;
+        readOptional(fn, "maxKeypoints", maxKeypoints);
         setRatio(ratio_);
         setKnn(knn_);
+        setMaxKeypoints(maxKeypoints);
         String featureName;
         readOptional(fn, "features", featureName);
         if (Ptr<Feature2D> f = featuresByName(featureName))
@@ -285,6 +305,28 @@ public:
     }
 
 private:
+    //! Keeps the maxKeypoints_ strongest keypoints and their descriptor rows (a warning says so).
+    void capFeatures(std::vector<KeyPoint>& keypoints, Mat& desc, const char* where) const
+    {
+        if (maxKeypoints_ <= 0 || (int)keypoints.size() <= maxKeypoints_)
+            return;
+        const std::vector<int> keep = strongestKeypoints(keypoints, maxKeypoints_);
+        CV_LOG_WARNING(NULL, "recog3d: " << where << ": " << keypoints.size() << " keypoints, keeping the "
+                                         << keep.size() << " strongest (ViewDatabase::setMaxKeypoints)");
+        std::vector<KeyPoint> k(keep.size());
+        Mat d;
+        if (!desc.empty())
+            d.create((int)keep.size(), desc.cols, desc.type());
+        for (size_t i = 0; i < keep.size(); i++)
+        {
+            k[i] = keypoints[keep[i]];
+            if (!desc.empty())
+                desc.row(keep[i]).copyTo(d.row((int)i));
+        }
+        keypoints.swap(k);
+        desc = d;
+    }
+
     int checkView(int view) const
     {
         CV_CheckGE(view, 0, "view index out of range");
@@ -305,6 +347,7 @@ private:
     std::vector<int> matcherView_;
     int descType_ = -1;
     int descCols_ = 0;
+    int maxKeypoints_ = 50000;
     bool trained_;
 };
 

@@ -263,6 +263,11 @@ TEST(Recog3D_HoughRecognizer, bad_input)
     EXPECT_THROW(rec->recognizeMatches({ KeyPoint(1.f, 1.f, 3.f) }, { DMatch(0, 0, 4, 0.f) }, Size(10, 10), dets),
                  cv::Exception);  // no view 4
     EXPECT_THROW(rec->setMethod(7), cv::Exception);
+    EXPECT_THROW(rec->recognizeFeatures({ KeyPoint(1.f, 1.f, 3.f), KeyPoint(2.f, 2.f, 3.f) },
+                                        Mat::zeros(1, 128, CV_32F), Size(10, 10), dets),
+                 cv::Exception);  // two keypoints, one descriptor
+    EXPECT_THROW(rec->setIntrinsics(Matx33d::zeros()), cv::Exception);
+    EXPECT_THROW(rec->setIntrinsics(Matx33d(1, 0, 0, 0, std::nan(""), 0, 0, 0, 1)), cv::Exception);
 
     // Corrupt, truncated and wrong-version model files.
     const std::string path = cv::tempfile(".yml");
@@ -314,6 +319,48 @@ TEST(Recog3D_HoughRecognizer, bad_input)
     EXPECT_THROW(HoughRecognizer::loadFromString(huge), cv::Exception);
     EXPECT_NO_THROW(HoughRecognizer::loadFromString(text));
     std::remove(path.c_str());
+}
+
+// 10^5 query keypoints: the cap matches only the strongest, the object is still found,
+// and the inliers index the caller's keypoints.
+TEST(Recog3D_HoughRecognizer, hundred_thousand_query_keypoints_are_capped)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->setMethod(RECOG3D_HOMOGRAPHY);
+    rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
+    rec->train();
+    std::vector<KeyPoint> kps;
+    Mat desc;
+    rec->getDatabase()->detectAndCompute(imread(scenePath, IMREAD_GRAYSCALE), kps, desc);
+    const size_t real = kps.size();
+    // Weak junk keypoints (response 0) with random descriptors, interleaved.
+    RNG rng(99);
+    std::vector<KeyPoint> many;
+    Mat manyDesc(100000, desc.cols, desc.type());
+    rng.fill(manyDesc, RNG::UNIFORM, 0, 60);
+    std::vector<int> realAt;
+    for (int i = 0; i < 100000; i++)
+    {
+        if (i % 50 == 0 && realAt.size() < real)
+        {
+            realAt.push_back(i);
+            many.push_back(kps[realAt.size() - 1]);
+            desc.row((int)realAt.size() - 1).copyTo(manyDesc.row(i));
+        }
+        else
+            many.push_back(KeyPoint(rng.uniform(0.f, 300.f), rng.uniform(0.f, 200.f), 5.f, 0.f, 0.f));
+    }
+    ASSERT_EQ(real, realAt.size());
+    rec->getDatabase()->setMaxKeypoints((int)real);
+    std::vector<Detection> dets;
+    rec->recognizeFeatures(many, manyDesc, Size(512, 384), dets);
+    ASSERT_FALSE(dets.empty());
+    EXPECT_EQ("box", dets[0].label);
+    EXPECT_GE(dets[0].numInliers, 50);
+    for (const DMatch& m : dets[0].inliers)
+        EXPECT_TRUE(std::binary_search(realAt.begin(), realAt.end(), m.queryIdx)) << m.queryIdx;
 }
 
 // A textured box with two visible faces rendered from two known cameras. The faces are

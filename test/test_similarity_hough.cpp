@@ -1,6 +1,7 @@
 // This file is part of the recog3d module. It is subject to the license terms
 // in the LICENSE file found in the top-level directory of this distribution.
 #include "test_precomp.hpp"
+#include "test_synthetic.hpp"
 
 #include <set>
 
@@ -122,6 +123,33 @@ TEST(Recog3D_SimilarityHough, bad_input)
     hough->cluster({}, {}, views, sizes, clusters);
     EXPECT_TRUE(clusters.empty());
     EXPECT_THROW(SimilarityHough::create(7), cv::Exception);
+}
+
+}} // namespace
+
+namespace opencv_test { namespace {
+
+using namespace recog3d_test;
+
+// A view that reaches maxBinsPerView keeps voting into its existing bins only.
+TEST(Recog3D_SimilarityHough, bin_cap_per_view)
+{
+    const PlaneScene s = makePlaneScene(Matx33d::eye(), 50, 400, 3);
+    Ptr<SimilarityHough> hough = SimilarityHough::create(30, 2, 0.25, 1);
+    std::vector<HoughCluster> all, capped;
+    hough->cluster(s.query, s.matches, { s.train }, { s.trainSize }, all);
+    ASSERT_GT(all.size(), 200u);
+    hough->setMaxBinsPerView(64);
+    hough->cluster(s.query, s.matches, { s.train }, { s.trainSize }, capped);
+    EXPECT_LE(capped.size(), 64u);
+    ASSERT_FALSE(capped.empty());
+    EXPECT_THROW(hough->setMaxBinsPerView(0), cv::Exception);
+    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
+    hough->write(fs);
+    Ptr<SimilarityHough> back = SimilarityHough::create();
+    FileStorage in(fs.releaseAndGetString(), FileStorage::READ | FileStorage::MEMORY);
+    back->read(in.root());
+    EXPECT_EQ(64, back->getMaxBinsPerView());
 }
 
 }} // namespace

@@ -1,6 +1,7 @@
 // This file is part of the recog3d module. It is subject to the license terms
 // in the LICENSE file found in the top-level directory of this distribution.
 #include "test_precomp.hpp"
+#include "test_synthetic.hpp"
 
 namespace opencv_test { namespace {
 
@@ -79,6 +80,11 @@ TEST(Recog3D_ViewDatabase, bad_input)
     EXPECT_THROW(db->match(row(1, 1), matches), cv::Exception);  // not trained
     EXPECT_THROW(db->addView(Mat(), "x"), cv::Exception);
     EXPECT_THROW(db->addView(Mat(20, 20, CV_16U, Scalar(7)), "x"), cv::Exception);
+    EXPECT_THROW(db->addView(Mat(20, 20, CV_32F, Scalar(0.5)), "x"), cv::Exception);
+    EXPECT_THROW(db->addView(Mat(20, 20, CV_8UC2, Scalar(7)), "x"), cv::Exception);
+    EXPECT_THROW(db->addViewFeatures({ KeyPoint(std::numeric_limits<float>::quiet_NaN(), 1.f, 2.f) }, row(1, 1), "x",
+                                     Size(5, 5)),
+                 cv::Exception);
     EXPECT_THROW(db->addViewFeatures({ KeyPoint(1.f, 1.f, 2.f), KeyPoint(2.f, 2.f, 2.f) }, row(1, 1), "x", Size(5, 5)),
                  cv::Exception);
     Mat nanRow = row(1, 1);
@@ -116,6 +122,53 @@ TEST(Recog3D_ViewDatabase, persistence_round_trip)
     EXPECT_EQ(5, back->getKnn());
     EXPECT_EQ(0., cv::norm(back->getViewDescriptors(1), db->getViewDescriptors(1), NORM_INF));
     EXPECT_FLOAT_EQ(45.f, back->getViewKeypoints(1)[0].angle);
+}
+
+}} // namespace
+
+namespace opencv_test { namespace {
+
+using namespace recog3d_test;
+
+// The keypoint cap keeps the strongest keypoints of an image and their descriptor rows.
+TEST(Recog3D_ViewDatabase, keypoint_cap_keeps_the_strongest)
+{
+    const Mat image = texturedImage(Size(320, 240), 5);
+    Ptr<ViewDatabase> all = ViewDatabase::create(), capped = ViewDatabase::create();
+    EXPECT_EQ(50000, all->getMaxKeypoints());
+    all->setMaxKeypoints(0);
+    capped->setMaxKeypoints(50);
+    std::vector<KeyPoint> kAll, kCap;
+    Mat dAll, dCap;
+    all->detectAndCompute(image, kAll, dAll);
+    capped->detectAndCompute(image, kCap, dCap);
+    ASSERT_GT(kAll.size(), 100u);
+    ASSERT_EQ(50u, kCap.size());
+    ASSERT_EQ(50, dCap.rows);
+    std::vector<float> responses;
+    for (const KeyPoint& k : kAll)
+        responses.push_back(k.response);
+    std::sort(responses.rbegin(), responses.rend());
+    for (size_t i = 0; i < kCap.size(); i++)
+    {
+        EXPECT_GE(kCap[i].response, responses[49]);
+        // The same keypoint and descriptor as in the uncapped run.
+        size_t j = 0;
+        while (j < kAll.size() && !(kAll[j].pt == kCap[i].pt && kAll[j].size == kCap[i].size && kAll[j].angle == kCap[i].angle))
+            j++;
+        ASSERT_LT(j, kAll.size());
+        EXPECT_EQ(0., cv::norm(dAll.row((int)j), dCap.row((int)i), NORM_INF));
+    }
+    EXPECT_EQ(0, capped->addViewFeatures(kAll, dAll, "v", image.size()));
+    EXPECT_EQ(50u, capped->getViewKeypoints(0).size());
+    EXPECT_THROW(capped->setMaxKeypoints(-1), cv::Exception);
+    // Persisted.
+    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
+    capped->write(fs);
+    Ptr<ViewDatabase> back = ViewDatabase::create();
+    FileStorage in(fs.releaseAndGetString(), FileStorage::READ | FileStorage::MEMORY);
+    back->read(in.root());
+    EXPECT_EQ(50, back->getMaxKeypoints());
 }
 
 }} // namespace

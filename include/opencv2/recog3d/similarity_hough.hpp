@@ -65,6 +65,11 @@ public:
     CV_WRAP virtual void setLocationBin(double fraction) = 0;
     CV_WRAP virtual int getMinVotes() const = 0;
     CV_WRAP virtual void setMinVotes(int votes) = 0;
+    /** Cap on the bins one view may open in one cluster() call, default 200000 (a 640x480
+    query with 2000 matches opens at most 32000). Once a view is full its matches vote only
+    into its existing bins, and a warning gives the number of dropped votes. */
+    CV_WRAP virtual int getMaxBinsPerView() const = 0;
+    CV_WRAP virtual void setMaxBinsPerView(int n) = 0;
 
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_SimilarityHough"; }
 };

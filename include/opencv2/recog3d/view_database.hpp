@@ -79,6 +79,13 @@ public:
     CV_WRAP virtual void setRatio(double ratio) = 0;
     CV_WRAP virtual int getKnn() const = 0;
     CV_WRAP virtual void setKnn(int knn) = 0;
+    /** Cap on the keypoints of one image (training view or query), default 50000 (0: none;
+    homogr's 1712 x 1368 px images give up to 34765 SIFT keypoints).
+    Beyond it detectAndCompute() and addViewFeatures() keep the strongest by response (ties:
+    the earlier keypoint) and log a warning; HoughRecognizer applies it to query features too.
+    It bounds the memory of a query: matches, Hough votes and verification grow with it. */
+    CV_WRAP virtual int getMaxKeypoints() const = 0;
+    CV_WRAP virtual void setMaxKeypoints(int n) = 0;
     CV_WRAP virtual Ptr<Feature2D> getFeature2D() const = 0;
     CV_WRAP virtual void setFeature2D(const Ptr<Feature2D>& features) = 0;
     CV_WRAP virtual Ptr<DescriptorMatcher> getMatcher() const = 0;
