@@ -127,7 +127,7 @@ void registerAll()
 
 int main(int argc, char** argv)
 {
-    registerAll();
+    registerAll();  // Verify/...; perf_recognize.cpp registers Recognize/... at start-up
     benchmark::Initialize(&argc, argv);
     benchmark::RunSpecifiedBenchmarks();
     return 0;

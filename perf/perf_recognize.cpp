@@ -1,0 +1,128 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// Recognize/<stage>/<views>: one 640x480 query against databases of 10, 100 and
+// 1000 training views (seeded synthetic textures, 320x240, SIFT). The query holds
+// view 0 under a 40-degree perspective warp in clutter. Stages, timed apart on the
+// same data: extract (SIFT on the query), match (kNN + ratio test against the
+// database), vote (Hough), and vote+verify_<method> (recognizeMatches, which votes
+// and verifies). Counters: detections, the database's bytes per training view
+// (keypoints + descriptors), and the query's keypoint and match counts.
+#include <benchmark/benchmark.h>
+
+#include "../test/test_synthetic.hpp"
+
+#include <map>
+#include <memory>
+
+namespace {
+
+using namespace opencv_test::recog3d_test;
+
+struct Setup
+{
+    Ptr<HoughRecognizer> rec;
+    Mat query;
+    std::vector<KeyPoint> kps;
+    Mat desc;
+    std::vector<DMatch> matches;
+    double bytesPerView = 0;
+};
+
+const Setup& setup(int views)
+{
+    static std::map<int, std::unique_ptr<Setup> > cache;
+    std::unique_ptr<Setup>& s = cache[views];
+    if (s)
+        return *s;
+    s.reset(new Setup);
+    s->rec = HoughRecognizer::create();
+    const Size viewSize(320, 240);
+    size_t bytes = 0;
+    for (int v = 0; v < views; v++)
+    {
+        s->rec->addView(texturedImage(viewSize, 5000 + v), "view" + std::to_string(v));
+        const std::vector<KeyPoint> k = s->rec->getDatabase()->getViewKeypoints(v);
+        bytes += k.size() * (sizeof(KeyPoint) + 128 * sizeof(float));
+    }
+    s->rec->train();
+    s->bytesPerView = (double)bytes / views;
+    // The query: view 0 warped by a perspective homography into a textured background.
+    Matx33d R;
+    Vec3d t;
+    orbitCamera(40., 3., R, t, 10.);
+    const Matx33d K = intrinsics(500, viewSize);
+    Matx33d H = planeHomography(K, K, R, t, Vec3d(0, 0, 1), 3.);
+    H = Matx33d(1, 0, 160, 0, 1, 120, 0, 0, 1) * H;
+    s->query = texturedImage(Size(640, 480), 99);
+    Mat warped, mask;
+    warpPerspective(texturedImage(viewSize, 5000), warped, Mat(H), s->query.size());
+    warpPerspective(Mat(viewSize, CV_8U, Scalar(255)), mask, Mat(H), s->query.size(), INTER_NEAREST);
+    warped.copyTo(s->query, mask);
+    s->rec->getDatabase()->detectAndCompute(s->query, s->kps, s->desc);
+    s->rec->getDatabase()->match(s->desc, s->matches);
+    return *s;
+}
+
+enum Stage { EXTRACT, MATCH, VOTE, VERIFY };
+
+void Recognize(benchmark::State& state, Stage stage, int method)
+{
+    const Setup& s = setup((int)state.range(0));
+    s.rec->setMethod(method);
+    std::vector<KeyPoint> kps;
+    Mat desc;
+    std::vector<DMatch> matches;
+    std::vector<HoughCluster> clusters;
+    std::vector<Detection> dets;
+    const std::vector<std::vector<KeyPoint> >& viewKps = s.rec->getDatabase()->viewKeypoints();
+    const std::vector<Size>& viewSizes = s.rec->getDatabase()->viewSizes();
+    for (auto _ : state)
+    {
+        switch (stage)
+        {
+        case EXTRACT: s.rec->getDatabase()->detectAndCompute(s.query, kps, desc); break;
+        case MATCH: s.rec->getDatabase()->match(s.desc, matches); break;
+        case VOTE: s.rec->getHough()->cluster(s.kps, s.matches, viewKps, viewSizes, clusters); break;
+        case VERIFY: s.rec->recognizeMatches(s.kps, s.matches, s.query.size(), dets); break;
+        }
+        benchmark::ClobberMemory();
+    }
+    if (stage == VERIFY)
+        state.counters["detections"] = (double)dets.size();
+    if (stage == VOTE)
+        state.counters["clusters"] = (double)clusters.size();
+    state.counters["bytes_per_view"] = s.bytesPerView;
+    state.counters["query_keypoints"] = (double)s.kps.size();
+    state.counters["matches"] = (double)s.matches.size();
+}
+
+void registerAll()
+{
+    struct Entry
+    {
+        const char* name;
+        Stage stage;
+        int method;
+    };
+    const Entry entries[] = { { "extract", EXTRACT, RECOG3D_LOWE },
+                              { "match", MATCH, RECOG3D_LOWE },
+                              { "vote", VOTE, RECOG3D_LOWE },
+                              { "vote+verify_lowe", VERIFY, RECOG3D_LOWE },
+                              { "vote+verify_homography", VERIFY, RECOG3D_HOMOGRAPHY },
+                              { "vote+verify_homography3d", VERIFY, RECOG3D_HOMOGRAPHY_3D } };
+    for (const Entry& e : entries)
+        for (int views : { 10, 100, 1000 })
+        {
+            const Stage stage = e.stage;
+            const int method = e.method;
+            benchmark::RegisterBenchmark((std::string("Recognize/") + e.name).c_str(),
+                                         [stage, method](benchmark::State& st) { Recognize(st, stage, method); })
+                ->Arg(views)
+                ->Unit(benchmark::kMillisecond);
+        }
+}
+
+const bool registered = (registerAll(), true);
+
+} // namespace
