@@ -139,3 +139,8 @@ configure_package_config_file(cmake/recog3dConfig.cmake.in ${CMAKE_BINARY_DIR}/r
 write_basic_package_version_file(${CMAKE_BINARY_DIR}/recog3dConfigVersion.cmake COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_BINARY_DIR}/recog3dConfig.cmake ${CMAKE_BINARY_DIR}/recog3dConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/recog3d)
+# pkg-config, relocatable: the prefix is found relative to the installed .pc file.
+file(RELATIVE_PATH RECOG3D_PC_TO_PREFIX "/prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/prefix")
+string(REGEX REPLACE "/$" "" RECOG3D_PC_TO_PREFIX "${RECOG3D_PC_TO_PREFIX}")
+configure_file(cmake/recog3d.pc.in ${CMAKE_BINARY_DIR}/recog3d.pc @ONLY)
+install(FILES ${CMAKE_BINARY_DIR}/recog3d.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
