@@ -282,6 +282,25 @@ TEST(Recog3D_HomographyHoughVerifier, bad_input_rejects_or_throws)
     const Verification v = ver->verify(s.query, s.train, s.matches, seed);
     EXPECT_EQ(VERIFY_REJECT, v.decision);
     EXPECT_TRUE(v.inliers.empty());
+    // A singular or non-finite seed transform, huge keypoint sizes: reject, never NaN.
+    s = makePlaneScene(H, 40, 0, 3);
+    EXPECT_EQ(VERIFY_REJECT, ver->verify(s.query, s.train, s.matches, seed, Matx33d(1, 1, 0, 1, 1, 0, 0, 0, 1)).decision);
+    EXPECT_EQ(VERIFY_REJECT,
+              ver->verify(s.query, s.train, s.matches, seed, Matx33d(1, 0, 0, 0, 1, 0, 0, 0, std::nan(""))).decision);
+    for (KeyPoint& k : s.query)
+        k.size = 1e30f;
+    const Verification huge = ver->verify(s.query, s.train, s.matches, seed);
+    EXPECT_EQ(VERIFY_REJECT, huge.decision);
+    // Duplicated matches (the same pair listed twice) count once.
+    s = makePlaneScene(H, 40, 0, 4);
+    std::vector<DMatch> twice = s.matches;
+    twice.insert(twice.end(), s.matches.begin(), s.matches.end());
+    std::vector<int> seedTwice;
+    for (int i = 0; i < (int)twice.size(); i++)
+        seedTwice.push_back(i);
+    const Verification dup = ver->verify(s.query, s.train, twice, seedTwice);
+    ASSERT_NE(VERIFY_REJECT, dup.decision);
+    EXPECT_EQ(40, dup.numInliers);
     // Indices out of range throw.
     EXPECT_THROW(ver->verify(s.query, s.train, { DMatch(0, 999, 0, 0.f) }, { 0 }), cv::Exception);
     EXPECT_THROW(ver->verify(s.query, s.train, s.matches, { 12345 }), cv::Exception);
