@@ -1,27 +1,24 @@
-# Installs the built module into a scratch prefix, then configures, builds and
-# runs cmake/install_consumer against it with find_package(recog3d).
+# Installs the built module into a scratch prefix, then builds and runs the program in
+# cmake/install_consumer against it twice: with find_package(recog3d), and through
+# pkg-config as a Makefile user would.
 set(prefix "${BUILD_DIR}/install-test/prefix")
 set(consumer_build "${BUILD_DIR}/install-test/consumer")
 file(REMOVE_RECURSE "${BUILD_DIR}/install-test")
-execute_process(COMMAND ${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${prefix}" RESULT_VARIABLE rc)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "install failed: ${rc}")
-endif()
-execute_process(COMMAND ${CMAKE_COMMAND} -S "${SOURCE_DIR}/cmake/install_consumer" -B "${consumer_build}"
-                        "-DCMAKE_PREFIX_PATH=${prefix}" RESULT_VARIABLE rc)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "consumer configure failed: ${rc}")
-endif()
-execute_process(COMMAND ${CMAKE_COMMAND} --build "${consumer_build}" RESULT_VARIABLE rc)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "consumer build failed: ${rc}")
-endif()
-execute_process(COMMAND "${consumer_build}/consumer" RESULT_VARIABLE rc)
-if(NOT rc EQUAL 0)
-  message(FATAL_ERROR "consumer run failed: ${rc}")
-endif()
 
-# The same program through pkg-config, as a Makefile user would build it.
+# Runs a command; a non-zero exit fails the test with `what`.
+function(run what)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "${what} failed: ${rc}")
+  endif()
+endfunction()
+
+run("install" ${CMAKE_COMMAND} --install "${BUILD_DIR}" --prefix "${prefix}")
+run("consumer configure" ${CMAKE_COMMAND} -S "${SOURCE_DIR}/cmake/install_consumer" -B "${consumer_build}"
+    "-DCMAKE_PREFIX_PATH=${prefix}")
+run("consumer build" ${CMAKE_COMMAND} --build "${consumer_build}")
+run("consumer run" "${consumer_build}/consumer")
+
 find_program(PKG_CONFIG pkg-config)
 find_program(CXX_COMPILER NAMES c++ g++)
 if(PKG_CONFIG AND CXX_COMPILER)
@@ -32,13 +29,8 @@ if(PKG_CONFIG AND CXX_COMPILER)
     message(FATAL_ERROR "pkg-config --cflags --libs recog3d failed: ${rc}")
   endif()
   separate_arguments(flags UNIX_COMMAND "${flags}")
-  execute_process(COMMAND ${CXX_COMPILER} -std=c++17 "${SOURCE_DIR}/cmake/install_consumer/consumer.cpp" ${flags}
-                          "-Wl,-rpath,${prefix}/lib" "-Wl,-rpath,${prefix}/lib/x86_64-linux-gnu" -o "${consumer_build}/consumer_pkgconfig" RESULT_VARIABLE rc)
-  if(NOT rc EQUAL 0)
-    message(FATAL_ERROR "pkg-config consumer build failed: ${rc}")
-  endif()
-  execute_process(COMMAND "${consumer_build}/consumer_pkgconfig" RESULT_VARIABLE rc)
-  if(NOT rc EQUAL 0)
-    message(FATAL_ERROR "pkg-config consumer run failed: ${rc}")
-  endif()
+  run("pkg-config consumer build" ${CXX_COMPILER} -std=c++17 "${SOURCE_DIR}/cmake/install_consumer/consumer.cpp"
+      ${flags} "-Wl,-rpath,${prefix}/lib" "-Wl,-rpath,${prefix}/lib/x86_64-linux-gnu"
+      -o "${consumer_build}/consumer_pkgconfig")
+  run("pkg-config consumer run" "${consumer_build}/consumer_pkgconfig")
 endif()

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
 """Writes doc/perf.md from the Google Benchmark JSON of opencv_perf_recog3d."""
 import json
-import subprocess
 import sys
+
+from results_table import opencv_version
 
 PEERS = ["RANSAC", "LMEDS", "RHO", "USAC_DEFAULT", "USAC_MAGSAC", "USAC_ACCURATE"]
 
@@ -10,13 +11,6 @@ PEERS = ["RANSAC", "LMEDS", "RHO", "USAC_DEFAULT", "USAC_MAGSAC", "USAC_ACCURATE
 def ms(b):
     scale = {"ns": 1e-6, "us": 1e-3, "ms": 1.0, "s": 1e3}[b.get("time_unit", "ns")]
     return b["real_time"] * scale
-
-
-def opencv_version():
-    try:
-        return subprocess.run(["pkg-config", "--modversion", "opencv4"], capture_output=True, text=True).stdout.strip()
-    except OSError:
-        return "?"
 
 
 def main(path, out):

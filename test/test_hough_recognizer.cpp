@@ -405,24 +405,44 @@ BoxRender renderBox(const Matx33d& K, double azimuthDeg, const std::vector<Mat>&
     return r;
 }
 
+//! The two-face box seen from -45 (training view) and -30 degrees (query), known K.
+struct BoxPair
+{
+    Matx33d K = intrinsics(700, Size(640, 480));
+    BoxRender view, query;
+    BoxPair()
+    {
+        const std::vector<Mat> faces = { texturedImage(Size(400, 400), 21), texturedImage(Size(400, 400), 22) };
+        view = renderBox(K, -45, faces, 30);
+        query = renderBox(K, -30, faces, 31);
+    }
+    //! Relative motion view camera -> query camera: X_q = R X_v + t.
+    Matx33d relativeR() const { return query.R * view.R.t(); }
+    Vec3d relativeT() const { return query.t - relativeR() * view.t; }
+    //! A homography3d recognizer trained on the view, and the query's features.
+    Ptr<HoughRecognizer> trained(double acceptFraction, std::vector<KeyPoint>& kps, Mat& desc) const
+    {
+        Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+        rec->setMethod(RECOG3D_HOMOGRAPHY_3D);
+        rec->getHomographyVerifier()->setAcceptFraction(acceptFraction);
+        rec->addView(view.image, "box");
+        rec->train();
+        rec->getDatabase()->detectAndCompute(query.image, kps, desc);
+        return rec;
+    }
+};
+
 TEST(Recog3D_HoughRecognizer, rendered_box_is_3d_verified_with_pose)
 {
-    const Matx33d K = intrinsics(700, Size(640, 480));
-    const std::vector<Mat> faces = { texturedImage(Size(400, 400), 21), texturedImage(Size(400, 400), 22) };
-    const BoxRender view = renderBox(K, -45, faces, 30), query = renderBox(K, -30, faces, 31);
-    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
-    rec->setMethod(RECOG3D_HOMOGRAPHY_3D);
-    // One face alone must not be enough: make the 3D check decide.
-    rec->getHomographyVerifier()->setAcceptFraction(0.95);
-    rec->setIntrinsics(K);
-    rec->addView(view.image, "box");
-    rec->train();
+    const BoxPair box;
+    const BoxRender& query = box.query;
     std::vector<KeyPoint> kps;
     Mat desc;
-    rec->getDatabase()->detectAndCompute(query.image, kps, desc);
-    // Relative motion view camera -> query camera: X_q = R X_v + t.
-    const Matx33d Rtrue = query.R * view.R.t();
-    const Vec3d ttrue = query.t - Rtrue * view.t;
+    // One face alone must not be enough: make the 3D check decide.
+    Ptr<HoughRecognizer> rec = box.trained(0.95, kps, desc);
+    rec->setIntrinsics(box.K);
+    const Matx33d Rtrue = box.relativeR();
+    const Vec3d ttrue = box.relativeT();
     double closedRot = 0, closedT = 0;
     for (int refinement : { POSE_REFINE_NONE, POSE_REFINE_CERES, POSE_REFINE_OPENGV })
     {
@@ -466,23 +486,17 @@ TEST(Recog3D_HoughRecognizer, rendered_box_is_3d_verified_with_pose)
 // second-plane search for its pose; without them it does not.
 TEST(Recog3D_HoughRecognizer, accepted_detection_gets_a_pose_when_intrinsics_are_set)
 {
-    const Matx33d K = intrinsics(700, Size(640, 480));
-    const std::vector<Mat> faces = { texturedImage(Size(400, 400), 21), texturedImage(Size(400, 400), 22) };
-    const BoxRender view = renderBox(K, -45, faces, 30), query = renderBox(K, -30, faces, 31);
-    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
-    rec->setMethod(RECOG3D_HOMOGRAPHY_3D);
-    rec->getHomographyVerifier()->setAcceptFraction(0.05);
-    rec->addView(view.image, "box");
-    rec->train();
+    const BoxPair box;
+    const BoxRender& query = box.query;
     std::vector<KeyPoint> kps;
     Mat desc;
-    rec->getDatabase()->detectAndCompute(query.image, kps, desc);
+    Ptr<HoughRecognizer> rec = box.trained(0.05, kps, desc);
     std::vector<Detection> plain, posed;
     rec->recognizeFeatures(kps, desc, query.image.size(), plain);
     ASSERT_FALSE(plain.empty());
     EXPECT_EQ(VERIFY_ACCEPT, plain[0].decision);
     EXPECT_FALSE(plain[0].has3D);
-    rec->setIntrinsics(K);
+    rec->setIntrinsics(box.K);
     rec->recognizeFeatures(kps, desc, query.image.size(), posed);
     ASSERT_FALSE(posed.empty());
     const Detection& d = posed[0];
@@ -492,7 +506,7 @@ TEST(Recog3D_HoughRecognizer, accepted_detection_gets_a_pose_when_intrinsics_are
               << d.geometry.flags << ", Eq.7 " << d.geometry.consistencyError << std::endl;
     ASSERT_EQ(TWO_PLANE_CONSISTENT, d.geometry.decision);
     ASSERT_TRUE(d.geometry.hasPose);
-    const Matx33d Rtrue = query.R * view.R.t();
+    const Matx33d Rtrue = box.relativeR();
     Vec3d rvec;
     Rodrigues(Mat(d.geometry.R * Rtrue.t()), rvec);
     EXPECT_LT(cv::norm(rvec) * 180. / CV_PI, 2.);

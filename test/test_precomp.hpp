@@ -50,6 +50,16 @@ inline std::string docImage(const std::string& name)
     return std::string();
 }
 
+//! `from` written to an in-memory YAML file and read back into `into`, which is returned.
+template <typename T> inline cv::Ptr<T> throughFileStorage(const cv::Ptr<T>& from, const cv::Ptr<T>& into)
+{
+    cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
+    from->write(fs);
+    cv::FileStorage in(fs.releaseAndGetString(), cv::FileStorage::READ | cv::FileStorage::MEMORY);
+    into->read(in.root());
+    return into;
+}
+
 } // namespace recog3d_test
 } // namespace opencv_test
 

@@ -144,12 +144,7 @@ TEST(Recog3D_SimilarityHough, bin_cap_per_view)
     EXPECT_LE(capped.size(), 64u);
     ASSERT_FALSE(capped.empty());
     EXPECT_THROW(hough->setMaxBinsPerView(0), cv::Exception);
-    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
-    hough->write(fs);
-    Ptr<SimilarityHough> back = SimilarityHough::create();
-    FileStorage in(fs.releaseAndGetString(), FileStorage::READ | FileStorage::MEMORY);
-    back->read(in.root());
-    EXPECT_EQ(64, back->getMaxBinsPerView());
+    EXPECT_EQ(64, throughFileStorage(hough, SimilarityHough::create())->getMaxBinsPerView());
 }
 
 }} // namespace

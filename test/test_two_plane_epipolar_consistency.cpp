@@ -272,13 +272,7 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, pose_refinement_settings)
             continue;
         }
         tp->setPoseRefinement(m);
-        FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
-        tp->write(fs);
-        const std::string text = fs.releaseAndGetString();
-        Ptr<TwoPlaneEpipolarConsistency> back = TwoPlaneEpipolarConsistency::create();
-        FileStorage in(text, FileStorage::READ | FileStorage::MEMORY);
-        back->read(in.root());
-        EXPECT_EQ(m, back->getPoseRefinement());
+        EXPECT_EQ(m, throughFileStorage(tp, TwoPlaneEpipolarConsistency::create())->getPoseRefinement());
     }
 }
 

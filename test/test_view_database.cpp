@@ -163,12 +163,7 @@ TEST(Recog3D_ViewDatabase, keypoint_cap_keeps_the_strongest)
     EXPECT_EQ(50u, capped->getViewKeypoints(0).size());
     EXPECT_THROW(capped->setMaxKeypoints(-1), cv::Exception);
     // Persisted.
-    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
-    capped->write(fs);
-    Ptr<ViewDatabase> back = ViewDatabase::create();
-    FileStorage in(fs.releaseAndGetString(), FileStorage::READ | FileStorage::MEMORY);
-    back->read(in.root());
-    EXPECT_EQ(50, back->getMaxKeypoints());
+    EXPECT_EQ(50, throughFileStorage(capped, ViewDatabase::create())->getMaxKeypoints());
 }
 
 }} // namespace
