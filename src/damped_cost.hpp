@@ -82,32 +82,49 @@ inline double dampedCost(const HomographyParams& h, const Point2d* p1, const Poi
     return c;
 }
 
+/** Cost (sum of squared damped residuals) at h and, in the same pass, the normal
+equations J^T J (upper triangle of the first `active` parameters) and J^T r. Returns
++inf when a point maps through the line at infinity. One pass per point: each
+residual's log1p is computed once for the cost and the Jacobian together. */
+inline double dampedNormalEquations(const HomographyParams& h, const Point2d* p1, const Point2d* p2, int n,
+                                    double pxPerUnit, double sigma, int active, Matx<double, 8, 8>& JtJ,
+                                    HomographyParams& Jtr)
+{
+    JtJ = Matx<double, 8, 8>::zeros();
+    Jtr = HomographyParams::all(0.);
+    double c = 0;
+    Matx<double, 2, 8> J;
+    Vec2d r;
+    for (int i = 0; i < n; i++)
+    {
+        if (!dampedResidual(h, p1[i], p2[i], pxPerUnit, sigma, r, &J))
+            return std::numeric_limits<double>::infinity();
+        c += r[0] * r[0] + r[1] * r[1];
+        for (int a = 0; a < active; a++)
+        {
+            Jtr[a] += J(0, a) * r[0] + J(1, a) * r[1];
+            for (int b = a; b < active; b++)
+                JtJ(a, b) += J(0, a) * J(0, b) + J(1, a) * J(1, b);
+        }
+    }
+    return c;
+}
+
 /** Levenberg-Marquardt on the damped cost. `affineOnly` keeps h[6] = h[7] fixed
 (used when the support is too small for eight unknowns). Returns the final cost;
-`iterations` receives the accepted steps. */
+`iterations` receives the accepted steps. A trial point is evaluated with its normal
+equations, so an accepted step needs no second pass over the points. */
 inline double minimiseDampedCost(HomographyParams& h, const Point2d* p1, const Point2d* p2, int n, double pxPerUnit,
                                  double sigma, int maxIterations, bool affineOnly, int* iterations = 0)
 {
-    double cost = dampedCost(h, p1, p2, n, pxPerUnit, sigma);
+    const int active = affineOnly ? 6 : 8;
+    Matx<double, 8, 8> JtJ, trialJtJ;
+    HomographyParams Jtr, trialJtr;
+    double cost = dampedNormalEquations(h, p1, p2, n, pxPerUnit, sigma, active, JtJ, Jtr);
     double lambda = -1;
     int accepted = 0;
-    const int active = affineOnly ? 6 : 8;
     for (int it = 0; it < maxIterations && std::isfinite(cost); it++)
     {
-        Matx<double, 8, 8> JtJ = Matx<double, 8, 8>::zeros();
-        HomographyParams Jtr = HomographyParams::all(0.);
-        Matx<double, 2, 8> J;
-        Vec2d r;
-        for (int i = 0; i < n; i++)
-        {
-            dampedResidual(h, p1[i], p2[i], pxPerUnit, sigma, r, &J);
-            for (int a = 0; a < active; a++)
-            {
-                Jtr[a] += J(0, a) * r[0] + J(1, a) * r[1];
-                for (int b = a; b < active; b++)
-                    JtJ(a, b) += J(0, a) * J(0, b) + J(1, a) * J(1, b);
-            }
-        }
         for (int a = 0; a < active; a++)
             for (int b = 0; b < a; b++)
                 JtJ(a, b) = JtJ(b, a);
@@ -141,10 +158,12 @@ inline double minimiseDampedCost(HomographyParams& h, const Point2d* p1, const P
                 continue;
             }
             const HomographyParams trial = h + step;
-            newCost = dampedCost(trial, p1, p2, n, pxPerUnit, sigma);
+            newCost = dampedNormalEquations(trial, p1, p2, n, pxPerUnit, sigma, active, trialJtJ, trialJtr);
             if (newCost < cost)
             {
                 h = trial;
+                JtJ = trialJtJ;
+                Jtr = trialJtr;
                 improved = true;
                 lambda = std::max(lambda * 0.3, 1e-12);
             }
