@@ -4,7 +4,9 @@
 // Verify/<method>/<matches>/<inlier_pct>: one plane under 50 degrees of
 // out-of-plane rotation, matches with 1 px noise and the given share of inliers
 // (0 = no object), generated once per scenario with a fixed seed and shuffled.
-// Every method gets the same matches; recog3d's time includes Hough voting.
+// Every method gets the same matches; recog3d's time includes Hough voting, and for
+// recog3d_homography3d the second-plane search of an undecided cluster (a one-plane scene
+// has no second plane, so this is its cost when it finds nothing).
 // Counters: inlier precision and recall against the truth, and the mean transfer
 // error of the returned model over the training view.
 #include <benchmark/benchmark.h>
@@ -36,11 +38,13 @@ const PlaneScene& scenario(int matches, int inlierPct)
     return it->second;
 }
 
-const int kRecog3D = -1;
+const int kRecog3D = -1, kRecog3D3D = -2;
 
-//! Our pipeline on one view: vote, then verify clusters in vote order until one is not rejected.
+/** Our pipeline on one view: vote, then verify clusters in vote order until one is not
+rejected. With `twoPlane`, an undecided cluster also gets the second-plane search among
+the following clusters (homography3d), whose time is included. */
 bool runRecog3D(const PlaneScene& s, const Ptr<SimilarityHough>& hough, const Ptr<HomographyHoughVerifier>& ver,
-                Matx33d& H, std::vector<char>& mask)
+                const Ptr<TwoPlaneEpipolarConsistency>& twoPlane, Matx33d& H, std::vector<char>& mask)
 {
     std::vector<HoughCluster> clusters;
     hough->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
@@ -50,6 +54,15 @@ bool runRecog3D(const PlaneScene& s, const Ptr<SimilarityHough>& hough, const Pt
             ver->verify(s.query, s.train, s.matches, clusters[c].matches, Matx33d::zeros(), s.trainSize, s.querySize);
         if (v.decision == VERIFY_REJECT)
             continue;
+        if (twoPlane && v.decision == VERIFY_UNDECIDED)
+        {
+            std::vector<std::vector<int> > candidates;
+            for (size_t c2 = c + 1; c2 < clusters.size() && candidates.size() < 40; c2++)
+                candidates.push_back(clusters[c2].matches);
+            const TwoPlaneResult r =
+                twoPlane->verify(s.query, s.train, s.matches, v, candidates, ver, s.trainSize, s.querySize);
+            benchmark::DoNotOptimize(r);
+        }
         H = v.transform;
         mask.assign(s.matches.size(), 0);
         for (int i : v.inliers)
@@ -70,13 +83,15 @@ void Verify(benchmark::State& state, int method)
     }
     Ptr<SimilarityHough> hough = SimilarityHough::create();
     Ptr<HomographyHoughVerifier> ver = HomographyHoughVerifier::create();
+    Ptr<TwoPlaneEpipolarConsistency> twoPlane =
+        method == kRecog3D3D ? TwoPlaneEpipolarConsistency::create() : Ptr<TwoPlaneEpipolarConsistency>();
     Matx33d H;
     std::vector<char> mask;
     bool found = false;
     for (auto _ : state)
     {
-        if (method == kRecog3D)
-            found = runRecog3D(s, hough, ver, H, mask);
+        if (method == kRecog3D || method == kRecog3D3D)
+            found = runRecog3D(s, hough, ver, twoPlane, H, mask);
         else
         {
             Mat m;
@@ -106,7 +121,8 @@ void Verify(benchmark::State& state, int method)
 
 void registerAll()
 {
-    const std::pair<const char*, int> methods[] = { { "recog3d_homography", kRecog3D }, { "RANSAC", RANSAC },
+    const std::pair<const char*, int> methods[] = { { "recog3d_homography", kRecog3D },
+                                                    { "recog3d_homography3d", kRecog3D3D }, { "RANSAC", RANSAC },
                                                     { "LMEDS", LMEDS },  { "RHO", RHO },
                                                     { "USAC_DEFAULT", USAC_DEFAULT }, { "USAC_MAGSAC", USAC_MAGSAC },
                                                     { "USAC_ACCURATE", USAC_ACCURATE } };

@@ -33,12 +33,12 @@ def main(path, out):
     if verify:
         lines += ["## Verify: one plane, the same shuffled matches for every method", "",
                   "Time per call (ms) of `recog3d_homography` (Hough voting + verification of the clusters in vote "
-                  "order until one is not rejected) and, for each `findHomography` method, its time divided by "
+                  "order until one is not rejected; `recog3d_homography3d` adds the second-plane search of an undecided cluster, which a one-plane scene cannot satisfy) and, for each `findHomography` method, its time divided by "
                   "ours (> 1: we are faster). Quality: inlier precision / recall against the truth; "
                   "a dash when no model was returned.", "",
-                  "| matches | inliers % | ours ms | ours P / R | " + " | ".join(f"{p} x" for p in PEERS) +
-                  " | USAC_MAGSAC P / R |",
-                  "|---|---|---|---|" + "---|" * len(PEERS) + "---|"]
+                  "| matches | inliers % | ours ms | ours P / R | homography3d ms | " +
+                  " | ".join(f"{p} x" for p in PEERS) + " | USAC_MAGSAC P / R |",
+                  "|---|---|---|---|---|" + "---|" * len(PEERS) + "---|"]
         keys = sorted({(n, pct) for (_, n, pct) in verify}, key=lambda k: (k[0], -k[1]))
         for n, pct in keys:
             ours = verify.get(("recog3d_homography", n, pct))
@@ -52,7 +52,9 @@ def main(path, out):
                 b = verify.get((p, n, pct))
                 cells.append(f"{ms(b) / ms(ours):.2f}" if b else "-")
             mag = verify.get(("USAC_MAGSAC", n, pct))
-            lines.append(f"| {n} | {pct} | {ms(ours):.3f} | {quality(ours)} | " + " | ".join(cells) +
+            h3 = verify.get(("recog3d_homography3d", n, pct))
+            lines.append(f"| {n} | {pct} | {ms(ours):.3f} | {quality(ours)} | {f'{ms(h3):.3f}' if h3 else '-'} | " +
+                         " | ".join(cells) +
                          f" | {quality(mag) if mag else '-'} |")
         lines.append("")
     if recog:
