@@ -117,19 +117,19 @@ public:
                             if (bo < 0)
                                 bo += nOrient;
                             const BinKey key{ m.imgIdx, x0 + dx, y0 + dy, bs, bo };
-                            auto it = bins.find(key);
-                            if (it == bins.end())
+                            if (binsOfView[m.imgIdx] < maxBinsPerView_)
                             {
-                                // A full view takes votes into its existing bins only.
-                                if (binsOfView[m.imgIdx] >= maxBinsPerView_)
-                                {
-                                    refused++;
-                                    continue;
-                                }
-                                binsOfView[m.imgIdx]++;
-                                it = bins.emplace(key, std::vector<int>()).first;
+                                const auto slot = bins.try_emplace(key);
+                                binsOfView[m.imgIdx] += slot.second;
+                                slot.first->second.push_back((int)i);
+                                continue;
                             }
-                            it->second.push_back((int)i);
+                            // A full view takes votes into its existing bins only.
+                            const auto it = bins.find(key);
+                            if (it == bins.end())
+                                refused++;
+                            else
+                                it->second.push_back((int)i);
                         }
             }
         }

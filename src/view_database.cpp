@@ -163,10 +163,13 @@ public:
             cvtColor(img, gray, COLOR_BGRA2GRAY);
         else
             CV_Error_(Error::StsBadArg, ("detectAndCompute: 1, 3 or 4 channels expected (got %d)", img.channels()));
-        Mat desc;
-        features_->detectAndCompute(gray, noArray(), keypoints, desc);
-        capFeatures(keypoints, desc, "detectAndCompute");
-        desc.copyTo(descriptors);
+        features_->detectAndCompute(gray, noArray(), keypoints, descriptors);
+        if (maxKeypoints_ > 0 && (int)keypoints.size() > maxKeypoints_)
+        {
+            Mat desc = descriptors.getMat();
+            capFeatures(keypoints, desc, "detectAndCompute");
+            desc.copyTo(descriptors);
+        }
     }
 
     int getMaxKeypoints() const CV_OVERRIDE { return maxKeypoints_; }
