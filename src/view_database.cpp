@@ -350,7 +350,7 @@ private:
     std::vector<int> matcherView_;
     int descType_ = -1;
     int descCols_ = 0;
-    int maxKeypoints_ = 50000;
+    int maxKeypoints_ = 100000;
     bool trained_;
 };
 

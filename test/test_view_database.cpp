@@ -135,7 +135,7 @@ TEST(Recog3D_ViewDatabase, keypoint_cap_keeps_the_strongest)
 {
     const Mat image = texturedImage(Size(320, 240), 5);
     Ptr<ViewDatabase> all = ViewDatabase::create(), capped = ViewDatabase::create();
-    EXPECT_EQ(50000, all->getMaxKeypoints());
+    EXPECT_EQ(100000, all->getMaxKeypoints());
     all->setMaxKeypoints(0);
     capped->setMaxKeypoints(50);
     std::vector<KeyPoint> kAll, kCap;

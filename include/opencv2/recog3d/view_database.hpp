@@ -79,8 +79,9 @@ public:
     CV_WRAP virtual void setRatio(double ratio) = 0;
     CV_WRAP virtual int getKnn() const = 0;
     CV_WRAP virtual void setKnn(int knn) = 0;
-    /** Cap on the keypoints of one image (training view or query), default 50000 (0: none;
-    homogr's 1712 x 1368 px images give up to 34765 SIFT keypoints).
+    /** Cap on the keypoints of one image (training view or query), default 100000 (0: none;
+    the largest image of the evaluation data, 2592 x 1944 px, gives 76008 SIFT keypoints, and
+    a 50000 cap changed its results).
     Beyond it detectAndCompute() and addViewFeatures() keep the strongest by response (ties:
     the earlier keypoint) and log a warning; HoughRecognizer applies it to query features too.
     It bounds the memory of a query: matches, Hough votes and verification grow with it. */
