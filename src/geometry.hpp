@@ -235,6 +235,25 @@ template <typename Entry> inline std::vector<int> usableSeed(const std::vector<i
     return set;
 }
 
+//! [a]x, the cross-product matrix: skew(a) * b = a x b.
+inline Matx33d skew(const Vec3d& a) { return Matx33d(0, -a[2], a[1], a[2], 0, -a[0], -a[1], a[0], 0); }
+
+//! Sampson distance of the pair (a, b) to x2^T F x1 = 0, in the units of the points; +inf when undefined.
+inline double sampson(const Matx33d& F, const Point2d& a, const Point2d& b)
+{
+    const Vec3d x1(a.x, a.y, 1), x2(b.x, b.y, 1);
+    const Vec3d Fx1 = F * x1, Ftx2 = F.t() * x2;
+    const double num = x2.dot(Fx1);
+    const double den = Fx1[0] * Fx1[0] + Fx1[1] * Fx1[1] + Ftx2[0] * Ftx2[0] + Ftx2[1] * Ftx2[1];
+    return den > 0 ? std::abs(num) / std::sqrt(den) : std::numeric_limits<double>::infinity();
+}
+
+//! F = K2^-T [t]x R K1^-1 of the pose X2 = R X1 + t (not normalised).
+inline Matx33d fundamentalFromPose(const Matx33d& R, const Vec3d& t, const Matx33d& K1, const Matx33d& K2)
+{
+    return K2.inv().t() * skew(t) * R * K1.inv();
+}
+
 } // namespace recog3d
 } // namespace cv
 

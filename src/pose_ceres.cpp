@@ -4,6 +4,7 @@
 // Ceres backend: R (unit quaternion) and t (unit sphere) minimising the Sampson
 // error in pixels of F = K2^-T [t]x R K1^-1 under a Cauchy loss.
 #include "precomp.hpp"
+#include "geometry.hpp"
 #include "pose_refinement.hpp"
 
 #ifdef HAVE_CERES
@@ -101,10 +102,7 @@ bool refinePoseCeres(const std::vector<Point2d>& p1, const std::vector<Point2d>&
     ceres::QuaternionToRotation(q, Rm);
     const Matx33d Rr(Rm);
     const Vec3d tr(tv[0], tv[1], tv[2]);
-    for (int i = 0; i < 9; i++)
-        if (!std::isfinite(Rr.val[i]))
-            return false;
-    if (!std::isfinite(tr[0]) || !std::isfinite(tr[1]) || !std::isfinite(tr[2]) || !(norm(tr) > 0))
+    if (!isFinite(Rr) || !isFinite(tr[0]) || !isFinite(tr[1]) || !isFinite(tr[2]) || !(norm(tr) > 0))
         return false;
     R = Rr;
     t = tr * (1. / norm(tr));

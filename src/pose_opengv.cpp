@@ -6,6 +6,7 @@
 // t12 = -R^T t for our X2 = R X1 + t. Its optimiser has no robust loss: the points
 // are gated by their Sampson error under the current pose (two passes).
 #include "precomp.hpp"
+#include "geometry.hpp"
 #include "pose_refinement.hpp"
 
 #ifdef HAVE_OPENGV
@@ -15,20 +16,6 @@
 namespace cv {
 namespace recog3d {
 namespace {
-
-double sampsonPx(const Matx33d& F, const Point2d& a, const Point2d& b)
-{
-    const Vec3d x1(a.x, a.y, 1), x2(b.x, b.y, 1);
-    const Vec3d Fx1 = F * x1, Ftx2 = F.t() * x2;
-    const double den = Fx1[0] * Fx1[0] + Fx1[1] * Fx1[1] + Ftx2[0] * Ftx2[0] + Ftx2[1] * Ftx2[1];
-    return den > 0 ? std::abs(x2.dot(Fx1)) / std::sqrt(den) : std::numeric_limits<double>::infinity();
-}
-
-Matx33d fundamental(const Matx33d& R, const Vec3d& t, const Matx33d& K1i, const Matx33d& K2i)
-{
-    const Matx33d tx(0, -t[2], t[1], t[2], 0, -t[0], -t[1], t[0], 0);
-    return K2i.t() * tx * R * K1i;
-}
 
 opengv::bearingVector_t bearing(const Matx33d& Ki, const Point2d& p)
 {
@@ -49,10 +36,10 @@ bool refinePoseOpenGV(const std::vector<Point2d>& p1, const std::vector<Point2d>
     Vec3d tc = t;
     for (int pass = 0; pass < 2; pass++)
     {
-        const Matx33d F = fundamental(Rc, tc, K1i, K2i);
+        const Matx33d F = fundamentalFromPose(Rc, tc, K1, K2);
         std::vector<double> err(p1.size());
         for (size_t i = 0; i < p1.size(); i++)
-            err[i] = sampsonPx(F, p1[i], p2[i]);
+            err[i] = sampson(F, p1[i], p2[i]);
         std::vector<double> sorted(err);
         std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
         // A poor start spreads every error: gate at three medians, never below `gate`.

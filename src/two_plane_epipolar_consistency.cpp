@@ -25,7 +25,6 @@ typedef std::complex<double> Complex;
 // Robust scale (Ceres' Cauchy loss) and minimum gate (OpenGV) of the pose refinement, px.
 const double kRefineScalePx = 1.;
 
-inline Matx33d skew(const Vec3d& a) { return Matx33d(0, -a[2], a[1], a[2], 0, -a[0], -a[1], a[0], 0); }
 
 //! Scales H to determinant 1 (sign kept positive); false when H is nearly singular.
 bool unitDeterminant(Matx33d& H)
@@ -96,14 +95,6 @@ Matx33d canonicalSign(const Matx33d& F)
     return F.val[k] < 0 ? -F : F;
 }
 
-double sampson(const Matx33d& F, const Point2d& a, const Point2d& b)
-{
-    const Vec3d x1(a.x, a.y, 1), x2(b.x, b.y, 1);
-    const Vec3d Fx1 = F * x1, Ftx2 = F.t() * x2;
-    const double num = x2.dot(Fx1);
-    const double den = Fx1[0] * Fx1[0] + Fx1[1] * Fx1[1] + Ftx2[0] * Ftx2[0] + Ftx2[1] * Ftx2[1];
-    return den > 0 ? std::abs(num) / std::sqrt(den) : std::numeric_limits<double>::infinity();
-}
 
 void toPoints(InputArray in, std::vector<Point2d>& out)
 {
@@ -376,7 +367,7 @@ private:
                           const std::vector<Point2d>& p1, const std::vector<Point2d>& p2)
     {
         result.E = unitFrobenius(skew(result.t) * result.R);
-        result.F = canonicalSign(unitFrobenius(K2.inv().t() * result.E * K1.inv()));
+        result.F = canonicalSign(unitFrobenius(fundamentalFromPose(result.R, result.t, K1, K2)));
         const Vec3d e1 = K1 * (-(result.R.t() * result.t)), e2 = K2 * result.t;
         result.epipole1 = e1 * (1. / norm(e1));
         result.epipole2 = e2 * (1. / norm(e2));
