@@ -45,6 +45,17 @@ inline std::vector<int> strongestKeypoints(const std::vector<KeyPoint>& keypoint
     return idx;
 }
 
+//! The rows `idx` of m, in that order (empty m: empty result).
+inline Mat selectRows(const Mat& m, const std::vector<int>& idx)
+{
+    if (m.empty())
+        return Mat();
+    Mat out((int)idx.size(), m.cols, m.type());
+    for (size_t i = 0; i < idx.size(); i++)
+        m.row(idx[i]).copyTo(out.row((int)i));
+    return out;
+}
+
 inline double keypointAngle(const KeyPoint& k) { return k.angle < 0.f ? 0. : (double)k.angle; }
 
 //! Wraps an angle difference in degrees into [-180, 180).

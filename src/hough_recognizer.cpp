@@ -80,10 +80,7 @@ public:
             const std::vector<int> keep = strongestKeypoints(keypoints, cap);
             CV_LOG_WARNING(NULL, "recog3d: recognizeFeatures: " << keypoints.size() << " query keypoints, matching the "
                                  << keep.size() << " strongest (ViewDatabase::setMaxKeypoints)");
-            Mat kept((int)keep.size(), desc.cols, desc.type());
-            for (size_t i = 0; i < keep.size(); i++)
-                desc.row(keep[i]).copyTo(kept.row((int)i));
-            db_->match(kept, matches);
+            db_->match(selectRows(desc, keep), matches);
             for (DMatch& m : matches)
                 m.queryIdx = keep[m.queryIdx];
         }

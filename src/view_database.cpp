@@ -317,17 +317,10 @@ private:
         CV_LOG_WARNING(NULL, "recog3d: " << where << ": " << keypoints.size() << " keypoints, keeping the "
                                          << keep.size() << " strongest (ViewDatabase::setMaxKeypoints)");
         std::vector<KeyPoint> k(keep.size());
-        Mat d;
-        if (!desc.empty())
-            d.create((int)keep.size(), desc.cols, desc.type());
         for (size_t i = 0; i < keep.size(); i++)
-        {
             k[i] = keypoints[keep[i]];
-            if (!desc.empty())
-                desc.row(keep[i]).copyTo(d.row((int)i));
-        }
         keypoints.swap(k);
-        desc = d;
+        desc = selectRows(desc, keep);
     }
 
     int checkView(int view) const
