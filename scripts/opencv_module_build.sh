@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Builds recog3d as an extra module of Debian's OpenCV 4.6 source package and runs
-# opencv_test_recog3d there (against opencv_ts). The source comes from apt-get
+# opencv_test_recog3d there (against opencv_ts), then builds the Python bindings and
+# runs misc/python/test. The source comes from apt-get
 # source through a private sources list: /etc/apt is never touched. Work happens
 # in a fixed folder so that ccache hits across runs.
 set -euo pipefail
@@ -24,10 +25,10 @@ export CCACHE_DIR="${CCACHE_DIR:-/var/tmp/recog3d-ccache}"
 export CCACHE_BASEDIR="$work"
 cmake -S "$srcdir" -B "$work/build" -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache \
-  -DBUILD_LIST=core,imgproc,imgcodecs,features2d,flann,calib3d,ts,recog3d \
+  -DBUILD_LIST=core,imgproc,imgcodecs,features2d,flann,calib3d,ts,python_bindings_generator,python3,python_tests,recog3d \
   -DOPENCV_EXTRA_MODULES_PATH="$root/modules" \
   -DBUILD_TESTS=ON -DBUILD_PERF_TESTS=OFF -DBUILD_EXAMPLES=OFF -DBUILD_opencv_apps=OFF \
-  -DBUILD_opencv_python3=OFF -DBUILD_JAVA=OFF -DWITH_IPP=OFF -DWITH_ADE=OFF -DWITH_PROTOBUF=OFF \
+  -DBUILD_opencv_python3=ON -DPYTHON3_EXECUTABLE=/usr/bin/python3 -DBUILD_JAVA=OFF -DWITH_IPP=OFF -DWITH_ADE=OFF -DWITH_PROTOBUF=OFF \
   -DWITH_FFMPEG=OFF -DWITH_GSTREAMER=OFF -DWITH_GTK=OFF -DWITH_QT=OFF -DWITH_OPENCL=OFF \
   -DWITH_V4L=OFF -DWITH_1394=OFF -DWITH_OPENEXR=OFF -DWITH_WEBP=OFF -DWITH_TIFF=OFF -DWITH_JASPER=OFF \
   -DWITH_OPENJPEG=OFF -DWITH_EIGEN=OFF -DWITH_LAPACK=OFF -DOPENCV_GENERATE_PKGCONFIG=OFF \
@@ -36,3 +37,8 @@ cmake -S "$srcdir" -B "$work/build" -DCMAKE_BUILD_TYPE=Release \
 grep -q "recog3d" "$work/build/CMakeCache.txt"
 cmake --build "$work/build" --target opencv_test_recog3d -j"$(nproc)"
 "$work/build/bin/opencv_test_recog3d"
+# The Python bindings (cv2 with recog3d), tested with OpenCV's own Python test runner,
+# which finds misc/python/test of every wrapped module through opencv_python_tests.cfg.
+cmake --build "$work/build" --target opencv_python3 -j"$(nproc)"
+(cd "$work/build" && OPENCV_PYTEST_FILTER=test_recog3d PYTHONPATH="$work/build/python_loader" \
+   LD_LIBRARY_PATH="$work/build/lib" /usr/bin/python3 "$srcdir/modules/python/test/test.py" --repo "$srcdir" -v)

@@ -132,7 +132,13 @@ double RocConvexHull::isoPerformanceSlope(double costFalsePositive, double costF
 
 RocPoint RocConvexHull::draw(const RocOperatingPoint& op, RNG& rng)
 {
-    return rng.uniform(0., 1.) < op.weightFirst ? op.first : op.second;
+    return choose(op, rng.uniform(0., 1.));
+}
+
+RocPoint RocConvexHull::choose(const RocOperatingPoint& op, double u)
+{
+    CV_Check(u, u >= 0. && u < 1., "u must be a uniform number in [0, 1)");
+    return u < op.weightFirst ? op.first : op.second;
 }
 
 } // namespace cv

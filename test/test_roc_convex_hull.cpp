@@ -70,6 +70,12 @@ TEST(Recog3D_RocConvexHull, mixture_at_target_fpr_and_seeded_draw)
     RNG a(777), b(777);
     for (int i = 0; i < 100; i++)
         ASSERT_EQ(RocConvexHull::draw(op, a).classifier, RocConvexHull::draw(op, b).classifier);
+    // choose(): the same rule on a caller's uniform number (the Python binding's draw).
+    EXPECT_EQ("extension", RocConvexHull::choose(op, 0.).classifier);
+    EXPECT_EQ("extension", RocConvexHull::choose(op, 5. / 11. - 1e-9).classifier);
+    EXPECT_EQ("lowe", RocConvexHull::choose(op, 5. / 11. + 1e-9).classifier);
+    EXPECT_THROW(RocConvexHull::choose(op, 1.), cv::Exception);
+    EXPECT_THROW(RocConvexHull::choose(op, std::numeric_limits<double>::quiet_NaN()), cv::Exception);
 }
 
 TEST(Recog3D_RocConvexHull, dominated_and_bad_points)

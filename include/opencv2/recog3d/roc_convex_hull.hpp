@@ -67,7 +67,10 @@ public:
     CV_WRAP virtual RocOperatingPoint pointAtFpr(double fpr) const = 0;
     /** @brief Realises a mixture: the classifier to use for one decision, drawn with `rng`
     (seed it for repeatable runs). Returns `op.first` with probability op.weightFirst. */
-    CV_WRAP static RocPoint draw(const RocOperatingPoint& op, RNG& rng);
+    static RocPoint draw(const RocOperatingPoint& op, RNG& rng);
+    /** @brief The same choice from a uniform number u in [0, 1) the caller drew (e.g. Python's
+    random.random()): `op.first` when u < op.weightFirst, else `op.second`. */
+    CV_WRAP static RocPoint choose(const RocOperatingPoint& op, double u);
     CV_WRAP virtual void clear() CV_OVERRIDE = 0;
 
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_RocConvexHull"; }

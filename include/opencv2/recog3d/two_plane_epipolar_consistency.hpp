@@ -152,7 +152,7 @@ public:
                                      InputArray points1, InputArray points2) const = 0;
 
     CV_WRAP virtual double getMaxError() const = 0;
-    CV_WRAP virtual void setMaxError(double e) = 0;
+    CV_WRAP virtual void setMaxError(double maxError) = 0;
     CV_WRAP virtual double getMinEigenGap() const = 0;
     CV_WRAP virtual void setMinEigenGap(double gap) = 0;
     CV_WRAP virtual int getMaxSecondClusters() const = 0;
