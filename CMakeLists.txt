@@ -17,7 +17,7 @@ if(COMMAND ocv_add_module)
   include("${CMAKE_CURRENT_LIST_DIR}/cmake/pose_backends.cmake")
   recog3d_add_pose_backends(${the_module})
   ocv_add_accuracy_tests()
-  ocv_add_samples(opencv_imgcodecs)
+  ocv_add_samples(opencv_imgcodecs opencv_videoio opencv_highgui)
   return()
 endif()
 
@@ -113,6 +113,8 @@ if(RECOG3D_BUILD_SAMPLES)
     add_executable(example_recog3d_${name} "${source}")
     target_link_libraries(example_recog3d_${name} PRIVATE opencv_recog3d)
   endforeach()
+  # The video loop reads frames and may show them in a window.
+  target_link_libraries(example_recog3d_video PRIVATE opencv_videoio opencv_highgui)
   if(RECOG3D_BUILD_TESTS)
     set(RECOG3D_DOC_DATA "/usr/share/doc/opencv-doc/examples/data")
     if(DEFINED ENV{RECOG3D_TEST_DATA})
@@ -122,7 +124,10 @@ if(RECOG3D_BUILD_SAMPLES)
              COMMAND ${CMAKE_COMMAND} -DBIN=${CMAKE_RUNTIME_OUTPUT_DIRECTORY} -DDATA=${RECOG3D_DOC_DATA}
                      -DWORK=${CMAKE_BINARY_DIR}/evaluation_tools_test
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/test/tools/test_evaluation_tools.cmake)
-    set_tests_properties(evaluation_tools PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP:")
+    add_test(NAME samples
+             COMMAND ${CMAKE_COMMAND} -DBIN=${CMAKE_RUNTIME_OUTPUT_DIRECTORY} -DDATA=${RECOG3D_DOC_DATA}
+                     -DWORK=${CMAKE_BINARY_DIR}/samples_test -P ${CMAKE_CURRENT_SOURCE_DIR}/test/tools/test_samples.cmake)
+    set_tests_properties(evaluation_tools samples PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP:")
   endif()
 endif()
 

@@ -22,29 +22,6 @@ const char* kKeys =
     "{@train         |      | train.csv (image,label) or one image (label = file stem) }"
     "{@queries       |      | query images (one or more) }";
 
-struct View
-{
-    std::string path, label;
-};
-
-std::vector<View> readTrain(const std::string& train)
-{
-    std::vector<View> views;
-    if (train.size() > 4 && train.substr(train.size() - 4) == ".csv")
-    {
-        for (const CsvRow& row : readCsv(train))
-        {
-            View v;
-            v.path = joinPath(dirname(train), row.at("image"));
-            v.label = row.count("label") && !row.at("label").empty() ? row.at("label") : stem(v.path);
-            views.push_back(v);
-        }
-    }
-    else
-        views.push_back(View{ train, stem(train) });
-    return views;
-}
-
 cv::Mat annotate(const cv::Mat& query, const cv::Mat& view, const std::vector<cv::KeyPoint>& viewKps,
                  const std::vector<cv::KeyPoint>& queryKps, const cv::Detection& d)
 {
@@ -55,16 +32,7 @@ cv::Mat annotate(const cv::Mat& query, const cv::Mat& view, const std::vector<cv
     // drawMatches draws image 1 left: the query; image 2 right: the view.
     cv::drawMatches(query, queryKps, view, viewKps, shown, canvas, cv::Scalar(0, 255, 0), cv::Scalar::all(-1),
                     std::vector<char>(), cv::DrawMatchesFlags::NOT_DRAW_SINGLE_POINTS);
-    std::vector<cv::Point2f> corners = { cv::Point2f(0, 0), cv::Point2f((float)view.cols - 1, 0),
-                                         cv::Point2f((float)view.cols - 1, (float)view.rows - 1),
-                                         cv::Point2f(0, (float)view.rows - 1) };
-    std::vector<cv::Point2f> projected;
-    cv::perspectiveTransform(corners, projected, cv::Mat(d.transform));
-    std::vector<cv::Point> poly;
-    for (const cv::Point2f& p : projected)
-        poly.push_back(cv::Point(cvRound(p.x), cvRound(p.y)));
-    cv::polylines(canvas, poly, true, cv::Scalar(0, 0, 255), 3, cv::LINE_AA);
-    cv::putText(canvas, d.label, poly[0] + cv::Point(5, 20), cv::FONT_HERSHEY_SIMPLEX, 0.6, cv::Scalar(0, 0, 255), 2);
+    drawOutline(canvas, view.size(), d, cv::Scalar(0, 0, 255));
     return canvas;
 }
 
@@ -98,17 +66,13 @@ int main(int argc, char** argv)
     }
 
     cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
-    if (method == "lowe")
-        rec->setMethod(cv::RECOG3D_LOWE);
-    else if (method == "homography")
-        rec->setMethod(cv::RECOG3D_HOMOGRAPHY);
-    else if (method == "homography3d")
-        rec->setMethod(cv::RECOG3D_HOMOGRAPHY_3D);
-    else
+    const int methodId = methodFromName(method);
+    if (methodId < 0)
     {
         std::cerr << "unknown --method " << method << std::endl;
         return 1;
     }
+    rec->setMethod(methodId);
 
     const std::vector<View> views = readTrain(train);
     std::vector<cv::Mat> viewImages;

@@ -1,10 +1,12 @@
 // Helpers shared by the recog3d samples: CSV files of the dataset format
 // (header row, comma-separated, optional double quotes), paths, JSON text,
-// small matrix files.
+// small matrix files, and the two-view picture of the paper's Figure 4.
 #ifndef RECOG3D_SAMPLE_COMMON_HPP
 #define RECOG3D_SAMPLE_COMMON_HPP
 
 #include <opencv2/recog3d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <cmath>
 #include <initializer_list>
@@ -179,6 +181,107 @@ inline cv::Matx33d readMatrixFile(const std::string& path)
         if (!(in >> M.val[i]))
             CV_Error(cv::Error::StsParseError, path + ": expected nine numbers (a 3x3 matrix)");
     return M;
+}
+
+struct View
+{
+    std::string path, label;
+};
+
+//! train.csv (image,label; paths relative to its folder) or one image, labelled by its file stem.
+inline std::vector<View> readTrain(const std::string& train)
+{
+    std::vector<View> views;
+    if (train.size() > 4 && train.substr(train.size() - 4) == ".csv")
+    {
+        for (const CsvRow& row : readCsv(train))
+        {
+            View v;
+            v.path = joinPath(dirname(train), row.at("image"));
+            v.label = row.count("label") && !row.at("label").empty() ? row.at("label") : stem(v.path);
+            views.push_back(v);
+        }
+    }
+    else
+        views.push_back(View{ train, stem(train) });
+    return views;
+}
+
+//! The RecognitionMethod named lowe, homography or homography3d; -1 for another name.
+inline int methodFromName(const std::string& name)
+{
+    for (int m : { cv::RECOG3D_LOWE, cv::RECOG3D_HOMOGRAPHY, cv::RECOG3D_HOMOGRAPHY_3D })
+        if (name == methodName(m))
+            return m;
+    return -1;
+}
+
+//! Draws the training view's outline mapped into the image by the detection, and its label.
+inline void drawOutline(cv::Mat& canvas, cv::Size viewSize, const cv::Detection& d, const cv::Scalar& colour)
+{
+    const std::vector<cv::Point2f> corners = { cv::Point2f(0, 0), cv::Point2f((float)viewSize.width - 1, 0),
+                                               cv::Point2f((float)viewSize.width - 1, (float)viewSize.height - 1),
+                                               cv::Point2f(0, (float)viewSize.height - 1) };
+    std::vector<cv::Point2f> projected;
+    cv::perspectiveTransform(corners, projected, cv::Mat(d.transform));
+    std::vector<cv::Point> poly;
+    for (const cv::Point2f& p : projected)
+        poly.push_back(cv::Point(cvRound(p.x), cvRound(p.y)));
+    cv::polylines(canvas, poly, true, colour, 3, cv::LINE_AA);
+    cv::putText(canvas, d.label, poly[0] + cv::Point(5, 20), cv::FONT_HERSHEY_SIMPLEX, 0.6, colour, 2);
+}
+
+//! What a pair's picture shows: inliers of H1 (a1 -> b1) and H2 (a2 -> b2), F when 3D-verified.
+struct Figure
+{
+    std::vector<cv::Point2d> a1, b1, a2, b2;
+    bool hasF = false;
+    cv::Matx33d F;
+};
+
+inline void drawFigure(const cv::Mat& im1, const cv::Mat& im2, const Figure& fig, const std::string& path)
+{
+    const std::vector<cv::Point2d>&a1 = fig.a1, &b1 = fig.b1, &a2 = fig.a2, &b2 = fig.b2;
+    const cv::Matx33d* F = fig.hasF ? &fig.F : 0;
+    cv::Mat c1, c2, canvas;
+    cv::cvtColor(im1, c1, cv::COLOR_GRAY2BGR);
+    cv::cvtColor(im2, c2, cv::COLOR_GRAY2BGR);
+    const int h = std::max(c1.rows, c2.rows);
+    canvas = cv::Mat(h, c1.cols + c2.cols, CV_8UC3, cv::Scalar::all(0));
+    c1.copyTo(canvas(cv::Rect(0, 0, c1.cols, c1.rows)));
+    c2.copyTo(canvas(cv::Rect(c1.cols, 0, c2.cols, c2.rows)));
+    const cv::Point2d off(c1.cols, 0);
+    auto draw = [&](const std::vector<cv::Point2d>& a, const std::vector<cv::Point2d>& b, const cv::Scalar& col) {
+        for (size_t i = 0; i < a.size(); i++)
+        {
+            cv::circle(canvas, a[i], 3, col, 1, cv::LINE_AA);
+            cv::circle(canvas, b[i] + off, 3, col, 1, cv::LINE_AA);
+            if (i % 8 == 0)
+                cv::line(canvas, a[i], b[i] + off, col, 1, cv::LINE_AA);
+        }
+    };
+    draw(a1, b1, cv::Scalar(0, 200, 0));
+    draw(a2, b2, cv::Scalar(0, 0, 230));
+    if (F)
+    {
+        // A few epipolar lines in image 2 through inliers of H1 and H2.
+        std::vector<cv::Point2d> src(a1.begin(), a1.begin() + std::min<size_t>(a1.size(), 4));
+        src.insert(src.end(), a2.begin(), a2.begin() + std::min<size_t>(a2.size(), 4));
+        for (const cv::Point2d& s : src)
+        {
+            const cv::Vec3d l = (*F) * cv::Vec3d(s.x, s.y, 1);
+            if (std::abs(l[1]) < 1e-12)
+                continue;
+            const cv::Point2d p0(0, -l[2] / l[1]), p1(c2.cols - 1, -(l[2] + l[0] * (c2.cols - 1)) / l[1]);
+            cv::line(canvas, p0 + off, p1 + off, cv::Scalar(255, 160, 0), 1, cv::LINE_AA);
+        }
+    }
+    cv::putText(canvas, "H1 inliers", cv::Point(10, 25), cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 200, 0), 2);
+    cv::putText(canvas, "H2 inliers", cv::Point(10, 50), cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 0, 230), 2);
+    if (F)
+        cv::putText(canvas, "epipolar lines", cv::Point(10, 75), cv::FONT_HERSHEY_SIMPLEX, 0.7,
+                    cv::Scalar(255, 160, 0), 2);
+    cv::imwrite(path, canvas);
 }
 
 } // namespace recog3d_samples

@@ -1,0 +1,186 @@
+// example_recog3d_video: a webcam-style loop. Recognizes the trained objects in every
+// frame of a video file or camera, draws them with the time per frame, prints one line
+// per frame and a summary. Train on images (train.csv or one image), or on a region of
+// a frame of the video itself (--roi), as one would point a live camera at an object.
+#include <opencv2/recog3d.hpp>
+#include <opencv2/highgui.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "sample_common.hpp"
+
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+
+namespace {
+
+using namespace recog3d_samples;
+
+const char* kKeys =
+    "{help h usage ? |      | print this help }"
+    "{video          | 0    | video file, or a camera index }"
+    "{roi            |      | train on this region x,y,w,h of frame --train-frame instead of images }"
+    "{train-frame    | 0    | frame of the video that --roi is taken from }"
+    "{method         | homography3d | lowe, homography or homography3d }"
+    "{out            |      | write the annotated frames to this video file (MJPG) }"
+    "{start          | 0    | first frame to recognize in (earlier frames are read and skipped) }"
+    "{max-frames     | 0    | stop after this many frames (0: to the end) }"
+    "{show           | 0    | show the frames in a window (q or Esc stops) }"
+    "{@train         |      | train.csv (image,label) or one image, when --roi is not given }";
+
+cv::VideoCapture openVideo(const std::string& source)
+{
+    cv::VideoCapture cap;
+    const bool camera = !source.empty() && std::all_of(source.begin(), source.end(), ::isdigit);
+    if (camera)
+        cap.open(std::stoi(source));
+    else
+        cap.open(source);
+    if (!cap.isOpened())
+        CV_Error(cv::Error::StsError, "cannot open video " + source);
+    return cap;
+}
+
+cv::Rect parseRoi(const std::string& s)
+{
+    cv::Rect r;
+    if (std::sscanf(s.c_str(), "%d,%d,%d,%d", &r.x, &r.y, &r.width, &r.height) != 4 || r.width <= 0 ||
+        r.height <= 0)
+        CV_Error(cv::Error::StsBadArg, "--roi must be x,y,w,h with positive w and h, not " + s);
+    return r;
+}
+
+cv::Mat toGray(const cv::Mat& frame)
+{
+    cv::Mat gray;
+    if (frame.channels() == 1)
+        gray = frame;
+    else
+        cv::cvtColor(frame, gray, frame.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+    return gray;
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+    cv::CommandLineParser parser(argc, argv, kKeys);
+    parser.about("Recognize trained objects frame by frame in a video file or camera stream.");
+    if (parser.has("help"))
+    {
+        parser.printMessage();
+        return 0;
+    }
+    try
+    {
+        const std::string source = parser.get<std::string>("video");
+        const int method = methodFromName(parser.get<std::string>("method"));
+        if (method < 0)
+            CV_Error(cv::Error::StsBadArg, "unknown --method " + parser.get<std::string>("method"));
+        cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
+        rec->setMethod(method);
+
+        cv::VideoCapture cap = openVideo(source);
+        std::vector<cv::Size> viewSizes;
+        if (!parser.get<std::string>("roi").empty())
+        {
+            const cv::Rect roi = parseRoi(parser.get<std::string>("roi"));
+            const int trainFrame = parser.get<int>("train-frame");
+            cv::Mat frame;
+            for (int i = 0; i <= trainFrame; i++)
+                if (!cap.read(frame))
+                    CV_Error(cv::Error::StsError, "the video has no frame " + std::to_string(trainFrame));
+            const cv::Rect inside = roi & cv::Rect(0, 0, frame.cols, frame.rows);
+            if (inside != roi)
+                CV_Error(cv::Error::StsBadArg, "--roi lies outside the frame");
+            rec->addView(toGray(frame)(roi).clone(), "object");
+            viewSizes.push_back(roi.size());
+            std::cout << "trained on frame " << trainFrame << ", region " << roi << "\n";
+            // A file plays again from the start; a camera goes on.
+            if (!std::all_of(source.begin(), source.end(), ::isdigit))
+                cap = openVideo(source);
+        }
+        else
+        {
+            if (parser.get<std::string>("@train").empty())
+                CV_Error(cv::Error::StsBadArg, "give training images or --roi (see --help)");
+            for (const View& v : readTrain(parser.get<std::string>("@train")))
+            {
+                const cv::Mat img = cv::imread(v.path, cv::IMREAD_GRAYSCALE);
+                if (img.empty())
+                    CV_Error(cv::Error::StsError, "cannot read training view " + v.path);
+                rec->addView(img, v.label);
+                viewSizes.push_back(img.size());
+            }
+        }
+        rec->train();
+
+        const int maxFrames = parser.get<int>("max-frames");
+        const bool show = parser.get<int>("show") != 0;
+        const std::string outPath = parser.get<std::string>("out");
+        cv::VideoWriter writer;
+        std::vector<double> times;
+        int framesWithDetection = 0;
+        cv::Mat frame;
+        const int start = std::max(0, parser.get<int>("start"));
+        for (int n = 0; n < start; n++)
+            if (!cap.read(frame))
+                CV_Error(cv::Error::StsError, "the video has no frame " + std::to_string(start));
+        for (int n = start; (maxFrames <= 0 || n < start + maxFrames) && cap.read(frame); n++)
+        {
+            const double t0 = nowMs();
+            std::vector<cv::Detection> dets;
+            rec->recognize(toGray(frame), dets);
+            const double ms = nowMs() - t0;
+            times.push_back(ms);
+            framesWithDetection += !dets.empty();
+
+            std::printf("frame %d: %.1f ms, %d detection(s)", n, ms, (int)dets.size());
+            for (const cv::Detection& d : dets)
+                std::printf(" [%s, score %.1f, %d inliers%s]", d.label.c_str(), d.score, d.numInliers,
+                            d.has3D && d.geometry.decision == cv::TWO_PLANE_CONSISTENT ? ", 3D-verified" : "");
+            std::printf("\n");
+
+            cv::Mat canvas = frame.channels() == 3 ? frame.clone() : cv::Mat();
+            if (canvas.empty())
+                cv::cvtColor(frame, canvas, frame.channels() == 1 ? cv::COLOR_GRAY2BGR : cv::COLOR_BGRA2BGR);
+            for (const cv::Detection& d : dets)
+                drawOutline(canvas, viewSizes[d.view], d, cv::Scalar(0, 0, 255));
+            char text[64];
+            std::snprintf(text, sizeof(text), "frame %d  %.1f ms", n, ms);
+            cv::putText(canvas, text, cv::Point(10, 25), cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 255, 0), 2);
+            if (!outPath.empty())
+            {
+                if (!writer.isOpened())
+                {
+                    const double fps = cap.get(cv::CAP_PROP_FPS);
+                    writer.open(outPath, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps > 0 ? fps : 25.,
+                                canvas.size());
+                    if (!writer.isOpened())
+                        CV_Error(cv::Error::StsError, "cannot write video " + outPath);
+                }
+                writer.write(canvas);
+            }
+            if (show)
+            {
+                cv::imshow("recog3d", canvas);
+                const int key = cv::waitKey(1) & 0xff;
+                if (key == 'q' || key == 27)
+                    break;
+            }
+        }
+        if (times.empty())
+            CV_Error(cv::Error::StsError, "no frames read from " + source);
+        std::vector<double> sorted(times);
+        std::sort(sorted.begin(), sorted.end());
+        std::printf("%d frames, %d with a detection; time per frame: median %.1f ms, max %.1f ms\n",
+                    (int)times.size(), framesWithDetection, sorted[sorted.size() / 2], sorted.back());
+    }
+    catch (const cv::Exception& e)
+    {
+        std::cerr << "error: " << e.err << "\n";
+        return 1;
+    }
+    return 0;
+}

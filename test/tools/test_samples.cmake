@@ -1,0 +1,67 @@
+# ctest: the verify_pair and video samples on opencv-doc images, checked on what they
+# print and write.
+#   cmake -DBIN=<dir with the samples> -DDATA=<opencv-doc data> -DWORK=<scratch> -P this
+foreach(v BIN DATA WORK)
+  if(NOT DEFINED ${v})
+    message(FATAL_ERROR "${v} is not set")
+  endif()
+endforeach()
+foreach(f leuvenA.jpg leuvenB.jpg box.png box_in_scene.png Megamind.avi)
+  if(NOT EXISTS "${DATA}/${f}")
+    message("SKIP: ${DATA}/${f} missing (install opencv-doc)")
+    return()
+  endif()
+endforeach()
+file(REMOVE_RECURSE "${WORK}")
+file(MAKE_DIRECTORY "${WORK}")
+
+function(run outvar)
+  execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "failed (${rc}): ${ARGN}\n${out}\n${err}")
+  endif()
+  message("${out}")
+  set(${outvar} "${out}" PARENT_SCOPE)
+endfunction()
+
+function(expect text regex)
+  if(NOT text MATCHES "${regex}")
+    message(FATAL_ERROR "expected output matching '${regex}'")
+  endif()
+endfunction()
+
+# Two facades of a Leuven street (an iPhone 6 pair): a second plane, a consistent pair, a pose.
+run(out "${BIN}/example_recog3d_verify_pair" --focal=605 --out=${WORK}/leuven.png
+    ${DATA}/leuvenA.jpg ${DATA}/leuvenB.jpg)
+expect("${out}" "two-plane check: consistent, Eq. 7 error 0\\.0")
+expect("${out}" "rotation: [0-9.]+ deg about")
+expect("${out}" "H2 inliers: [1-9][0-9]*")
+if(NOT EXISTS "${WORK}/leuven.png")
+  message(FATAL_ERROR "leuven.png missing")
+endif()
+# One planar box face: H1 only, and the picture without epipolar lines.
+run(out "${BIN}/example_recog3d_verify_pair" --out=${WORK}/box.png ${DATA}/box.png ${DATA}/box_in_scene.png)
+expect("${out}" "H1 inliers: [1-9][0-9]+ ")
+expect("${out}" "no second plane consistent with H1 was found")
+# Bad input is an error message and exit code 1, not a crash.
+execute_process(COMMAND "${BIN}/example_recog3d_verify_pair" ${WORK}/missing.png ${DATA}/box.png
+                RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+if(NOT rc EQUAL 1 OR NOT err MATCHES "cannot read")
+  message(FATAL_ERROR "verify_pair on a missing image: exit ${rc}, '${err}'")
+endif()
+
+# The video loop, trained on a region of frame 200 (a face), over frames 196-203: the face
+# appears at frame 200 (the shot starts there) and is found in every frame from then on.
+run(out "${BIN}/example_recog3d_video" --video=${DATA}/Megamind.avi --roi=240,120,300,260 --train-frame=200
+    --start=196 --max-frames=8 --out=${WORK}/megamind.avi)
+foreach(n 196 197 198 199)
+  expect("${out}" "frame ${n}: [0-9.]+ ms, 0 detection")
+endforeach()
+foreach(n 200 201 202 203)
+  expect("${out}" "frame ${n}: [0-9.]+ ms, 1 detection\\(s\\) \\[object")
+endforeach()
+expect("${out}" "8 frames, 4 with a detection; time per frame: median [0-9.]+ ms")
+file(SIZE "${WORK}/megamind.avi" size)
+if(size LESS 10000)
+  message(FATAL_ERROR "megamind.avi is only ${size} bytes")
+endif()
