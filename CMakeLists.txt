@@ -131,6 +131,27 @@ if(RECOG3D_BUILD_SAMPLES)
   endif()
 endif()
 
+# Documentation: Doxygen over the public headers and doc/tutorial.markdown, with the
+# citations of doc/recog3d.bib. The ctest 'docs' builds it and fails on any warning
+# (an undocumented public member among them). BSTINPUTS/BIBINPUTS: Debian's bibtex
+# without texlive-base has no search path of its own; doxygen's style and the
+# bibliography are in its working folder.
+find_package(Doxygen QUIET)
+if(DOXYGEN_FOUND)
+  set(RECOG3D_SOURCE "${CMAKE_CURRENT_SOURCE_DIR}")
+  set(RECOG3D_DOC_OUT "${CMAKE_BINARY_DIR}/doc")
+  configure_file(doc/Doxyfile.in ${CMAKE_BINARY_DIR}/doc/Doxyfile @ONLY)
+  add_custom_target(recog3d_docs
+    COMMAND ${CMAKE_COMMAND} -E env BSTINPUTS=.: BIBINPUTS=.: ${DOXYGEN_EXECUTABLE} ${CMAKE_BINARY_DIR}/doc/Doxyfile
+    WORKING_DIRECTORY ${CMAKE_BINARY_DIR}/doc
+    COMMENT "Doxygen: ${CMAKE_BINARY_DIR}/doc/html/index.html")
+  if(RECOG3D_BUILD_TESTS)
+    add_test(NAME docs
+             COMMAND ${CMAKE_COMMAND} -DDOXYGEN=${DOXYGEN_EXECUTABLE} -DDOXYFILE=${CMAKE_BINARY_DIR}/doc/Doxyfile
+                     -DOUT=${CMAKE_BINARY_DIR}/doc -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/check_docs.cmake)
+  endif()
+endif()
+
 include(CMakePackageConfigHelpers)
 install(TARGETS opencv_recog3d EXPORT recog3dTargets
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}

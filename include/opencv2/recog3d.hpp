@@ -17,7 +17,7 @@
 
 Lowe's SIFT recognition @cite Lowe04 (kNN matching, ratio test, Hough voting over
 similarity transforms, iterative affine least squares), extended as in
-@cite Recog3D: a homography fit seeded by each Hough bin, a 3D self-consistency
+@cite Recog3D : a homography fit seeded by each Hough bin, a 3D self-consistency
 check from two homographies found in different Hough bins, the epipolar
 geometry and relative pose that follow from them, and the combination of a
 lenient and a strict classifier by the ROC convex hull @cite Provost01.

@@ -1,4 +1,4 @@
-# ctest: the verify_pair and video samples on opencv-doc images, checked on what they
+# ctest: the verify_pair, tutorial and video samples on opencv-doc images, checked on what they
 # print and write.
 #   cmake -DBIN=<dir with the samples> -DDATA=<opencv-doc data> -DWORK=<scratch> -P this
 foreach(v BIN DATA WORK)
@@ -49,6 +49,12 @@ execute_process(COMMAND "${BIN}/example_recog3d_verify_pair" ${WORK}/missing.png
 if(NOT rc EQUAL 1 OR NOT err MATCHES "cannot read")
   message(FATAL_ERROR "verify_pair on a missing image: exit ${rc}, '${err}'")
 endif()
+
+# The tutorial's code (doc/tutorial.markdown quotes it), with the numbers the tutorial shows.
+run(out "${BIN}/example_recog3d_tutorial" ${DATA})
+expect("${out}" "box: 79 inliers, 35.426% of the view's keypoints, decision 1")
+expect("${out}" "3D-verified: 124 \\+ 32 inliers on two planes, Eq. 7 error 0.01377")
+expect("${out}" "slope 6: use extension at threshold 2 \\(FPR 0, TPR 0.52\\)")
 
 # The video loop, trained on a region of frame 200 (a face), over frames 196-203: the face
 # appears at frame 200 (the shot starts there) and is found in every frame from then on.

@@ -34,6 +34,13 @@ and k >= `minInliers`. Sweeping a threshold on score gives the ROC curve.
 class CV_EXPORTS_W AffineHoughVerifier : public Algorithm
 {
 public:
+    /** @param minInliers fewest inliers to accept (at least 3: an affinity has six unknowns).
+    @param minProbability accept when P(m|f) reaches this, in [0, 1].
+    @param priorProbability P(m), the prior that a cluster is a true object, in (0, 1).
+    @param maxIterations cap on the fit / re-collection rounds, at least 1.
+    @param orientationBin degrees; the tolerances are half of the Hough bins (use SimilarityHough's).
+    @param scaleBin factor of one scale bin (> 1).
+    @param locationBin location bin as a fraction of the view's larger side (> 0). */
     CV_WRAP static Ptr<AffineHoughVerifier> create(int minInliers = 3, double minProbability = 0.98,
                                                    double priorProbability = 0.01, int maxIterations = 10,
                                                    double orientationBin = 30., double scaleBin = 2.,
@@ -53,15 +60,24 @@ public:
                                         const std::vector<DMatch>& matches, const std::vector<int>& seed,
                                         Size trainSize, Size querySize, double databaseShare = 1.) const = 0;
 
+    //! Fewest inliers to accept; see create().
     CV_WRAP virtual int getMinInliers() const = 0;
+    //! Sets the fewest inliers to accept (>= 3; throws otherwise).
     CV_WRAP virtual void setMinInliers(int n) = 0;
+    //! The P(m|f) needed to accept; see create().
     CV_WRAP virtual double getMinProbability() const = 0;
+    //! Sets the P(m|f) needed to accept, in [0, 1].
     CV_WRAP virtual void setMinProbability(double p) = 0;
+    //! The prior P(m) of Lowe's model; see create().
     CV_WRAP virtual double getPriorProbability() const = 0;
+    //! Sets the prior P(m), in (0, 1).
     CV_WRAP virtual void setPriorProbability(double p) = 0;
+    //! Cap on the fit / re-collection rounds; see create().
     CV_WRAP virtual int getMaxIterations() const = 0;
+    //! Sets the cap on the fit / re-collection rounds (>= 1).
     CV_WRAP virtual void setMaxIterations(int n) = 0;
 
+    //! The node name of this algorithm in files written by Algorithm::save().
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_AffineHoughVerifier"; }
 };
 

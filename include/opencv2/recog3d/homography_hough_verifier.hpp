@@ -19,7 +19,7 @@ cluster's matches; a caller may give any similarity, affinity or homography) and
 minimises the damped reprojection error of Eq. 2-3,
 @f[ \sum_i \sum_{c \in \{x,y\}} \left(\sigma\, f(e_{ic}/\sigma)\right)^2,\quad
     f(e) = \mathrm{sgn}(e)\ln(1+|e|),\quad e_i = x_{2i} - \pi(H x_{1i}), @f]
-with Levenberg-Marquardt in Hartley-normalised coordinates (a gradient method,
+with Levenberg-Marquardt in Hartley-normalised coordinates @cite HartleyZisserman04 (a gradient method,
 as in the paper, that needs far fewer steps than plain gradient descent).
 
 After each fit the inlier set is collected again from the whole pool: a match is
@@ -55,6 +55,16 @@ score = numInliers.
 class CV_EXPORTS_W HomographyHoughVerifier : public Algorithm
 {
 public:
+    /** @brief Creates a verifier; every parameter has its setter below.
+    @param sigma damping scale, px.
+    @param inlierThreshold largest transfer error of an inlier, px.
+    @param scaleTolerance largest scale disagreement of an inlier, octaves.
+    @param orientationTolerance largest orientation disagreement of an inlier, degrees (0: off).
+    @param minInliers fewest inliers of a valid homography (>= 4).
+    @param acceptFraction inlier fraction that accepts on its own.
+    @param maxIterations cap on the fit / re-collection rounds.
+    @param maxFitIterations cap on the Levenberg-Marquardt steps of one fit.
+    @param maxScaleChange largest local scale ratio over the training view. */
     CV_WRAP static Ptr<HomographyHoughVerifier> create(double sigma = 1.5, double inlierThreshold = 3.,
                                                        double scaleTolerance = 0.5, double orientationTolerance = 30.,
                                                        int minInliers = 6, double acceptFraction = 0.3,
@@ -77,28 +87,48 @@ public:
                                         const Matx33d& seedTransform = Matx33d::zeros(),
                                         Size trainSize = Size(), Size querySize = Size()) const = 0;
 
+    //! Scale of the damping f(e/sigma), px; see the class description.
     CV_WRAP virtual double getSigma() const = 0;
+    //! Sets the damping scale sigma (px, > 0).
     CV_WRAP virtual void setSigma(double px) = 0;
+    //! Largest transfer error of an inlier, px.
     CV_WRAP virtual double getInlierThreshold() const = 0;
+    //! Sets the largest transfer error of an inlier (px, > 0).
     CV_WRAP virtual void setInlierThreshold(double px) = 0;
+    //! Largest disagreement, in octaves, between a match's scale ratio and the local scale of H.
     CV_WRAP virtual double getScaleTolerance() const = 0;
+    //! Sets the scale tolerance (octaves, > 0).
     CV_WRAP virtual void setScaleTolerance(double octaves) = 0;
+    //! Largest disagreement, in degrees, with the local rotation of H (0: not checked).
     CV_WRAP virtual double getOrientationTolerance() const = 0;
+    //! Sets the orientation tolerance (degrees, >= 0; 0 disables the check).
     CV_WRAP virtual void setOrientationTolerance(double degrees) = 0;
+    //! Fewest inliers of a valid homography.
     CV_WRAP virtual int getMinInliers() const = 0;
+    //! Sets the fewest inliers of a valid homography (>= 4).
     CV_WRAP virtual void setMinInliers(int n) = 0;
+    //! The inlier fraction that accepts a valid homography on its own.
     CV_WRAP virtual double getAcceptFraction() const = 0;
+    //! Sets the inlier fraction that accepts (in [0, 1]; 1 leaves every valid H undecided).
     CV_WRAP virtual void setAcceptFraction(double fraction) = 0;
+    //! Cap on the fit / re-collection rounds of one run.
     CV_WRAP virtual int getMaxIterations() const = 0;
+    //! Sets the cap on the fit / re-collection rounds (>= 1).
     CV_WRAP virtual void setMaxIterations(int n) = 0;
+    //! Cap on the Levenberg-Marquardt steps of one fit.
     CV_WRAP virtual int getMaxFitIterations() const = 0;
+    //! Sets the cap on the Levenberg-Marquardt steps of one fit (>= 1).
     CV_WRAP virtual void setMaxFitIterations(int n) = 0;
+    //! Largest ratio of the local scale of H between two points of the training view.
     CV_WRAP virtual double getMaxScaleChange() const = 0;
+    //! Sets the largest local scale ratio over the training view (>= 1).
     CV_WRAP virtual void setMaxScaleChange(double factor) = 0;
     //! Supports at least this large are refitted from each half (0: off). Default 40.
     CV_WRAP virtual int getRestartSupport() const = 0;
+    //! Sets the support that triggers the refits from each half (>= 0; 0: off).
     CV_WRAP virtual void setRestartSupport(int n) = 0;
 
+    //! The node name of this algorithm in files written by Algorithm::save().
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_HomographyHoughVerifier"; }
 };
 

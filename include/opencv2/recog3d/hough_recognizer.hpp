@@ -34,7 +34,7 @@ struct CV_EXPORTS_W_SIMPLE Detection
     /** Confidence, higher is better: Lowe's log-odds (RECOG3D_LOWE), or the inlier count of H1
     (RECOG3D_HOMOGRAPHY; RECOG3D_HOMOGRAPHY_3D adds the H2 inliers when the 3D check passed). */
     CV_PROP_RW double score;
-    CV_PROP_RW int numInliers;
+    CV_PROP_RW int numInliers;    //!< inliers of the first transform (the size of `inliers`)
     CV_PROP_RW double inlierFraction; //!< Verification::inlierFraction of the first transform
     CV_PROP_RW int method;        //!< the RecognitionMethod that produced it
     CV_PROP_RW int decision;      //!< the VerificationDecision of the first transform
@@ -105,21 +105,32 @@ public:
     CV_WRAP virtual void recognizeMatches(const std::vector<KeyPoint>& keypoints, const std::vector<DMatch>& matches,
                                           Size imageSize, CV_OUT std::vector<Detection>& detections) const = 0;
 
+    //! The RecognitionMethod in use (default RECOG3D_HOMOGRAPHY_3D).
     CV_WRAP virtual int getMethod() const = 0;
+    //! Selects the RecognitionMethod; throws for another value.
     CV_WRAP virtual void setMethod(int method) = 0;
+    //! Cap on the Hough clusters verified per query, in vote order.
     CV_WRAP virtual int getMaxClusters() const = 0;
+    //! Sets the cap on the clusters verified per query (>= 1).
     CV_WRAP virtual void setMaxClusters(int n) = 0;
     /** Intrinsics used for the pose of 3D-verified detections (none set: no pose). One K for
     every camera; setViewIntrinsics() overrides it for one training view. */
     CV_WRAP virtual void setIntrinsics(const Matx33d& K) = 0;
+    //! Sets the intrinsics of one training view's camera; the query's are those of setIntrinsics() when set, else these.
     CV_WRAP virtual void setViewIntrinsics(int view, const Matx33d& K) = 0;
 
+    //! The training views and the matcher (shared, not a copy).
     CV_WRAP virtual Ptr<ViewDatabase> getDatabase() const = 0;
+    //! The Hough transform stage (shared, not a copy).
     CV_WRAP virtual Ptr<SimilarityHough> getHough() const = 0;
+    //! The verifier of RECOG3D_LOWE (shared, not a copy).
     CV_WRAP virtual Ptr<AffineHoughVerifier> getAffineVerifier() const = 0;
+    //! The verifier of H1 and H2 in the homography modes (shared, not a copy).
     CV_WRAP virtual Ptr<HomographyHoughVerifier> getHomographyVerifier() const = 0;
+    //! The 3D check of RECOG3D_HOMOGRAPHY_3D (shared, not a copy).
     CV_WRAP virtual Ptr<TwoPlaneEpipolarConsistency> getTwoPlane() const = 0;
 
+    //! The node name of this algorithm in files written by Algorithm::save().
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_HoughRecognizer"; }
 };
 

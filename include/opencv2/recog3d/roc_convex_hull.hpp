@@ -13,12 +13,18 @@ namespace cv {
 //! One ROC point of a named classifier at a score threshold.
 struct CV_EXPORTS_W_SIMPLE RocPoint
 {
+    //! The point (0, 0) of an unnamed classifier.
     CV_WRAP RocPoint() : fpr(0.), tpr(0.), threshold(0.) {}
+    //! A point of `classifier` at `threshold`.
     CV_WRAP RocPoint(const String& classifier_, double fpr_, double tpr_, double threshold_)
         : classifier(classifier_), fpr(fpr_), tpr(tpr_), threshold(threshold_) {}
+    //! name of the classifier
     CV_PROP_RW String classifier;
+    //! false positive rate, in [0, 1]
     CV_PROP_RW double fpr;
+    //! true positive rate, in [0, 1]
     CV_PROP_RW double tpr;
+    //! the score threshold that gives this point
     CV_PROP_RW double threshold;
 };
 
@@ -28,8 +34,11 @@ optimum is a hull vertex, both are that vertex and weightFirst = 1. */
 struct CV_EXPORTS_W_SIMPLE RocOperatingPoint
 {
     CV_WRAP RocOperatingPoint() : weightFirst(1.), fpr(0.), tpr(0.) {}
+    //! the classifier point to use with probability weightFirst
     CV_PROP_RW RocPoint first;
+    //! the other classifier point
     CV_PROP_RW RocPoint second;
+    //! probability of using `first`, in [0, 1]
     CV_PROP_RW double weightFirst;
     CV_PROP_RW double fpr; //!< expected FPR of the mixture
     CV_PROP_RW double tpr; //!< expected TPR of the mixture
@@ -47,6 +56,7 @@ target FPR from each.
 class CV_EXPORTS_W RocConvexHull : public Algorithm
 {
 public:
+    //! An empty hull: only the trivial classifiers (0,0) and (1,1).
     CV_WRAP static Ptr<RocConvexHull> create();
 
     //! Adds one point; FPR and TPR must lie in [0, 1].
@@ -71,8 +81,10 @@ public:
     /** @brief The same choice from a uniform number u in [0, 1) the caller drew (e.g. Python's
     random.random()): `op.first` when u < op.weightFirst, else `op.second`. */
     CV_WRAP static RocPoint choose(const RocOperatingPoint& op, double u);
+    //! Removes every added point.
     CV_WRAP virtual void clear() CV_OVERRIDE = 0;
 
+    //! The node name of this algorithm in files written by Algorithm::save().
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_RocConvexHull"; }
 };
 

@@ -19,9 +19,13 @@ the match list given to SimilarityHough::cluster(), sorted ascending.
 struct CV_EXPORTS_W_SIMPLE HoughCluster
 {
     CV_WRAP HoughCluster() : view(-1), similarity(Matx33d::eye()) {}
+    //! training view of the cluster
     CV_PROP_RW int view;
+    //! bin indices (x, y, log-scale, orientation)
     CV_PROP_RW Vec4i bin;
+    //! bin-centre similarity S_b (Eq. 1), query = S_b * train
     CV_PROP_RW Matx33d similarity;
+    //! indices into the match list given to cluster(), ascending
     CV_PROP_RW std::vector<int> matches;
 };
 
@@ -43,6 +47,10 @@ keypoints have a non-positive or non-finite size, angle or position are skipped.
 class CV_EXPORTS_W SimilarityHough : public Algorithm
 {
 public:
+    /** @param orientationBin orientation bin width, degrees (divides 360).
+    @param scaleBin scale factor of one bin.
+    @param locationBin location bin width, fraction of the view's larger side.
+    @param minVotes fewest distinct matches of a returned bin. */
     CV_WRAP static Ptr<SimilarityHough> create(double orientationBin = 30., double scaleBin = 2.,
                                                double locationBin = 0.25, int minVotes = 3);
 
@@ -57,20 +65,30 @@ public:
                                  const std::vector<Size>& viewSizes,
                                  CV_OUT std::vector<HoughCluster>& clusters) const = 0;
 
+    //! Width of an orientation bin, degrees.
     CV_WRAP virtual double getOrientationBin() const = 0;
+    //! Sets the orientation bin width: degrees in (0, 180] that divide 360.
     CV_WRAP virtual void setOrientationBin(double degrees) = 0;
+    //! Scale factor spanned by one scale bin.
     CV_WRAP virtual double getScaleBin() const = 0;
+    //! Sets the scale factor of one bin (> 1).
     CV_WRAP virtual void setScaleBin(double factor) = 0;
+    //! Location bin width as a fraction of the view's larger side (times the bin's scale).
     CV_WRAP virtual double getLocationBin() const = 0;
+    //! Sets the location bin width fraction (> 0).
     CV_WRAP virtual void setLocationBin(double fraction) = 0;
+    //! Fewest distinct matches of a returned bin.
     CV_WRAP virtual int getMinVotes() const = 0;
+    //! Sets the fewest distinct matches of a returned bin (>= 1).
     CV_WRAP virtual void setMinVotes(int votes) = 0;
     /** Cap on the bins one view may open in one cluster() call, default 200000 (a 640x480
     query with 2000 matches opens at most 32000). Once a view is full its matches vote only
     into its existing bins, and a warning gives the number of dropped votes. */
     CV_WRAP virtual int getMaxBinsPerView() const = 0;
+    //! Sets the cap on the bins one view may open (>= 1); see getMaxBinsPerView().
     CV_WRAP virtual void setMaxBinsPerView(int n) = 0;
 
+    //! The node name of this algorithm in files written by Algorithm::save().
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_SimilarityHough"; }
 };
 

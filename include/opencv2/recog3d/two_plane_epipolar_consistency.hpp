@@ -65,8 +65,8 @@ struct CV_EXPORTS_W_SIMPLE TwoPlaneResult
     CV_PROP_RW double consistencyError; //!< Eq. 7, dimensionless; -1 when not computed
     CV_PROP_RW double sampsonError;     //!< median Sampson error (px) of the given points; -1 without points
     CV_PROP_RW double eigenGap;         //!< distance of the chosen eigenvalue from the other two, relative
-    CV_PROP_RW Matx33d H1;
-    CV_PROP_RW Matx33d H2;
+    CV_PROP_RW Matx33d H1;              //!< first homography (query = H1 * train)
+    CV_PROP_RW Matx33d H2;              //!< second homography, from another Hough bin
     CV_PROP_RW Matx33d F;               //!< x2^T F x1 = 0, pixels, ||F||_F = 1
     CV_PROP_RW Vec3d epipole1;          //!< epipole in the training view (F e1 = 0), unit norm
     CV_PROP_RW Vec3d epipole2;          //!< epipole in the query (F^T e2 = 0), unit norm
@@ -87,7 +87,8 @@ Hough bins must be induced by one epipolar geometry.
 
 With e the non-degenerate eigenvector of H2^-1 H1 (the epipole in image 1; the
 other two eigenvalues are equal for an exact pair of plane homographies),
-F1 = [H2 e]x H2 and F2 = [H1 e]x H1 (Eq. 4-5), and the self-consistency error is
+F1 = [H2 e]x H2 and F2 = [H1 e]x H1 (Eq. 4-5; F = [e']x H for any plane homography H,
+@cite HartleyZisserman04), and the self-consistency error is
 (Eq. 6-7) e = max(|H1^T F1 + F1^T H1|, |H2^T F2 + F2^T H2|) (Frobenius norms).
 Each homography is tested against the F built from the *other* one: H^T [v]x H is
 skew-symmetric for any H and v, so testing H against its own F would always give 0.
@@ -151,13 +152,21 @@ public:
     CV_WRAP virtual bool computePose(CV_IN_OUT TwoPlaneResult& result, const Matx33d& K1, const Matx33d& K2,
                                      InputArray points1, InputArray points2) const = 0;
 
+    //! The Eq. 7 error below which a pair is consistent.
     CV_WRAP virtual double getMaxError() const = 0;
+    //! Sets the Eq. 7 acceptance threshold (> 0).
     CV_WRAP virtual void setMaxError(double maxError) = 0;
+    //! Relative eigen-gap of H2^-1 H1 below which the pair gives no 3D evidence.
     CV_WRAP virtual double getMinEigenGap() const = 0;
+    //! Sets the smallest relative eigen-gap (>= 0).
     CV_WRAP virtual void setMinEigenGap(double gap) = 0;
+    //! How many further clusters verify() tries for H2.
     CV_WRAP virtual int getMaxSecondClusters() const = 0;
+    //! Sets how many further clusters verify() tries for H2 (>= 1).
     CV_WRAP virtual void setMaxSecondClusters(int n) = 0;
+    //! Radius (px) masked around every H1 inlier before H2 is fitted.
     CV_WRAP virtual double getMaskRadius() const = 0;
+    //! Sets the mask radius around H1 inliers (px, >= 0).
     CV_WRAP virtual void setMaskRadius(double px) = 0;
     //! A PoseRefinement; default POSE_REFINE_NONE.
     CV_WRAP virtual int getPoseRefinement() const = 0;
@@ -168,6 +177,7 @@ public:
     //! Whether this build of recog3d has the backend (POSE_REFINE_NONE always is).
     CV_WRAP static bool isPoseRefinementAvailable(int method);
 
+    //! The node name of this algorithm in files written by Algorithm::save().
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_TwoPlaneEpipolarConsistency"; }
 };
 

@@ -65,19 +65,28 @@ public:
     training descriptors throws. */
     CV_WRAP virtual void match(InputArray queryDescriptors, CV_OUT std::vector<DMatch>& matches) const = 0;
 
+    //! Number of views added.
     CV_WRAP virtual int getNumViews() const = 0;
+    //! Label of a view (throws for an index out of range).
     CV_WRAP virtual String getLabel(int view) const = 0;
+    //! Image size of a view (throws for an index out of range).
     CV_WRAP virtual Size getViewSize(int view) const = 0;
+    //! Keypoints of a view, a copy (throws for an index out of range).
     CV_WRAP virtual std::vector<KeyPoint> getViewKeypoints(int view) const = 0;
+    //! Descriptors of a view, one row per keypoint (throws for an index out of range).
     CV_WRAP virtual Mat getViewDescriptors(int view) const = 0;
     //! Keypoints of every view, indexed by view (no copy).
     virtual const std::vector<std::vector<KeyPoint> >& viewKeypoints() const = 0;
     //! Sizes of every view image, indexed by view.
     virtual const std::vector<Size>& viewSizes() const = 0;
 
+    //! Threshold of the ratio test: nearest over nearest-other-label distance must be below it.
     CV_WRAP virtual double getRatio() const = 0;
+    //! Sets the ratio-test threshold, in (0, 1].
     CV_WRAP virtual void setRatio(double ratio) = 0;
+    //! Neighbours fetched per query descriptor (to find one with another label).
     CV_WRAP virtual int getKnn() const = 0;
+    //! Sets the neighbours fetched per query descriptor (>= 2).
     CV_WRAP virtual void setKnn(int knn) = 0;
     /** Cap on the keypoints of one image (training view or query), default 100000 (0: none;
     the largest image of the evaluation data, 2592 x 1944 px, gives 76008 SIFT keypoints, and
@@ -86,13 +95,18 @@ public:
     the earlier keypoint) and log a warning; HoughRecognizer applies it to query features too.
     It bounds the memory of a query: matches, Hough votes and verification grow with it. */
     CV_WRAP virtual int getMaxKeypoints() const = 0;
+    //! Sets the keypoint cap (>= 0; 0: none); see getMaxKeypoints().
     CV_WRAP virtual void setMaxKeypoints(int n) = 0;
+    //! The detector and extractor used on images.
     CV_WRAP virtual Ptr<Feature2D> getFeature2D() const = 0;
+    //! Replaces the detector and extractor (not null); views already added keep their features.
     CV_WRAP virtual void setFeature2D(const Ptr<Feature2D>& features) = 0;
+    //! The matcher in use: the one given, else after train() the default chosen for the descriptors.
     CV_WRAP virtual Ptr<DescriptorMatcher> getMatcher() const = 0;
     //! Replaces the matcher; the database must be trained again.
     CV_WRAP virtual void setMatcher(const Ptr<DescriptorMatcher>& matcher) = 0;
 
+    //! The node name of this algorithm in files written by Algorithm::save().
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_ViewDatabase"; }
 };
 
