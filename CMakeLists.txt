@@ -112,6 +112,7 @@ if(RECOG3D_BUILD_SAMPLES)
     get_filename_component(name "${source}" NAME_WE)
     add_executable(example_recog3d_${name} "${source}")
     target_link_libraries(example_recog3d_${name} PRIVATE opencv_recog3d)
+    install(TARGETS example_recog3d_${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   endforeach()
   # The video loop reads frames and may show them in a window.
   target_link_libraries(example_recog3d_video PRIVATE opencv_videoio opencv_highgui)
@@ -170,3 +171,19 @@ file(RELATIVE_PATH RECOG3D_PC_TO_PREFIX "/prefix/${CMAKE_INSTALL_LIBDIR}/pkgconf
 string(REGEX REPLACE "/$" "" RECOG3D_PC_TO_PREFIX "${RECOG3D_PC_TO_PREFIX}")
 configure_file(cmake/recog3d.pc.in ${CMAKE_BINARY_DIR}/recog3d.pc @ONLY)
 install(FILES ${CMAKE_BINARY_DIR}/recog3d.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
+
+# Debian package (cpack -G DEB in the build folder): library, headers, CMake package,
+# pkg-config file and the example_recog3d_* programs, installed under /usr. The run-time
+# dependencies come from dpkg-shlibdeps; libopencv-dev is needed by the headers and by
+# find_package(recog3d). scripts/package.sh builds, installs and tests it.
+set(CPACK_GENERATOR DEB)
+set(CPACK_PACKAGE_NAME librecog3d-dev)
+set(CPACK_PACKAGE_VENDOR "recog3d")
+set(CPACK_PACKAGE_CONTACT "recog3d developers <recog3d@localhost>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Object and scene recognition with 3D constraints, an OpenCV module")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+set(CPACK_DEBIAN_PACKAGE_SECTION libdevel)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "libopencv-dev (>= 4.2)")
+include(CPack)

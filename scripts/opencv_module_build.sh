@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds recog3d as an extra module of Debian's OpenCV 4.6 source package and runs
 # opencv_test_recog3d there (against opencv_ts), then builds the Python bindings and
-# runs misc/python/test. The source comes from apt-get
+# runs misc/python/test, then OpenCV's documentation with the module's pages. The source comes from apt-get
 # source through a private sources list: /etc/apt is never touched. Work happens
 # in a fixed folder so that ccache hits across runs.
 set -euo pipefail
@@ -27,7 +27,7 @@ cmake -S "$srcdir" -B "$work/build" -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache \
   -DBUILD_LIST=core,imgproc,imgcodecs,features2d,flann,calib3d,ts,python_bindings_generator,python3,python_tests,recog3d \
   -DOPENCV_EXTRA_MODULES_PATH="$root/modules" \
-  -DBUILD_TESTS=ON -DBUILD_PERF_TESTS=OFF -DBUILD_EXAMPLES=OFF -DBUILD_opencv_apps=OFF \
+  -DBUILD_TESTS=ON -DBUILD_PERF_TESTS=OFF -DBUILD_DOCS=ON -DBUILD_EXAMPLES=OFF -DBUILD_opencv_apps=OFF \
   -DBUILD_opencv_python3=ON -DPYTHON3_EXECUTABLE=/usr/bin/python3 -DBUILD_JAVA=OFF -DWITH_IPP=OFF -DWITH_ADE=OFF -DWITH_PROTOBUF=OFF \
   -DWITH_FFMPEG=OFF -DWITH_GSTREAMER=OFF -DWITH_GTK=OFF -DWITH_QT=OFF -DWITH_OPENCL=OFF \
   -DWITH_V4L=OFF -DWITH_1394=OFF -DWITH_OPENEXR=OFF -DWITH_WEBP=OFF -DWITH_TIFF=OFF -DWITH_JASPER=OFF \
@@ -42,3 +42,18 @@ cmake --build "$work/build" --target opencv_test_recog3d -j"$(nproc)"
 cmake --build "$work/build" --target opencv_python3 -j"$(nproc)"
 (cd "$work/build" && OPENCV_PYTEST_FILTER=test_recog3d PYTHONPATH="$work/build/python_loader" \
    LD_LIBRARY_PATH="$work/build/lib" /usr/bin/python3 "$srcdir/modules/python/test/test.py" --repo "$srcdir" -v)
+# OpenCV's own documentation build (target doxygen) with the module in it: no Doxygen
+# warning may point into this repository, and the module's pages must be there.
+# BSTINPUTS/BIBINPUTS: Debian's bibtex without texlive-base has no search path.
+BSTINPUTS=.: BIBINPUTS=.: cmake --build "$work/build" --target doxygen >"$work/doxygen.log" 2>&1
+if grep "warning" "$work/doxygen.log" | grep -F "$root/"; then
+  echo "Doxygen warnings in recog3d (above)" >&2
+  exit 1
+fi
+html="$work/build/doc/doxygen/html"
+for page in group__recog3d.html tutorial_recog3d.html classcv_1_1HoughRecognizer.html \
+            classcv_1_1HomographyHoughVerifier.html classcv_1_1TwoPlaneEpipolarConsistency.html; do
+  [ -n "$(find "$html" -name "$page")" ] || { echo "OpenCV docs: $page missing" >&2; exit 1; }
+done
+grep -qi "enforcing 3d constraints" "$(find "$html" -name citelist.html)" || { echo "OpenCV docs: recog3d.bib not cited" >&2; exit 1; }
+echo "OpenCV docs: recog3d pages built without warnings"
