@@ -44,7 +44,7 @@ bool fitAffine(const std::vector<PoolEntry>& pool, const std::vector<int>& set, 
     if (!(sxx * syy - sxy * sxy > 1e-9 * (sxx + syy) * (sxx + syy) + 1e-12))
         return false;
     Vec3d ax, ay;
-    if (!solve(M, bx, ax, DECOMP_CHOLESKY) || !solve(M, by, ay, DECOMP_CHOLESKY))
+    if (!choleskySolve(M, bx, ax) || !choleskySolve(M, by, ay))
         return false;
     A = Matx33d(ax[0], ax[1], ax[2] - ax[0] * c.x - ax[1] * c.y, ay[0], ay[1], ay[2] - ay[0] * c.x - ay[1] * c.y, 0, 0, 1);
     return isFinite(A);

@@ -10,6 +10,7 @@
 #define OPENCV_RECOG3D_DAMPED_COST_HPP
 
 #include "precomp.hpp"
+#include "geometry.hpp"
 
 namespace cv {
 namespace recog3d {
@@ -152,7 +153,7 @@ inline double minimiseDampedCost(HomographyParams& h, const Point2d* p1, const P
                     b[a] = 0.;
                 }
             }
-            if (!solve(A, b, step, DECOMP_CHOLESKY))
+            if (!choleskySolve(A, b, step))
             {
                 lambda *= 10;
                 continue;

@@ -246,6 +246,45 @@ template <typename Entry> inline std::vector<int> usableSeed(const std::vector<i
     return set;
 }
 
+/** Solves A x = b for a symmetric positive definite A by Cholesky, on the stack: cv::solve()
+on a Matx goes through Mat and allocates. False (x unset) when A is not positive definite
+(a pivot below DBL_EPSILON, as cv::solve's DECOMP_CHOLESKY, or NaN). */
+template <int n> inline bool choleskySolve(const Matx<double, n, n>& A, const Vec<double, n>& b, Vec<double, n>& x)
+{
+    Matx<double, n, n> L;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j <= i; j++)
+        {
+            double s = A(i, j);
+            for (int k = 0; k < j; k++)
+                s -= L(i, k) * L(j, k);
+            if (i == j)
+            {
+                if (!(s >= std::numeric_limits<double>::epsilon()))
+                    return false;
+                L(i, i) = std::sqrt(s);
+            }
+            else
+                L(i, j) = s / L(j, j);
+        }
+    Vec<double, n> y;
+    for (int i = 0; i < n; i++)
+    {
+        double s = b[i];
+        for (int k = 0; k < i; k++)
+            s -= L(i, k) * y[k];
+        y[i] = s / L(i, i);
+    }
+    for (int i = n - 1; i >= 0; i--)
+    {
+        double s = y[i];
+        for (int k = i + 1; k < n; k++)
+            s -= L(k, i) * x[k];
+        x[i] = s / L(i, i);
+    }
+    return true;
+}
+
 //! [a]x, the cross-product matrix: skew(a) * b = a x b.
 inline Matx33d skew(const Vec3d& a) { return Matx33d(0, -a[2], a[1], a[2], 0, -a[0], -a[1], a[0], 0); }
 

@@ -20,12 +20,15 @@ const int kAffineFirstBelow = 12;
 // Inlier support thinner than this (minor/major spread) counts as collinear.
 const double kMinSpread = 0.02;
 
+/** One match of the pool. Only what every match needs is computed up front; the
+normalised coordinates (gather()) and the log scale and orientations (collect()) are
+derived where they are used, for the few matches that get there: in recognition most
+pools belong to wrong views and are rejected after one or two passes. */
 struct PoolEntry
 {
-    Point2d p1, p2;   // pixels
-    Point2d n1, n2;   // Hartley-normalised
-    double logScale;  // log2(query size / train size)
-    double trainAngle, queryAngle; // radians
+    Point2d p1, p2;              // pixels
+    double scaleRatio;           // query size / train size
+    double trainAngle, queryAngle; // degrees
     bool usable;
 };
 
@@ -67,9 +70,9 @@ public:
                 continue;
             e.p1 = Point2d(t.pt);
             e.p2 = Point2d(q.pt);
-            e.logScale = std::log2((double)q.size / t.size);
-            e.trainAngle = keypointAngle(t) * CV_PI / 180.;
-            e.queryAngle = keypointAngle(q) * CV_PI / 180.;
+            e.scaleRatio = (double)q.size / t.size;
+            e.trainAngle = keypointAngle(t);
+            e.queryAngle = keypointAngle(q);
             all1.push_back(e.p1);
             all2.push_back(e.p2);
         }
@@ -80,12 +83,6 @@ public:
         const Matx33d T1 = hartleyTransform(all1.data(), (int)all1.size());
         const Matx33d T2 = hartleyTransform(all2.data(), (int)all2.size());
         const double pxPerUnit = 1. / T2(0, 0);
-        for (PoolEntry& e : pool)
-            if (e.usable)
-            {
-                project(T1, e.p1, e.n1);
-                project(T2, e.p2, e.n2);
-            }
 
         Matx33d H0;
         if (!initialTransform(pool, set, seedTransform, queryKeypoints, trainKeypoints, matches, H0))
@@ -134,7 +131,7 @@ public:
         res.inliers = set;
         res.numInliers = (int)set.size();
         std::vector<Point2d> b1, b2;
-        gather(pool, set, b1, b2);
+        gather(pool, set, T1, T2, b1, b2);
         res.cost = dampedCost(h, b1.data(), b2.data(), (int)b1.size(), pxPerUnit, sigma_) / (2. * set.size());
         const int visible = countVisible(H, trainKeypoints, queryKeypoints, querySize);
         res.inlierFraction = (double)res.numInliers / std::max(visible, res.numInliers);
@@ -319,13 +316,14 @@ private:
             if (!localJacobian(H, e.p1, J, &w) || w <= 0)
                 continue;
             const double det = J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0);
-            if (!(det > 0) || std::abs(0.5 * std::log2(det) - e.logScale) > scaleTol_)
+            if (!(det > 0) || std::abs(0.5 * std::log2(det) - std::log2(e.scaleRatio)) > scaleTol_)
                 continue;
             if (orientTol_ > 0)
             {
-                const Vec2d d = J * Vec2d(std::cos(e.trainAngle), std::sin(e.trainAngle));
+                const double ta = e.trainAngle * CV_PI / 180., qa = e.queryAngle * CV_PI / 180.;
+                const Vec2d d = J * Vec2d(std::cos(ta), std::sin(ta));
                 const double len = std::sqrt(d.dot(d));
-                const double c = (d[0] * std::cos(e.queryAngle) + d[1] * std::sin(e.queryAngle)) / len;
+                const double c = (d[0] * std::cos(qa) + d[1] * std::sin(qa)) / len;
                 if (!(c >= cosTol))
                     continue;
             }
@@ -347,7 +345,7 @@ private:
         int it = 0;
         while (it < maxIterations_)
         {
-            gather(pool, set, b1, b2);
+            gather(pool, set, T1, T2, b1, b2);
             minimiseDampedCost(h, b1.data(), b2.data(), (int)b1.size(), pxPerUnit, sigma_, maxFitIterations_,
                                affineFirst && it == 0);
             it++;
@@ -377,17 +375,16 @@ private:
         return diff <= allowed;
     }
 
-    static void gather(const std::vector<PoolEntry>& pool, const std::vector<int>& set, std::vector<Point2d>& b1,
-                       std::vector<Point2d>& b2)
+    //! The Hartley-normalised points of `set` (T1: training view, T2: query).
+    static void gather(const std::vector<PoolEntry>& pool, const std::vector<int>& set, const Matx33d& T1,
+                       const Matx33d& T2, std::vector<Point2d>& b1, std::vector<Point2d>& b2)
     {
-        b1.clear();
-        b2.clear();
-        b1.reserve(set.size());
-        b2.reserve(set.size());
-        for (int i : set)
+        b1.resize(set.size());
+        b2.resize(set.size());
+        for (size_t k = 0; k < set.size(); k++)
         {
-            b1.push_back(pool[i].n1);
-            b2.push_back(pool[i].n2);
+            project(T1, pool[set[k]].p1, b1[k]);
+            project(T2, pool[set[k]].p2, b2[k]);
         }
     }
 

@@ -70,8 +70,13 @@ public:
         CV_CheckEQ(viewKeypoints.size(), viewSizes.size(), "one size per view is required");
         const int nOrient = cvRound(360. / orientationBin_);
         const double logScaleBin = std::log(scaleBin_);
-        std::unordered_map<BinKey, std::vector<int>, BinKeyHash> bins;
+        // Bins map to an index; the votes are stored flat (bin, match) and grouped by bin
+        // afterwards with a counting sort, so that a vote costs no allocation of its own.
+        std::unordered_map<BinKey, int, BinKeyHash> bins;
         bins.reserve(std::min<size_t>(matches.size() * 16, (size_t)maxBinsPerView_ * viewKeypoints.size()));
+        std::vector<BinKey> binKeys;
+        std::vector<std::pair<int, int> > votes;  // (bin index, match index), in vote order
+        votes.reserve(matches.size() * 16);
         std::vector<int> binsOfView(viewKeypoints.size(), 0);
         size_t refused = 0;
 
@@ -119,9 +124,13 @@ public:
                             const BinKey key{ m.imgIdx, x0 + dx, y0 + dy, bs, bo };
                             if (binsOfView[m.imgIdx] < maxBinsPerView_)
                             {
-                                const auto slot = bins.try_emplace(key);
-                                binsOfView[m.imgIdx] += slot.second;
-                                slot.first->second.push_back((int)i);
+                                const auto slot = bins.try_emplace(key, (int)binKeys.size());
+                                if (slot.second)
+                                {
+                                    binKeys.push_back(key);
+                                    binsOfView[m.imgIdx]++;
+                                }
+                                votes.emplace_back(slot.first->second, (int)i);
                                 continue;
                             }
                             // A full view takes votes into its existing bins only.
@@ -129,7 +138,7 @@ public:
                             if (it == bins.end())
                                 refused++;
                             else
-                                it->second.push_back((int)i);
+                                votes.emplace_back(it->second, (int)i);
                         }
             }
         }
@@ -137,29 +146,41 @@ public:
         if (refused)
             CV_LOG_WARNING(NULL, "recog3d: SimilarityHough: a view reached maxBinsPerView (" << maxBinsPerView_ << "); "
                                  << refused << " votes for new bins were dropped");
-        std::vector<std::pair<BinKey, std::vector<int>*> > kept;
-        for (auto& b : bins)
+        // Group the votes by bin; within a bin they stay in vote order (ascending match).
+        const int nBins = (int)binKeys.size();
+        std::vector<int> start(nBins + 1, 0);
+        for (const std::pair<int, int>& v : votes)
+            start[v.first + 1]++;
+        for (int b = 0; b < nBins; b++)
+            start[b + 1] += start[b];
+        std::vector<int> grouped(votes.size());
         {
-            if ((int)b.second.size() < minVotes_)
-                continue;
-            if (distinctQueries(b.second, matches) < minVotes_)
-                continue;
-            kept.push_back(std::make_pair(b.first, &b.second));
+            std::vector<int> fill(start.begin(), start.end() - 1);
+            for (const std::pair<int, int>& v : votes)
+                grouped[fill[v.first]++] = v.second;
         }
-        std::sort(kept.begin(), kept.end(), [&](const std::pair<BinKey, std::vector<int>*>& a,
-                                                const std::pair<BinKey, std::vector<int>*>& b) {
-            if (a.second->size() != b.second->size())
-                return a.second->size() > b.second->size();
-            return a.first < b.first;
+        std::vector<int> kept;
+        for (int b = 0; b < nBins; b++)
+        {
+            const int size = start[b + 1] - start[b];
+            if (size < minVotes_ || distinctQueries(&grouped[start[b]], size, matches) < minVotes_)
+                continue;
+            kept.push_back(b);
+        }
+        std::sort(kept.begin(), kept.end(), [&](int a, int b) {
+            const int sa = start[a + 1] - start[a], sb = start[b + 1] - start[b];
+            if (sa != sb)
+                return sa > sb;
+            return binKeys[a] < binKeys[b];
         });
         clusters.resize(kept.size());
         for (size_t k = 0; k < kept.size(); k++)
         {
-            const BinKey& key = kept[k].first;
+            const BinKey& key = binKeys[kept[k]];
             HoughCluster& c = clusters[k];
             c.view = key.view;
             c.bin = Vec4i(key.x, key.y, key.s, key.o);
-            c.matches = *kept[k].second;
+            c.matches.assign(grouped.begin() + start[kept[k]], grouped.begin() + start[kept[k] + 1]);
             const Size vs = viewSizes[key.view];
             const double maxDim = std::max(vs.width, vs.height);
             const double scale = std::pow(scaleBin_, key.s + 0.5);
@@ -232,22 +253,22 @@ public:
     }
 
 private:
-    static int distinctQueries(const std::vector<int>& idx, const std::vector<DMatch>& matches)
+    static int distinctQueries(const int* idx, int size, const std::vector<DMatch>& matches)
     {
         // Bins are small; a quadratic scan beats a set for typical sizes and allocates nothing.
-        if (idx.size() > 64)
+        if (size > 64)
         {
-            std::vector<int> q(idx.size());
-            for (size_t i = 0; i < idx.size(); i++)
+            std::vector<int> q(size);
+            for (int i = 0; i < size; i++)
                 q[i] = matches[idx[i]].queryIdx;
             std::sort(q.begin(), q.end());
             return (int)(std::unique(q.begin(), q.end()) - q.begin());
         }
         int n = 0;
-        for (size_t i = 0; i < idx.size(); i++)
+        for (int i = 0; i < size; i++)
         {
             bool seen = false;
-            for (size_t j = 0; j < i && !seen; j++)
+            for (int j = 0; j < i && !seen; j++)
                 seen = matches[idx[j]].queryIdx == matches[idx[i]].queryIdx;
             n += !seen;
         }
