@@ -11,66 +11,16 @@
 // error of the returned model over the training view.
 #include <benchmark/benchmark.h>
 
-#include "../test/test_synthetic.hpp"
+#include "perf_scenarios.hpp"
 #include "opencv2/calib3d.hpp"
 
-#include <map>
+#include <algorithm>
 
 namespace {
 
 using namespace opencv_test::recog3d_test;
 
-const PlaneScene& scenario(int matches, int inlierPct)
-{
-    static std::map<std::pair<int, int>, PlaneScene> cache;
-    const std::pair<int, int> key(matches, inlierPct);
-    std::map<std::pair<int, int>, PlaneScene>::iterator it = cache.find(key);
-    if (it == cache.end())
-    {
-        const Size size(640, 480);
-        Matx33d R;
-        Vec3d t;
-        orbitCamera(50., 3., R, t, 10.);
-        const Matx33d H = planeHomography(intrinsics(600, size), intrinsics(600, size), R, t, Vec3d(0, 0, 1), 3.);
-        const int nIn = matches * inlierPct / 100;
-        it = cache.insert(std::make_pair(key, makePlaneScene(H, nIn, matches - nIn, 1000 + matches + inlierPct))).first;
-    }
-    return it->second;
-}
-
 const int kRecog3D = -1, kRecog3D3D = -2;
-
-/** Our pipeline on one view: vote, then verify clusters in vote order until one is not
-rejected. With `twoPlane`, an undecided cluster also gets the second-plane search among
-the following clusters (homography3d), whose time is included. */
-bool runRecog3D(const PlaneScene& s, const Ptr<SimilarityHough>& hough, const Ptr<HomographyHoughVerifier>& ver,
-                const Ptr<TwoPlaneEpipolarConsistency>& twoPlane, Matx33d& H, std::vector<char>& mask)
-{
-    std::vector<HoughCluster> clusters;
-    hough->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
-    for (size_t c = 0; c < clusters.size() && c < 10; c++)
-    {
-        const Verification v =
-            ver->verify(s.query, s.train, s.matches, clusters[c].matches, Matx33d::zeros(), s.trainSize, s.querySize);
-        if (v.decision == VERIFY_REJECT)
-            continue;
-        if (twoPlane && v.decision == VERIFY_UNDECIDED)
-        {
-            std::vector<std::vector<int> > candidates;
-            for (size_t c2 = c + 1; c2 < clusters.size() && candidates.size() < 40; c2++)
-                candidates.push_back(clusters[c2].matches);
-            const TwoPlaneResult r =
-                twoPlane->verify(s.query, s.train, s.matches, v, candidates, ver, s.trainSize, s.querySize);
-            benchmark::DoNotOptimize(r);
-        }
-        H = v.transform;
-        mask.assign(s.matches.size(), 0);
-        for (int i : v.inliers)
-            mask[i] = 1;
-        return true;
-    }
-    return false;
-}
 
 void Verify(benchmark::State& state, int method)
 {
@@ -91,7 +41,11 @@ void Verify(benchmark::State& state, int method)
     for (auto _ : state)
     {
         if (method == kRecog3D || method == kRecog3D3D)
-            found = runRecog3D(s, hough, ver, twoPlane, H, mask);
+        {
+            TwoPlaneResult second;
+            found = runRecog3D(s, hough, ver, twoPlane, H, mask, second);
+            benchmark::DoNotOptimize(second);
+        }
         else
         {
             Mat m;
@@ -106,17 +60,12 @@ void Verify(benchmark::State& state, int method)
         }
         benchmark::DoNotOptimize(H);
     }
-    int tp = 0, fp = 0, truth = 0;
-    for (size_t i = 0; i < s.matches.size(); i++)
-    {
-        truth += s.isInlier[i];
-        if (found && mask[i])
-            (s.isInlier[i] ? tp : fp)++;
-    }
+    double precision, recall;
+    scoreMask(s, found, mask, precision, recall);
     state.counters["found"] = found;
-    state.counters["precision"] = tp + fp ? (double)tp / (tp + fp) : 0.;
-    state.counters["recall"] = truth ? (double)tp / truth : 0.;
-    state.counters["transfer_error_px"] = found && truth ? meanTransferError(H, s.H, s.trainSize) : -1.;
+    state.counters["precision"] = precision;
+    state.counters["recall"] = recall;
+    state.counters["transfer_error_px"] = found && std::count(s.isInlier.begin(), s.isInlier.end(), 1) > 0 ? meanTransferError(H, s.H, s.trainSize) : -1.;
 }
 
 void registerAll()

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Builds recog3d as an extra module of Debian's OpenCV 4.6 source package and runs
-# opencv_test_recog3d there (against opencv_ts), then builds the Python bindings and
+# opencv_test_recog3d and opencv_perf_recog3d there (against opencv_ts), then builds the Python bindings and
 # runs misc/python/test, then OpenCV's documentation with the module's pages. The source comes from apt-get
 # source through a private sources list: /etc/apt is never touched. Work happens
 # in a fixed folder so that ccache hits across runs.
@@ -27,7 +27,7 @@ cmake -S "$srcdir" -B "$work/build" -DCMAKE_BUILD_TYPE=Release \
   -DCMAKE_C_COMPILER_LAUNCHER=ccache -DCMAKE_CXX_COMPILER_LAUNCHER=ccache \
   -DBUILD_LIST=core,imgproc,imgcodecs,features2d,flann,calib3d,ts,python_bindings_generator,python3,python_tests,recog3d \
   -DOPENCV_EXTRA_MODULES_PATH="$root/modules" \
-  -DBUILD_TESTS=ON -DBUILD_PERF_TESTS=OFF -DBUILD_DOCS=ON -DBUILD_EXAMPLES=OFF -DBUILD_opencv_apps=OFF \
+  -DBUILD_TESTS=ON -DBUILD_PERF_TESTS=ON -DBUILD_DOCS=ON -DBUILD_EXAMPLES=OFF -DBUILD_opencv_apps=OFF \
   -DBUILD_opencv_python3=ON -DPYTHON3_EXECUTABLE=/usr/bin/python3 -DBUILD_JAVA=OFF -DWITH_IPP=OFF -DWITH_ADE=OFF -DWITH_PROTOBUF=OFF \
   -DWITH_FFMPEG=OFF -DWITH_GSTREAMER=OFF -DWITH_GTK=OFF -DWITH_QT=OFF -DWITH_OPENCL=OFF \
   -DWITH_V4L=OFF -DWITH_1394=OFF -DWITH_OPENEXR=OFF -DWITH_WEBP=OFF -DWITH_TIFF=OFF -DWITH_JASPER=OFF \
@@ -35,8 +35,11 @@ cmake -S "$srcdir" -B "$work/build" -DCMAKE_BUILD_TYPE=Release \
   -DWITH_QUIRC=OFF -DWITH_ITT=OFF -DBUILD_ZLIB=OFF -DBUILD_PNG=OFF -DBUILD_JPEG=OFF -DWITH_IMGCODEC_HDR=OFF \
   -DWITH_IMGCODEC_SUNRASTER=OFF -DWITH_IMGCODEC_PXM=OFF -DWITH_IMGCODEC_PFM=OFF -DPYTHON2_EXECUTABLE= -DBUILD_opencv_python2=OFF >"$work/configure.log"
 grep -q "recog3d" "$work/build/CMakeCache.txt"
-cmake --build "$work/build" --target opencv_test_recog3d -j"$(nproc)"
+cmake --build "$work/build" --target opencv_test_recog3d opencv_perf_recog3d -j"$(nproc)"
 "$work/build/bin/opencv_test_recog3d"
+# The OpenCV-style perf tests (perf/opencv), a few samples each: they must run and hold
+# their quality checks; the timings are in their output.
+"$work/build/bin/opencv_perf_recog3d" --perf_force_samples=3 --perf_min_samples=3
 # The Python bindings (cv2 with recog3d), tested with OpenCV's own Python test runner,
 # which finds misc/python/test of every wrapped module through opencv_python_tests.cfg.
 cmake --build "$work/build" --target opencv_python3 -j"$(nproc)"
