@@ -3,17 +3,8 @@
 # and example_recog3d_evaluate_geometry on graf1/graf3 with H1to3p.xml, then checks
 # the outputs' structure and a few measured facts.
 #   cmake -DBIN=<dir with the samples> -DDATA=<opencv-doc data> -DWORK=<scratch> -P this
-foreach(v BIN DATA WORK)
-  if(NOT DEFINED ${v})
-    message(FATAL_ERROR "${v} is not set")
-  endif()
-endforeach()
-foreach(img box.png box_in_scene.png graf1.png graf3.png H1to3p.xml aloeL.jpg)
-  if(NOT EXISTS "${DATA}/${img}")
-    message("SKIP: ${DATA}/${img} missing (install opencv-doc)")
-    return()
-  endif()
-endforeach()
+include("${CMAKE_CURRENT_LIST_DIR}/common.cmake")
+recog3d_tool_test_setup(box.png box_in_scene.png graf1.png graf3.png H1to3p.xml aloeL.jpg)
 
 file(REMOVE_RECURSE "${WORK}")
 file(MAKE_DIRECTORY "${WORK}/set")

@@ -1,17 +1,9 @@
 # ctest: the verify_pair, tutorial and video samples on opencv-doc images, checked on what they
 # print and write.
 #   cmake -DBIN=<dir with the samples> -DDATA=<opencv-doc data> -DWORK=<scratch> -P this
-foreach(v BIN DATA WORK)
-  if(NOT DEFINED ${v})
-    message(FATAL_ERROR "${v} is not set")
-  endif()
-endforeach()
-foreach(f leuvenA.jpg leuvenB.jpg box.png box_in_scene.png Megamind.avi)
-  if(NOT EXISTS "${DATA}/${f}")
-    message("SKIP: ${DATA}/${f} missing (install opencv-doc)")
-    return()
-  endif()
-endforeach()
+include("${CMAKE_CURRENT_LIST_DIR}/common.cmake")
+recog3d_tool_test_setup(leuvenA.jpg leuvenB.jpg box.png box_in_scene.png Megamind.avi)
+
 file(REMOVE_RECURSE "${WORK}")
 file(MAKE_DIRECTORY "${WORK}")
 

@@ -1,0 +1,17 @@
+# Shared by the ctest scripts of the samples.
+# recog3d_tool_test_setup(<file>...): fails unless BIN, DATA and WORK are set, and ends the
+# calling script with "SKIP:" (which ctest reports as skipped) when one of the files is
+# missing from DATA (opencv-doc not installed).
+macro(recog3d_tool_test_setup)
+  foreach(v BIN DATA WORK)
+    if(NOT DEFINED ${v})
+      message(FATAL_ERROR "${v} is not set")
+    endif()
+  endforeach()
+  foreach(f ${ARGN})
+    if(NOT EXISTS "${DATA}/${f}")
+      message("SKIP: ${DATA}/${f} missing (install opencv-doc)")
+      return()
+    endif()
+  endforeach()
+endmacro()
