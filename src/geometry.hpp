@@ -218,7 +218,9 @@ inline void checkMatch(const DMatch& m, size_t index, size_t nQuery, size_t nTra
 the first, so that the result does not depend on anything but the input order. */
 inline void keepOnePerQuery(const std::vector<DMatch>& matches, std::vector<int>& idx)
 {
-    std::vector<std::pair<int, int> > byQuery(idx.size());
+    // Called once per re-collection round: a per-thread buffer keeps the rounds allocation-free.
+    static thread_local std::vector<std::pair<int, int> > byQuery;
+    byQuery.resize(idx.size());
     for (size_t k = 0; k < idx.size(); k++)
         byQuery[k] = std::make_pair(matches[idx[k]].queryIdx, idx[k]);
     std::sort(byQuery.begin(), byQuery.end());

@@ -4,13 +4,12 @@
 // Lowe's 4D Hough transform. A bin is (view, x, y, log-scale, orientation); the
 // location bin width depends on the scale bin (0.25 x view size x bin scale),
 // so a match computes its location bins once per scale bin it votes into.
-// Bins live in a hash map keyed by the packed 5-tuple.
+// Bins live in a per-thread open-addressing table keyed by the 5-tuple.
 #include "precomp.hpp"
 #include "geometry.hpp"
 #include "persistence.hpp"
 
 #include <opencv2/core/utils/logger.hpp>
-#include <unordered_map>
 
 namespace cv {
 namespace {
@@ -51,6 +50,73 @@ struct BinKeyHash
 // Location bin indices beyond this are garbage input (coordinates near float limits).
 const double kMaxBinIndex = 1e6;
 
+/** The bins of one cluster() call: an open-addressing hash table from BinKey to the bin's
+index (linear probing, at most half full), the keys in creation order, and the votes.
+One per thread, reused across calls (and so across queries): after the first queries a
+call allocates nothing. Only the slots a call used are cleared at the next call; after a
+call with far more bins than the current one the table is shrunk again. */
+struct HoughScratch
+{
+    std::vector<BinKey> slotKey;
+    std::vector<int> slotBin;   // -1: empty
+    std::vector<size_t> used;   // slots taken in this call
+    std::vector<BinKey> binKeys;
+    std::vector<std::pair<int, int> > votes;  // (bin index, match index), in vote order
+    std::vector<int> start, fill, grouped, kept;
+
+    void reset(size_t expectedBins)
+    {
+        for (size_t i : used)
+            slotBin[i] = -1;
+        used.clear();
+        size_t capacity = 64;
+        while (capacity < 2 * expectedBins)
+            capacity *= 2;
+        // Grow for a larger call; give memory back after a much larger one.
+        if (capacity > slotBin.size() || (slotBin.size() > 4 * capacity && slotBin.size() > (1u << 16)))
+        {
+            slotKey.assign(capacity, BinKey());
+            slotBin.assign(capacity, -1);
+        }
+        binKeys.clear();
+        votes.clear();
+    }
+    //! The slot of `key`: its bin, or the empty slot where it would go.
+    size_t slot(const BinKey& key) const
+    {
+        const size_t mask = slotBin.size() - 1;
+        size_t i = BinKeyHash()(key) & mask;
+        while (slotBin[i] >= 0 && !(slotKey[i] == key))
+            i = (i + 1) & mask;
+        return i;
+    }
+    //! Opens a bin in the empty slot `i`; grows the table when it would pass half full.
+    int open(size_t i, const BinKey& key)
+    {
+        const int bin = (int)binKeys.size();
+        binKeys.push_back(key);
+        slotKey[i] = key;
+        slotBin[i] = bin;
+        used.push_back(i);
+        if (2 * used.size() > slotBin.size())
+            grow();
+        return bin;
+    }
+    void grow()
+    {
+        slotKey.assign(slotBin.size() * 2, BinKey());
+        slotBin.assign(slotKey.size(), -1);
+        used.clear();
+        for (size_t b = 0; b < binKeys.size(); b++)
+        {
+            const size_t i = slot(binKeys[b]);
+            slotKey[i] = binKeys[b];
+            slotBin[i] = (int)b;
+            used.push_back(i);
+        }
+    }
+};
+
 class SimilarityHoughImpl CV_FINAL : public SimilarityHough
 {
 public:
@@ -72,11 +138,11 @@ public:
         const double logScaleBin = std::log(scaleBin_);
         // Bins map to an index; the votes are stored flat (bin, match) and grouped by bin
         // afterwards with a counting sort, so that a vote costs no allocation of its own.
-        std::unordered_map<BinKey, int, BinKeyHash> bins;
-        bins.reserve(std::min<size_t>(matches.size() * 16, (size_t)maxBinsPerView_ * viewKeypoints.size()));
-        std::vector<BinKey> binKeys;
-        std::vector<std::pair<int, int> > votes;  // (bin index, match index), in vote order
-        votes.reserve(matches.size() * 16);
+        static thread_local HoughScratch scratch;
+        HoughScratch& h = scratch;
+        h.reset(std::min<size_t>(matches.size() * 16, (size_t)maxBinsPerView_ * viewKeypoints.size()));
+        std::vector<BinKey>& binKeys = h.binKeys;
+        std::vector<std::pair<int, int> >& votes = h.votes;
         std::vector<int> binsOfView(viewKeypoints.size(), 0);
         size_t refused = 0;
 
@@ -122,23 +188,20 @@ public:
                             if (bo < 0)
                                 bo += nOrient;
                             const BinKey key{ m.imgIdx, x0 + dx, y0 + dy, bs, bo };
-                            if (binsOfView[m.imgIdx] < maxBinsPerView_)
+                            const size_t at = h.slot(key);
+                            int bin = h.slotBin[at];
+                            if (bin < 0)
                             {
-                                const auto slot = bins.try_emplace(key, (int)binKeys.size());
-                                if (slot.second)
+                                // A full view takes votes into its existing bins only.
+                                if (binsOfView[m.imgIdx] >= maxBinsPerView_)
                                 {
-                                    binKeys.push_back(key);
-                                    binsOfView[m.imgIdx]++;
+                                    refused++;
+                                    continue;
                                 }
-                                votes.emplace_back(slot.first->second, (int)i);
-                                continue;
+                                bin = h.open(at, key);
+                                binsOfView[m.imgIdx]++;
                             }
-                            // A full view takes votes into its existing bins only.
-                            const auto it = bins.find(key);
-                            if (it == bins.end())
-                                refused++;
-                            else
-                                votes.emplace_back(it->second, (int)i);
+                            votes.emplace_back(bin, (int)i);
                         }
             }
         }
@@ -148,18 +211,19 @@ public:
                                  << refused << " votes for new bins were dropped");
         // Group the votes by bin; within a bin they stay in vote order (ascending match).
         const int nBins = (int)binKeys.size();
-        std::vector<int> start(nBins + 1, 0);
+        std::vector<int>& start = h.start;
+        start.assign(nBins + 1, 0);
         for (const std::pair<int, int>& v : votes)
             start[v.first + 1]++;
         for (int b = 0; b < nBins; b++)
             start[b + 1] += start[b];
-        std::vector<int> grouped(votes.size());
-        {
-            std::vector<int> fill(start.begin(), start.end() - 1);
-            for (const std::pair<int, int>& v : votes)
-                grouped[fill[v.first]++] = v.second;
-        }
-        std::vector<int> kept;
+        std::vector<int>& grouped = h.grouped;
+        grouped.resize(votes.size());
+        h.fill.assign(start.begin(), start.end() - 1);
+        for (const std::pair<int, int>& v : votes)
+            grouped[h.fill[v.first]++] = v.second;
+        std::vector<int>& kept = h.kept;
+        kept.clear();
         for (int b = 0; b < nBins; b++)
         {
             const int size = start[b + 1] - start[b];
