@@ -36,7 +36,8 @@ inline const PlaneScene& scenario(int matches, int inlierPct)
 
 /** Our pipeline on one view: vote, then verify clusters in vote order until one is not
 rejected. With `twoPlane`, an undecided cluster also gets the second-plane search among
-the following clusters (homography3d), whose time is included. */
+the following clusters (homography3d), whose time is included; when the pair is
+consistent, `mask` holds the inliers of both planes. */
 inline bool runRecog3D(const PlaneScene& s, const Ptr<SimilarityHough>& hough, const Ptr<HomographyHoughVerifier>& ver,
                        const Ptr<TwoPlaneEpipolarConsistency>& twoPlane, Matx33d& H, std::vector<char>& mask,
                        TwoPlaneResult& second)
@@ -49,6 +50,7 @@ inline bool runRecog3D(const PlaneScene& s, const Ptr<SimilarityHough>& hough, c
             ver->verify(s.query, s.train, s.matches, clusters[c].matches, Matx33d::zeros(), s.trainSize, s.querySize);
         if (v.decision == VERIFY_REJECT)
             continue;
+        second = TwoPlaneResult();
         if (twoPlane && v.decision == VERIFY_UNDECIDED)
         {
             std::vector<std::vector<int> > candidates;
@@ -60,9 +62,70 @@ inline bool runRecog3D(const PlaneScene& s, const Ptr<SimilarityHough>& hough, c
         mask.assign(s.matches.size(), 0);
         for (int i : v.inliers)
             mask[i] = 1;
+        if (second.decision == TWO_PLANE_CONSISTENT)  // the second plane's inliers count too
+            for (int i : second.inliers2)
+                mask[i] = 1;
         return true;
     }
     return false;
+}
+
+/** Two planes under one camera motion, a box corner: the left half of the training view is
+plane A (fronto-parallel at depth 3), the right half plane B (turned by 50 degrees about the
+seam), the camera orbits by 25 degrees. Half of the inliers lie on each plane; the outliers
+cover the whole view. `H` is plane A's homography, `H2` plane B's. Shuffled, seeded. */
+struct TwoPlaneScene : PlaneScene
+{
+    Matx33d H2;
+};
+
+inline const TwoPlaneScene& twoPlaneScenario(int matches, int inlierPct)
+{
+    static std::map<std::pair<int, int>, TwoPlaneScene> cache;
+    const std::pair<int, int> key(matches, inlierPct);
+    std::map<std::pair<int, int>, TwoPlaneScene>::iterator it = cache.find(key);
+    if (it != cache.end())
+        return it->second;
+    const Size size(640, 480), half(320, 480);
+    const Matx33d K = intrinsics(600, size);
+    Matx33d R;
+    Vec3d t;
+    orbitCamera(25., 3., R, t, 5.);
+    const double a = 50. * CV_PI / 180.;
+    const Vec3d nB(std::sin(a), 0, std::cos(a));
+    const Matx33d HA = planeHomography(K, K, R, t, Vec3d(0, 0, 1), 3.);
+    const Matx33d HB = planeHomography(K, K, R, t, nB, nB.dot(Vec3d(0, 0, 3.)));
+    const Matx33d shift(1, 0, 320, 0, 1, 0, 0, 0, 1);
+    const int nIn = matches * inlierPct / 100, nOut = matches - nIn;
+    // Plane B is generated on a 320-wide view and moved to the right half.
+    const PlaneScene a1 = makePlaneScene(HA, nIn / 2, nOut / 2, 3000 + matches + inlierPct, 1., half, size);
+    PlaneScene b1 = makePlaneScene(HB * shift, nIn - nIn / 2, nOut - nOut / 2, 4000 + matches + inlierPct, 1., half, size);
+    for (KeyPoint& k : b1.train)
+        k.pt.x += 320.f;
+    TwoPlaneScene s;
+    s.H = HA;
+    s.H2 = HB;
+    s.trainSize = size;
+    s.querySize = size;
+    for (const PlaneScene* p : { &a1, (const PlaneScene*)&b1 })
+    {
+        const int q0 = (int)s.query.size(), t0 = (int)s.train.size();
+        s.query.insert(s.query.end(), p->query.begin(), p->query.end());
+        s.train.insert(s.train.end(), p->train.begin(), p->train.end());
+        for (size_t i = 0; i < p->matches.size(); i++)
+        {
+            s.matches.push_back(DMatch(p->matches[i].queryIdx + q0, p->matches[i].trainIdx + t0, 0, 0.f));
+            s.isInlier.push_back(p->isInlier[i]);
+        }
+    }
+    RNG rng(5000 + matches + inlierPct);
+    for (size_t i = s.matches.size(); i > 1; i--)
+    {
+        const int j = rng.uniform(0, (int)i);
+        std::swap(s.matches[i - 1], s.matches[j]);
+        std::swap(s.isInlier[i - 1], s.isInlier[j]);
+    }
+    return cache.insert(std::make_pair(key, s)).first->second;
 }
 
 /** Inlier precision and recall of `mask` against the scenario's truth (0 when nothing was found). */

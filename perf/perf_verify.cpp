@@ -9,6 +9,8 @@
 // has no second plane, so this is its cost when it finds nothing).
 // Counters: inlier precision and recall against the truth, and the mean transfer
 // error of the returned model over the training view.
+// VerifyTwoPlane/<method>/<matches>/<inlier_pct>: the same on two planes of a box corner
+// (perf_scenarios.hpp), with homography3d as the strict classifier.
 #include <benchmark/benchmark.h>
 
 #include "perf_scenarios.hpp"
@@ -68,6 +70,54 @@ void Verify(benchmark::State& state, int method)
     state.counters["transfer_error_px"] = found && std::count(s.isInlier.begin(), s.isInlier.end(), 1) > 0 ? meanTransferError(H, s.H, s.trainSize) : -1.;
 }
 
+/** VerifyTwoPlane/<method>/<matches>/<inlier_pct>: the two-plane scene. Our homography3d
+runs as the strict classifier (acceptFraction 1: every valid H1 goes to the 3D check);
+precision and recall are over the inliers of both planes, so a single homography
+recalls about half. Counter `consistent`: the pair passed Eq. 7. */
+void VerifyTwoPlane(benchmark::State& state, int method)
+{
+    const TwoPlaneScene& s = twoPlaneScenario((int)state.range(0), (int)state.range(1));
+    std::vector<Point2f> p1, p2;
+    for (const DMatch& m : s.matches)
+    {
+        p1.push_back(s.train[m.trainIdx].pt);
+        p2.push_back(s.query[m.queryIdx].pt);
+    }
+    Ptr<SimilarityHough> hough = SimilarityHough::create();
+    Ptr<HomographyHoughVerifier> ver = HomographyHoughVerifier::create();
+    Ptr<TwoPlaneEpipolarConsistency> twoPlane;
+    if (method == kRecog3D3D)
+    {
+        ver->setAcceptFraction(1.);
+        twoPlane = TwoPlaneEpipolarConsistency::create();
+    }
+    Matx33d H;
+    std::vector<char> mask;
+    TwoPlaneResult second;
+    bool found = false;
+    for (auto _ : state)
+    {
+        if (method == kRecog3D || method == kRecog3D3D)
+            found = runRecog3D(s, hough, ver, twoPlane, H, mask, second);
+        else
+        {
+            Mat m;
+            cv::setRNGSeed(1);
+            Mat Hm = findHomography(p1, p2, method, 3., m);
+            found = !Hm.empty();
+            if (found)
+                mask.assign(m.ptr<uchar>(), m.ptr<uchar>() + m.total());
+        }
+        benchmark::DoNotOptimize(mask);
+    }
+    double precision, recall;
+    scoreMask(s, found, mask, precision, recall);
+    state.counters["found"] = found;
+    state.counters["precision"] = precision;
+    state.counters["recall"] = recall;
+    state.counters["consistent"] = found && second.decision == TWO_PLANE_CONSISTENT;
+}
+
 void registerAll()
 {
     const std::pair<const char*, int> methods[] = { { "recog3d_homography", kRecog3D },
@@ -75,6 +125,16 @@ void registerAll()
                                                     { "LMEDS", LMEDS },  { "RHO", RHO },
                                                     { "USAC_DEFAULT", USAC_DEFAULT }, { "USAC_MAGSAC", USAC_MAGSAC },
                                                     { "USAC_ACCURATE", USAC_ACCURATE } };
+    for (const auto& m : methods)
+        for (int n : { 100, 1000 })
+            for (int pct : { 90, 50, 20 })
+            {
+                const std::string name = std::string("VerifyTwoPlane/") + m.first;
+                const int method = m.second;
+                benchmark::RegisterBenchmark(name.c_str(), [method](benchmark::State& st) { VerifyTwoPlane(st, method); })
+                    ->Args({ n, pct })
+                    ->Unit(benchmark::kMicrosecond);
+            }
     for (const auto& m : methods)
         for (int n : { 100, 1000, 5000 })
             for (int pct : { 90, 50, 20, 5, 0 })

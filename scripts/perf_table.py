@@ -6,6 +6,7 @@ import sys
 from results_table import opencv_version
 
 PEERS = ["RANSAC", "LMEDS", "RHO", "USAC_DEFAULT", "USAC_MAGSAC", "USAC_ACCURATE"]
+TWO_METHODS = ["recog3d_homography", "recog3d_homography3d", "RANSAC", "USAC_MAGSAC"]
 
 
 def ms(b):
@@ -16,13 +17,15 @@ def ms(b):
 def main(path, out):
     data = json.load(open(path))
     ctx = data["context"]
-    verify, recog = {}, {}
+    verify, two, recog = {}, {}, {}
     for b in data["benchmarks"]:
         if b.get("run_type", "iteration") != "iteration":
             continue
         parts = b["name"].split("/")
         if parts[0] == "Verify" and len(parts) >= 4:
             verify[(parts[1], int(parts[2]), int(parts[3]))] = b
+        elif parts[0] == "VerifyTwoPlane" and len(parts) >= 4:
+            two[(parts[1], int(parts[2]), int(parts[3]))] = b
         elif parts[0] == "Recognize" and len(parts) >= 3:
             recog[(parts[1], int(parts[2]))] = b
     lines = ["# Performance", "",
@@ -56,6 +59,25 @@ def main(path, out):
             lines.append(f"| {n} | {pct} | {ms(ours):.3f} | {quality(ours)} | {f'{ms(h3):.3f}' if h3 else '-'} | " +
                          " | ".join(cells) +
                          f" | {quality(mag) if mag else '-'} |")
+        lines.append("")
+    if two:
+        lines += ["## VerifyTwoPlane: two planes of one box corner, the same shuffled matches for every method", "",
+                  "Half of the inliers on each plane. `recog3d_homography3d` runs as the strict classifier "
+                  "(acceptFraction 1: every valid H1 goes to the 3D check, which searches the following clusters "
+                  "for H2); its precision / recall count the inliers of both planes when the pair is consistent, "
+                  "so a single homography recalls about half. Times in ms; P / R against the truth of both planes.", "",
+                  "| matches | inliers % | " + " | ".join(f"{m} ms | {m} P / R" for m in TWO_METHODS) +
+                  " | homography3d consistent |",
+                  "|---|---|" + "---|---|" * len(TWO_METHODS) + "---|"]
+        for n, pct in sorted({(n, pct) for (_, n, pct) in two}, key=lambda k: (k[0], -k[1])):
+            cells = []
+            for m in TWO_METHODS:
+                b = two.get((m, n, pct))
+                cells += [f"{ms(b):.3f}" if b else "-",
+                          (f"{b['precision']:.3f} / {b['recall']:.3f}" if b.get("found") else "-") if b else "-"]
+            h3 = two.get(("recog3d_homography3d", n, pct))
+            lines.append(f"| {n} | {pct} | " + " | ".join(cells) +
+                         f" | {('yes' if h3.get('consistent') else 'no') if h3 else '-'} |")
         lines.append("")
     if recog:
         lines += ["## Recognize: one 640x480 query against N training views", "",
