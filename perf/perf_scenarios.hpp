@@ -70,62 +70,15 @@ inline bool runRecog3D(const PlaneScene& s, const Ptr<SimilarityHough>& hough, c
     return false;
 }
 
-/** Two planes under one camera motion, a box corner: the left half of the training view is
-plane A (fronto-parallel at depth 3), the right half plane B (turned by 50 degrees about the
-seam), the camera orbits by 25 degrees. Half of the inliers lie on each plane; the outliers
-cover the whole view. `H` is plane A's homography, `H2` plane B's. Shuffled, seeded. */
-struct TwoPlaneScene : PlaneScene
-{
-    Matx33d H2;
-};
-
+//! The box-corner scene of makeBoxCornerScene(), generated once per scenario.
 inline const TwoPlaneScene& twoPlaneScenario(int matches, int inlierPct)
 {
     static std::map<std::pair<int, int>, TwoPlaneScene> cache;
     const std::pair<int, int> key(matches, inlierPct);
     std::map<std::pair<int, int>, TwoPlaneScene>::iterator it = cache.find(key);
-    if (it != cache.end())
-        return it->second;
-    const Size size(640, 480), half(320, 480);
-    const Matx33d K = intrinsics(600, size);
-    Matx33d R;
-    Vec3d t;
-    orbitCamera(25., 3., R, t, 5.);
-    const double a = 50. * CV_PI / 180.;
-    const Vec3d nB(std::sin(a), 0, std::cos(a));
-    const Matx33d HA = planeHomography(K, K, R, t, Vec3d(0, 0, 1), 3.);
-    const Matx33d HB = planeHomography(K, K, R, t, nB, nB.dot(Vec3d(0, 0, 3.)));
-    const Matx33d shift(1, 0, 320, 0, 1, 0, 0, 0, 1);
-    const int nIn = matches * inlierPct / 100, nOut = matches - nIn;
-    // Plane B is generated on a 320-wide view and moved to the right half.
-    const PlaneScene a1 = makePlaneScene(HA, nIn / 2, nOut / 2, 3000 + matches + inlierPct, 1., half, size);
-    PlaneScene b1 = makePlaneScene(HB * shift, nIn - nIn / 2, nOut - nOut / 2, 4000 + matches + inlierPct, 1., half, size);
-    for (KeyPoint& k : b1.train)
-        k.pt.x += 320.f;
-    TwoPlaneScene s;
-    s.H = HA;
-    s.H2 = HB;
-    s.trainSize = size;
-    s.querySize = size;
-    for (const PlaneScene* p : { &a1, (const PlaneScene*)&b1 })
-    {
-        const int q0 = (int)s.query.size(), t0 = (int)s.train.size();
-        s.query.insert(s.query.end(), p->query.begin(), p->query.end());
-        s.train.insert(s.train.end(), p->train.begin(), p->train.end());
-        for (size_t i = 0; i < p->matches.size(); i++)
-        {
-            s.matches.push_back(DMatch(p->matches[i].queryIdx + q0, p->matches[i].trainIdx + t0, 0, 0.f));
-            s.isInlier.push_back(p->isInlier[i]);
-        }
-    }
-    RNG rng(5000 + matches + inlierPct);
-    for (size_t i = s.matches.size(); i > 1; i--)
-    {
-        const int j = rng.uniform(0, (int)i);
-        std::swap(s.matches[i - 1], s.matches[j]);
-        std::swap(s.isInlier[i - 1], s.isInlier[j]);
-    }
-    return cache.insert(std::make_pair(key, s)).first->second;
+    if (it == cache.end())
+        it = cache.insert(std::make_pair(key, makeBoxCornerScene(matches, inlierPct, 3000 + matches + inlierPct))).first;
+    return it->second;
 }
 
 /** Inlier precision and recall of `mask` against the scenario's truth (0 when nothing was found). */

@@ -97,12 +97,17 @@ public:
         // (truncated quadratic loss over the whole pool, as MSAC): a broad Hough bin can
         // mix two nearby surfaces, and one fit then bends to both. On graf1->graf3 the
         // pavement below the wall pulled in 121 wrong matches this way.
-        if (restartSupport_ > 0 && (int)inliers.size() >= restartSupport_)
+        // The same when a large seed collapsed to a small support (less than half of it):
+        // then the fit to the mixture bent to neither surface, and the halves of the seed
+        // are tried (a box corner: both faces fall into one bin).
+        const bool largeSupport = (int)inliers.size() >= restartSupport_;
+        const bool collapsedSeed = (int)set.size() >= restartSupport_ && 2 * inliers.size() < set.size();
+        if (restartSupport_ > 0 && (largeSupport || collapsedSeed))
         {
             const std::vector<int> first = inliers;
             double best = poolLoss(pool, T1, T2, h);
             std::vector<int> halves[2];
-            splitSupport(pool, inliers, halves[0], halves[1]);
+            splitSupport(pool, largeSupport ? inliers : set, halves[0], halves[1]);
             for (std::vector<int>& half : halves)
             {
                 HomographyParams hr = h;

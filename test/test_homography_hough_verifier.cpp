@@ -215,6 +215,54 @@ TEST(Recog3D_HomographyHoughVerifier, fit_from_a_partial_plane_reaches_the_whole
     EXPECT_GE(tp, 240);
 }
 
+// A broad Hough bin can hold both faces of a box corner. The fit to the mixture bends to
+// neither and collapses to a small support; the restarts from the halves of the collapsed
+// seed must then recover one face whole.
+TEST(Recog3D_HomographyHoughVerifier, seed_mixing_two_planes_recovers_one)
+{
+    const TwoPlaneScene s = makeBoxCornerScene(100, 90, 77);
+    std::vector<int> seed;
+    int onA = 0, onB = 0;
+    for (size_t i = 0; i < s.matches.size(); i++)
+        if (s.isInlier[i])
+        {
+            seed.push_back((int)i);
+            (s.train[s.matches[i].trainIdx].pt.x < 320 ? onA : onB)++;
+        }
+    ASSERT_GE(onA, 40);
+    ASSERT_GE(onB, 40);
+    Ptr<HomographyHoughVerifier> verifier = HomographyHoughVerifier::create();
+    int recovered[2] = { 0, 0 };
+    for (int restarts : { 0, 1 })
+    {
+        verifier->setRestartSupport(restarts ? 40 : 0);
+        const Verification v = verifier->verify(s.query, s.train, s.matches, seed, Matx33d::zeros(), s.trainSize,
+                                                s.querySize);
+        if (restarts)
+            ASSERT_NE(VERIFY_REJECT, v.decision);
+        int a = 0, b = 0, wrong = 0;
+        for (int i : v.inliers)
+        {
+            if (!s.isInlier[i])
+                wrong++;
+            else
+                (s.train[s.matches[i].trainIdx].pt.x < 320 ? a : b)++;
+        }
+        std::cout << "two-plane seed (" << onA << " + " << onB << "), restarts " << restarts << ": decision "
+                  << v.decision << ", inliers " << a << " on A, " << b << " on B, " << wrong << " outliers" << std::endl;
+        recovered[restarts] = std::max(a, b);
+        if (restarts)
+        {
+            // One face, whole and alone.
+            EXPECT_GE(std::max(a, b), 0.9 * (a >= b ? onA : onB));
+            EXPECT_LE(std::min(a, b) + wrong, 1);
+        }
+    }
+    // Without the restarts the fit to the mixture keeps less than half of a face (measured:
+    // rejected; from Hough clusters of the same scene, 9-15 of 45).
+    EXPECT_LT(recovered[0], recovered[1] / 2);
+}
+
 TEST(Recog3D_HomographyHoughVerifier, numerically_stable_for_large_coordinates)
 {
     // The same scene with every coordinate shifted by 1e6 px: the normalised fit must not care.

@@ -36,11 +36,14 @@ and WhiteBoard (173 of 423 and 150 of 218 ground-truth-consistent matches), whil
 14-16 steps reach the minimum that a start from the true H reaches (421 and 214).
 
 A broad Hough bin can hold two nearby surfaces (graf1/graf3: the wall and the
-pavement below it), and one fit then bends to both. When the converged support
-has at least `restartSupport` inliers (0: never), the loop is run again from each
-half of it (split at the median along its major axis) and the solution with the
-lowest truncated quadratic loss over the whole pool, sum min(d^2, t^2) (MSAC),
-is kept. A restart whose inliers differ from the first solution's in at most 10% is in
+pavement below it; the two faces of a box corner), and one fit then bends to both.
+When the converged support has at least `restartSupport` inliers (0: never), the
+loop is run again from each half of it (split at the median along its major axis)
+and the solution with the lowest truncated quadratic loss over the whole pool,
+sum min(d^2, t^2) (MSAC), is kept. When instead a seed of at least `restartSupport`
+matches collapsed to less than half of it, the halves of the seed are tried the same
+way (a seed holding both faces of a box corner otherwise keeps a few matches of one
+face, or is rejected). A restart whose inliers differ from the first solution's in at most 10% is in
 the same basin: it stops there and is dropped.
 `iterations` counts the rounds of all runs.
 
