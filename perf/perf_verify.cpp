@@ -24,49 +24,78 @@ using namespace opencv_test::recog3d_test;
 
 const int kRecog3D = -1, kRecog3D3D = -2;
 
-void Verify(benchmark::State& state, int method)
+//! The matched points of a scene, for findHomography.
+void matchedPoints(const PlaneScene& s, std::vector<Point2f>& p1, std::vector<Point2f>& p2)
 {
-    const PlaneScene& s = scenario((int)state.range(0), (int)state.range(1));
-    std::vector<Point2f> p1, p2;
     for (const DMatch& m : s.matches)
     {
         p1.push_back(s.train[m.trainIdx].pt);
         p2.push_back(s.query[m.queryIdx].pt);
     }
+}
+
+//! One call of `method`: ours (voting + verification, see runRecog3D()) or findHomography.
+bool runMethod(int method, const PlaneScene& s, const std::vector<Point2f>& p1, const std::vector<Point2f>& p2,
+               const Ptr<SimilarityHough>& hough, const Ptr<HomographyHoughVerifier>& ver,
+               const Ptr<TwoPlaneEpipolarConsistency>& twoPlane, Matx33d& H, std::vector<char>& mask,
+               TwoPlaneResult& second)
+{
+    if (method == kRecog3D || method == kRecog3D3D)
+        return runRecog3D(s, hough, ver, twoPlane, H, mask, second);
+    Mat m;
+    cv::setRNGSeed(1);
+    const Mat Hm = findHomography(p1, p2, method, 3., m);
+    if (Hm.empty())
+        return false;
+    H = Matx33d(Hm);
+    mask.assign(m.ptr<uchar>(), m.ptr<uchar>() + m.total());
+    return true;
+}
+
+/** Times `method` on `s` (the benchmark loop). With `strict`, our homography3d accepts on the
+3D check only (acceptFraction 1). Returns whether a model was found, with its mask and,
+for homography3d, the second plane. */
+bool timeMethod(benchmark::State& state, int method, const PlaneScene& s, bool strict, Matx33d& H,
+                std::vector<char>& mask, TwoPlaneResult& second)
+{
+    std::vector<Point2f> p1, p2;
+    matchedPoints(s, p1, p2);
     Ptr<SimilarityHough> hough = SimilarityHough::create();
     Ptr<HomographyHoughVerifier> ver = HomographyHoughVerifier::create();
-    Ptr<TwoPlaneEpipolarConsistency> twoPlane =
-        method == kRecog3D3D ? TwoPlaneEpipolarConsistency::create() : Ptr<TwoPlaneEpipolarConsistency>();
-    Matx33d H;
-    std::vector<char> mask;
+    Ptr<TwoPlaneEpipolarConsistency> twoPlane;
+    if (method == kRecog3D3D)
+    {
+        twoPlane = TwoPlaneEpipolarConsistency::create();
+        if (strict)
+            ver->setAcceptFraction(1.);
+    }
     bool found = false;
     for (auto _ : state)
     {
-        if (method == kRecog3D || method == kRecog3D3D)
-        {
-            TwoPlaneResult second;
-            found = runRecog3D(s, hough, ver, twoPlane, H, mask, second);
-            benchmark::DoNotOptimize(second);
-        }
-        else
-        {
-            Mat m;
-            cv::setRNGSeed(1);
-            Mat Hm = findHomography(p1, p2, method, 3., m);
-            found = !Hm.empty();
-            if (found)
-            {
-                H = Matx33d(Hm);
-                mask.assign(m.ptr<uchar>(), m.ptr<uchar>() + m.total());
-            }
-        }
-        benchmark::DoNotOptimize(H);
+        found = runMethod(method, s, p1, p2, hough, ver, twoPlane, H, mask, second);
+        benchmark::DoNotOptimize(mask);
     }
+    return found;
+}
+
+//! Counters found, precision and recall (against the scene's truth).
+void setQualityCounters(benchmark::State& state, const PlaneScene& s, bool found, const std::vector<char>& mask)
+{
     double precision, recall;
     scoreMask(s, found, mask, precision, recall);
     state.counters["found"] = found;
     state.counters["precision"] = precision;
     state.counters["recall"] = recall;
+}
+
+void Verify(benchmark::State& state, int method)
+{
+    const PlaneScene& s = scenario((int)state.range(0), (int)state.range(1));
+    Matx33d H;
+    std::vector<char> mask;
+    TwoPlaneResult second;
+    const bool found = timeMethod(state, method, s, false, H, mask, second);
+    setQualityCounters(state, s, found, mask);
     state.counters["transfer_error_px"] = found && std::count(s.isInlier.begin(), s.isInlier.end(), 1) > 0 ? meanTransferError(H, s.H, s.trainSize) : -1.;
 }
 
@@ -77,44 +106,11 @@ recalls about half. Counter `consistent`: the pair passed Eq. 7. */
 void VerifyTwoPlane(benchmark::State& state, int method)
 {
     const TwoPlaneScene& s = twoPlaneScenario((int)state.range(0), (int)state.range(1));
-    std::vector<Point2f> p1, p2;
-    for (const DMatch& m : s.matches)
-    {
-        p1.push_back(s.train[m.trainIdx].pt);
-        p2.push_back(s.query[m.queryIdx].pt);
-    }
-    Ptr<SimilarityHough> hough = SimilarityHough::create();
-    Ptr<HomographyHoughVerifier> ver = HomographyHoughVerifier::create();
-    Ptr<TwoPlaneEpipolarConsistency> twoPlane;
-    if (method == kRecog3D3D)
-    {
-        ver->setAcceptFraction(1.);
-        twoPlane = TwoPlaneEpipolarConsistency::create();
-    }
     Matx33d H;
     std::vector<char> mask;
     TwoPlaneResult second;
-    bool found = false;
-    for (auto _ : state)
-    {
-        if (method == kRecog3D || method == kRecog3D3D)
-            found = runRecog3D(s, hough, ver, twoPlane, H, mask, second);
-        else
-        {
-            Mat m;
-            cv::setRNGSeed(1);
-            Mat Hm = findHomography(p1, p2, method, 3., m);
-            found = !Hm.empty();
-            if (found)
-                mask.assign(m.ptr<uchar>(), m.ptr<uchar>() + m.total());
-        }
-        benchmark::DoNotOptimize(mask);
-    }
-    double precision, recall;
-    scoreMask(s, found, mask, precision, recall);
-    state.counters["found"] = found;
-    state.counters["precision"] = precision;
-    state.counters["recall"] = recall;
+    const bool found = timeMethod(state, method, s, true, H, mask, second);
+    setQualityCounters(state, s, found, mask);
     state.counters["consistent"] = found && second.decision == TWO_PLANE_CONSISTENT;
 }
 
