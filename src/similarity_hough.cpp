@@ -50,11 +50,14 @@ struct BinKeyHash
 // Location bin indices beyond this are garbage input (coordinates near float limits).
 const double kMaxBinIndex = 1e6;
 
+// The bin table starts at most this large (3 MB) and doubles when a call needs more.
+const size_t kMaxInitialSlots = size_t(1) << 17;
+
 /** The bins of one cluster() call: an open-addressing hash table from BinKey to the bin's
 index (linear probing, at most half full), the keys in creation order, and the votes.
 One per thread, reused across calls (and so across queries): after the first queries a
 call allocates nothing. Only the slots a call used are cleared at the next call; after a
-call with far more bins than the current one the table is shrunk again. */
+call that needed more than four times the usual table, its memory is released. */
 struct HoughScratch
 {
     std::vector<BinKey> slotKey;
@@ -64,16 +67,24 @@ struct HoughScratch
     std::vector<std::pair<int, int> > votes;  // (bin index, match index), in vote order
     std::vector<int> start, fill, grouped, kept;
 
+    //! Empties the table for a call expecting about `expectedBins` bins (it grows beyond).
     void reset(size_t expectedBins)
     {
         for (size_t i : used)
             slotBin[i] = -1;
         used.clear();
         size_t capacity = 64;
-        while (capacity < 2 * expectedBins)
+        while (capacity < 2 * expectedBins && capacity < kMaxInitialSlots)
             capacity *= 2;
-        // Grow for a larger call; give memory back after a much larger one.
-        if (capacity > slotBin.size() || (slotBin.size() > 4 * capacity && slotBin.size() > (1u << 16)))
+        if (slotBin.size() > 4 * std::max(capacity, kMaxInitialSlots))
+        {
+            // After a much larger call, give the memory back (assign() would keep it).
+            std::vector<BinKey>().swap(slotKey);
+            std::vector<int>().swap(slotBin);
+            std::vector<std::pair<int, int> >().swap(votes);
+            std::vector<int>().swap(grouped);
+        }
+        if (capacity > slotBin.size())
         {
             slotKey.assign(capacity, BinKey());
             slotBin.assign(capacity, -1);
