@@ -10,6 +10,7 @@
 #include "sample_common.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <iostream>
 
@@ -29,10 +30,17 @@ const char* kKeys =
     "{show           | 0    | show the frames in a window (q or Esc stops) }"
     "{@train         |      | train.csv (image,label) or one image, when --roi is not given }";
 
+//! A camera index ("0", "1", ...) rather than a file name.
+bool isCameraIndex(const std::string& source)
+{
+    return !source.empty() &&
+           std::all_of(source.begin(), source.end(), [](char c) { return std::isdigit((unsigned char)c) != 0; });
+}
+
 cv::VideoCapture openVideo(const std::string& source)
 {
     cv::VideoCapture cap;
-    const bool camera = !source.empty() && std::all_of(source.begin(), source.end(), ::isdigit);
+    const bool camera = isCameraIndex(source);
     if (camera)
         cap.open(std::stoi(source));
     else
@@ -98,7 +106,7 @@ int main(int argc, char** argv)
             viewSizes.push_back(roi.size());
             std::cout << "trained on frame " << trainFrame << ", region " << roi << "\n";
             // A file plays again from the start; a camera goes on.
-            if (!std::all_of(source.begin(), source.end(), ::isdigit))
+            if (!isCameraIndex(source))
                 cap = openVideo(source);
         }
         else
