@@ -105,7 +105,7 @@ int main(int argc, char** argv)
             return 0;
         }
         const cv::Detection& d = dets[0];
-        const std::vector<cv::KeyPoint>& vk = rec->getDatabase()->getViewKeypoints(0);
+        const std::vector<cv::KeyPoint>& vk = rec->getDatabase()->viewKeypoints()[0];
         Figure fig;
         for (const cv::DMatch& m : d.inliers)
         {
