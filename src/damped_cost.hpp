@@ -84,46 +84,136 @@ inline double dampedCost(const HomographyParams& h, const Point2d* p1, const Poi
 }
 
 /** Cost (sum of squared damped residuals) at h and, in the same pass, the normal
-equations J^T J (upper triangle of the first `active` parameters) and J^T r. Returns
-+inf when a point maps through the line at infinity. One pass per point: each
-residual's log1p is computed once for the cost and the Jacobian together. */
+equations J^T J (upper triangle of the first `active` parameters; the rest zero) and
+J^T r. Returns +inf when a point maps through the line at infinity. One pass per
+point: each residual's log1p is computed once for the cost and the Jacobian together.
+
+The Jacobian rows of a point are gx (x, y, 1, 0, 0, 0, -u x, -u y) and
+gy (0, 0, 0, x, y, 1, -v x, -v y), so J^T J is a sum of 25 weighted monomials of
+(x, y) instead of 36 products of two 2-vectors: 25 multiply-adds per point. */
 inline double dampedNormalEquations(const HomographyParams& h, const Point2d* p1, const Point2d* p2, int n,
                                     double pxPerUnit, double sigma, int active, Matx<double, 8, 8>& JtJ,
                                     HomographyParams& Jtr)
 {
-    JtJ = Matx<double, 8, 8>::zeros();
-    Jtr = HomographyParams::all(0.);
+    // Monomial order: xx, xy, yy, x, y, 1.
+    double A[6] = { 0 }, B[6] = { 0 }, C[5] = { 0 }, D[5] = { 0 }, E[3] = { 0 };
+    double R0[3] = { 0 }, R1[3] = { 0 }, R2[2] = { 0 };
     double c = 0;
-    Matx<double, 2, 8> J;
-    Vec2d r;
     for (int i = 0; i < n; i++)
     {
-        if (!dampedResidual(h, p1[i], p2[i], pxPerUnit, sigma, r, &J))
+        const double x = p1[i].x, y = p1[i].y;
+        const double w = h[6] * x + h[7] * y + 1.;
+        if (!(w > 1e-9))
             return std::numeric_limits<double>::infinity();
-        c += r[0] * r[0] + r[1] * r[1];
-        for (int a = 0; a < active; a++)
+        const double iw = 1. / w;
+        const double u = (h[0] * x + h[1] * y + h[2]) * iw;
+        const double v = (h[3] * x + h[4] * y + h[5]) * iw;
+        const double tx = (p2[i].x - u) * pxPerUnit / sigma, ty = (p2[i].y - v) * pxPerUnit / sigma;
+        const double r0 = sigma * damp(tx), r1 = sigma * damp(ty);
+        c += r0 * r0 + r1 * r1;
+        const double gx = -dampDerivative(tx) * pxPerUnit * iw;
+        const double gy = -dampDerivative(ty) * pxPerUnit * iw;
+        const double m[6] = { x * x, x * y, y * y, x, y, 1. };
+        const double a = gx * gx, b = gy * gy;
+        const double ca = -a * u, db = -b * v, e = a * u * u + b * v * v;
+        for (int k = 0; k < 6; k++)
         {
-            Jtr[a] += J(0, a) * r[0] + J(1, a) * r[1];
-            for (int b = a; b < active; b++)
-                JtJ(a, b) += J(0, a) * J(0, b) + J(1, a) * J(1, b);
+            A[k] += a * m[k];
+            B[k] += b * m[k];
         }
+        for (int k = 0; k < 5; k++)
+        {
+            C[k] += ca * m[k];
+            D[k] += db * m[k];
+        }
+        for (int k = 0; k < 3; k++)
+            E[k] += e * m[k];
+        const double s0 = gx * r0, s1 = gy * r1, s2 = -(s0 * u + s1 * v);
+        for (int k = 0; k < 3; k++)
+        {
+            R0[k] += s0 * m[3 + k];
+            R1[k] += s1 * m[3 + k];
+        }
+        R2[0] += s2 * x;
+        R2[1] += s2 * y;
     }
+    JtJ = Matx<double, 8, 8>::zeros();
+    // Rows 0-2 and 3-5: the affine blocks over (x, y, 1).
+    const int pq[3][3] = { { 0, 1, 3 }, { 1, 2, 4 }, { 3, 4, 5 } };
+    for (int r = 0; r < 3; r++)
+        for (int s = r; s < 3; s++)
+        {
+            JtJ(r, s) = A[pq[r][s]];
+            JtJ(3 + r, 3 + s) = B[pq[r][s]];
+        }
+    for (int k = 0; k < 3; k++)
+        Jtr[k] = R0[k], Jtr[3 + k] = R1[k];
+    if (active > 6)
+    {
+        // Columns 6-7 over (x, y) times rows (x, y, 1), and the projective block.
+        const int pc[3][2] = { { 0, 1 }, { 1, 2 }, { 3, 4 } };
+        for (int r = 0; r < 3; r++)
+            for (int s = 0; s < 2; s++)
+            {
+                JtJ(r, 6 + s) = C[pc[r][s]];
+                JtJ(3 + r, 6 + s) = D[pc[r][s]];
+            }
+        JtJ(6, 6) = E[0];
+        JtJ(6, 7) = E[1];
+        JtJ(7, 7) = E[2];
+        Jtr[6] = R2[0];
+        Jtr[7] = R2[1];
+    }
+    else
+        Jtr[6] = Jtr[7] = 0.;
     return c;
 }
+
+/** Largest displacement, in pixels, between the images under a and b of the corners of
+the square [-1.5, 1.5]^2 of normalised coordinates (which holds the Hartley-normalised
+points but for a few far ones). */
+inline double maxShift(const HomographyParams& a, const HomographyParams& b, double pxPerUnit)
+{
+    double worst = 0;
+    for (int k = 0; k < 4; k++)
+    {
+        const double x = k & 1 ? 1.5 : -1.5, y = k & 2 ? 1.5 : -1.5;
+        const double wa = a[6] * x + a[7] * y + 1., wb = b[6] * x + b[7] * y + 1.;
+        const double dx = (a[0] * x + a[1] * y + a[2]) / wa - (b[0] * x + b[1] * y + b[2]) / wb;
+        const double dy = (a[3] * x + a[4] * y + a[5]) / wa - (b[3] * x + b[4] * y + b[5]) / wb;
+        worst = std::max(worst, std::sqrt(dx * dx + dy * dy));
+    }
+    return worst * pxPerUnit;
+}
+
+//! Marquardt damping below which a step is close to the Gauss-Newton step.
+const double kSmallDamping = 1e-2;
+//! A Gauss-Newton-like step that moves the model by less than this (pixels) ends the fit.
+const double kConvergedShiftPx = 1e-2;
+//! Damping floor of a warm start (the fit continues near a minimum).
+const double kWarmDamping = 1e-4;
 
 /** Levenberg-Marquardt on the damped cost. `affineOnly` keeps h[6] = h[7] fixed
 (used when the support is too small for eight unknowns). Returns the final cost;
 `iterations` receives the accepted steps. A trial point is evaluated with its normal
-equations, so an accepted step needs no second pass over the points. */
+equations, so an accepted step needs no second pass over the points.
+
+The fit stops when a step gains less than 1e-10 of the cost, or when a step taken
+with little damping moves the model by less than kConvergedShiftPx.
+
+`damping`, when given, carries the Marquardt damping across fits: a value > 0 on
+input warm-starts from it (floored at kWarmDamping), otherwise the fit starts heavily
+damped (a trust region around the start); on output it holds the final damping. */
 inline double minimiseDampedCost(HomographyParams& h, const Point2d* p1, const Point2d* p2, int n, double pxPerUnit,
-                                 double sigma, int maxIterations, bool affineOnly, int* iterations = 0)
+                                 double sigma, int maxIterations, bool affineOnly, int* iterations = 0,
+                                 double* damping = 0)
 {
     const int active = affineOnly ? 6 : 8;
     Matx<double, 8, 8> JtJ, trialJtJ;
     HomographyParams Jtr, trialJtr;
-    double cost = dampedNormalEquations(h, p1, p2, n, pxPerUnit, sigma, active, JtJ, Jtr);
-    double lambda = -1;
+    double lambda = damping && *damping > 0 ? std::max(*damping, kWarmDamping) : -1;
     int accepted = 0;
+    double cost = dampedNormalEquations(h, p1, p2, n, pxPerUnit, sigma, active, JtJ, Jtr);
     for (int it = 0; it < maxIterations && std::isfinite(cost); it++)
     {
         for (int a = 0; a < active; a++)
@@ -176,11 +266,14 @@ inline double minimiseDampedCost(HomographyParams& h, const Point2d* p1, const P
         accepted++;
         const double gain = cost - newCost;
         cost = newCost;
-        if (gain <= 1e-10 * cost || norm(step) < 1e-12)
+        if (gain <= 1e-10 * cost || norm(step) < 1e-12 ||
+            (lambda <= kSmallDamping && maxShift(h - step, h, pxPerUnit) < kConvergedShiftPx))
             break;
     }
     if (iterations)
         *iterations = accepted;
+    if (damping)
+        *damping = lambda;
     return cost;
 }
 

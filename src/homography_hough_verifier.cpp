@@ -348,11 +348,16 @@ private:
         std::vector<int> next;
         next.reserve(pool.size());
         int it = 0;
+        // The first round starts heavily damped from the seed; each later round starts
+        // with the damping the previous one ended with, near the minimum of an almost
+        // equal set. The affine-only first round's damping does not carry over.
+        double damping = -1;
         while (it < maxIterations_)
         {
             gather(pool, set, T1, T2, b1, b2);
+            const bool affineOnly = affineFirst && it == 0;
             minimiseDampedCost(h, b1.data(), b2.data(), (int)b1.size(), pxPerUnit, sigma_, maxFitIterations_,
-                               affineFirst && it == 0);
+                               affineOnly, 0, affineOnly ? 0 : &damping);
             it++;
             collect(pool, matches, T2.inv() * paramsToMatrix(h) * T1, next);
             const bool same = next == set || (known && sameBasin(next, *known));

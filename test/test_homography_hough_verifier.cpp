@@ -54,6 +54,114 @@ TEST(Recog3D_HomographyHoughVerifier, damped_residual_jacobian_matches_finite_di
     }
 }
 
+// The normal equations are assembled from monomials of (x, y); they must equal the sums
+// of J^T J and J^T r over the per-point Jacobians, for the full and the affine-only fit.
+TEST(Recog3D_HomographyHoughVerifier, normal_equations_match_per_point_jacobians)
+{
+    RNG rng(11);
+    std::vector<Point2d> p1(40), p2(40);
+    for (size_t i = 0; i < p1.size(); i++)
+    {
+        p1[i] = Point2d(rng.uniform(-1.4, 1.4), rng.uniform(-1.4, 1.4));
+        p2[i] = Point2d(rng.uniform(-1.4, 1.4), rng.uniform(-1.4, 1.4));
+    }
+    const double pxPerUnit = 180., sigma = 1.5;
+    for (int trial = 0; trial < 20; trial++)
+    {
+        recog3d::HomographyParams h;
+        for (int i = 0; i < 8; i++)
+            h[i] = (i == 0 || i == 4 ? 1. : 0.) + rng.uniform(-0.3, 0.3);
+        h[6] *= 0.2;
+        h[7] *= 0.2;
+        for (int active : { 6, 8 })
+        {
+            Matx<double, 8, 8> expectJtJ = Matx<double, 8, 8>::zeros();
+            recog3d::HomographyParams expectJtr = recog3d::HomographyParams::all(0.);
+            double expectCost = 0;
+            for (size_t i = 0; i < p1.size(); i++)
+            {
+                Vec2d r;
+                Matx<double, 2, 8> J;
+                ASSERT_TRUE(recog3d::dampedResidual(h, p1[i], p2[i], pxPerUnit, sigma, r, &J));
+                expectCost += r.dot(r);
+                for (int a = 0; a < active; a++)
+                {
+                    expectJtr[a] += J(0, a) * r[0] + J(1, a) * r[1];
+                    for (int b = a; b < active; b++)
+                        expectJtJ(a, b) += J(0, a) * J(0, b) + J(1, a) * J(1, b);
+                }
+            }
+            Matx<double, 8, 8> JtJ;
+            recog3d::HomographyParams Jtr;
+            const double cost = recog3d::dampedNormalEquations(h, p1.data(), p2.data(), (int)p1.size(), pxPerUnit,
+                                                               sigma, active, JtJ, Jtr);
+            EXPECT_NEAR(expectCost, cost, 1e-9 * expectCost);
+            const double scale = norm(expectJtJ);
+            for (int a = 0; a < 8; a++)
+            {
+                EXPECT_NEAR(expectJtr[a], Jtr[a], 1e-12 * norm(expectJtr)) << "active " << active << " a " << a;
+                for (int b = a; b < 8; b++)
+                    EXPECT_NEAR(expectJtJ(a, b), JtJ(a, b), 1e-12 * scale)
+                        << "active " << active << " entry " << a << "," << b;
+            }
+        }
+    }
+    // A point beyond the line at infinity makes the cost infinite.
+    recog3d::HomographyParams h = recog3d::HomographyParams::all(0.);
+    h[0] = h[4] = 1.;
+    h[6] = -1.;
+    const Point2d far(2., 0.), any(0., 0.);
+    Matx<double, 8, 8> JtJ;
+    recog3d::HomographyParams Jtr;
+    EXPECT_EQ(std::numeric_limits<double>::infinity(),
+              recog3d::dampedNormalEquations(h, &far, &any, 1, pxPerUnit, sigma, 8, JtJ, Jtr));
+}
+
+// The later rounds of a refinement fit an almost equal set, starting at the previous
+// round's minimum. Warm-started with the damping the previous fit ended with, such a
+// fit needs few steps; started cold it takes the heavily damped steps again. Both must
+// reach the same minimum, to within the convergence tolerance.
+TEST(Recog3D_HomographyHoughVerifier, warm_started_fit_reaches_the_same_minimum_in_fewer_steps)
+{
+    RNG rng(5);
+    const double pxPerUnit = 200., sigma = 1.5;
+    const Matx33d H(1.1, 0.2, 0.05, -0.1, 0.9, -0.1, 0.15, -0.2, 1.);
+    std::vector<Point2d> p1, p2;
+    for (int i = 0; i < 300; i++)
+    {
+        const Point2d a(rng.uniform(-1.3, 1.3), rng.uniform(-1.3, 1.3));
+        Point2d b;
+        ASSERT_TRUE(recog3d::project(H, a, b));
+        if (i % 10 == 0)  // 10% gross outliers
+            b += Point2d(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3));
+        else
+            b += Point2d(rng.gaussian(0.7), rng.gaussian(0.7)) * (1. / pxPerUnit);
+        p1.push_back(a);
+        p2.push_back(b);
+    }
+    // Round 1: the first 200 points, from the similarity part of H, as a Hough seed.
+    recog3d::HomographyParams h(1., 0.2, 0.05, -0.2, 1., -0.1, 0., 0.);
+    double damping = -1;
+    int first = 0;
+    recog3d::minimiseDampedCost(h, p1.data(), p2.data(), 200, pxPerUnit, sigma, 50, false, &first, &damping);
+    ASSERT_GT(damping, 0);
+    recog3d::HomographyParams truth;
+    ASSERT_TRUE(recog3d::matrixToParams(H, truth));
+    EXPECT_LT(recog3d::maxShift(h, truth, pxPerUnit), 1.);  // pixels, at the corners of the point square
+
+    // Round 2: all 300 points, warm and cold.
+    recog3d::HomographyParams warm = h, cold = h;
+    int warmSteps = 0, coldSteps = 0;
+    recog3d::minimiseDampedCost(warm, p1.data(), p2.data(), 300, pxPerUnit, sigma, 50, false, &warmSteps, &damping);
+    recog3d::minimiseDampedCost(cold, p1.data(), p2.data(), 300, pxPerUnit, sigma, 50, false, &coldSteps);
+    std::cout << "round 1: " << first << " steps; round 2 warm: " << warmSteps << ", cold: " << coldSteps
+              << std::endl;
+    EXPECT_GE(first, 8);
+    EXPECT_LE(2 * warmSteps, coldSteps);
+    EXPECT_LT(recog3d::maxShift(warm, cold, pxPerUnit), 2 * recog3d::kConvergedShiftPx);
+    EXPECT_LT(recog3d::maxShift(warm, truth, pxPerUnit), 1.);
+}
+
 struct PerspectiveCase
 {
     double degrees;
@@ -158,7 +266,10 @@ TEST(Recog3D_HomographyHoughVerifier, least_squares_seed_beats_bin_centre)
     std::cout << "LS seed: " << success[0] << "/40 within 2 px, error sum " << error[0] << ", rounds " << rounds[0]
               << "; bin centre: " << success[1] << "/40, " << error[1] << ", " << rounds[1] << std::endl;
     EXPECT_GE(success[0], success[1]);
-    EXPECT_LE(error[0], error[1]);
+    // Both seeds usually reach the same minimum; each fit stops once its steps move the
+    // model by less than recog3d::kConvergedShiftPx, so two fits of one minimum differ by
+    // up to that much per case.
+    EXPECT_LE(error[0], error[1] + 40 * recog3d::kConvergedShiftPx);
     EXPECT_LE(rounds[0], rounds[1]);
 }
 

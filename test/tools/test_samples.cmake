@@ -45,7 +45,7 @@ endif()
 # The tutorial's code (doc/tutorial.markdown quotes it), with the numbers the tutorial shows.
 run(out "${BIN}/example_recog3d_tutorial" ${DATA})
 expect("${out}" "box: 79 inliers, 35.426% of the view's keypoints, decision 1")
-expect("${out}" "3D-verified: 124 \\+ 32 inliers on two planes, Eq. 7 error 0.01377")
+expect("${out}" "3D-verified: 124 \\+ 32 inliers on two planes, Eq. 7 error 0.0138")
 expect("${out}" "slope 6: use extension at threshold 2 \\(FPR 0, TPR 0.52\\)")
 
 # The video loop, trained on a region of frame 200 (a face), over frames 196-203: the face
