@@ -214,12 +214,19 @@ inline void checkMatch(const DMatch& m, size_t index, size_t nQuery, size_t nTra
                                          (int)index, m.queryIdx, m.trainIdx, (int)nQuery, (int)nTrain));
 }
 
+//! This thread's buffer for keepOnePerQuery(), out of line for the reason given at threadScratch() (similarity_hough.cpp).
+inline RECOG3D_NOINLINE std::vector<std::pair<int, int> >& keepOnePerQueryBuffer()
+{
+    static thread_local std::vector<std::pair<int, int> > buffer;
+    return buffer;
+}
+
 /** Keeps one entry per query keypoint in `idx` (indices into `matches`, ascending):
 the first, so that the result does not depend on anything but the input order. */
 inline void keepOnePerQuery(const std::vector<DMatch>& matches, std::vector<int>& idx)
 {
     // Called once per re-collection round: a per-thread buffer keeps the rounds allocation-free.
-    static thread_local std::vector<std::pair<int, int> > byQuery;
+    std::vector<std::pair<int, int> >& byQuery = keepOnePerQueryBuffer();
     byQuery.resize(idx.size());
     for (size_t k = 0; k < idx.size(); k++)
         byQuery[k] = std::make_pair(matches[idx[k]].queryIdx, idx[k]);

@@ -128,6 +128,15 @@ struct HoughScratch
     }
 };
 
+/** This thread's scratch. Out of line on purpose: the caller keeps the reference, where
+inline access to a thread_local of a shared library re-resolves its address
+(__tls_get_addr) at every use, about once per vote. */
+RECOG3D_NOINLINE HoughScratch& threadScratch()
+{
+    static thread_local HoughScratch scratch;
+    return scratch;
+}
+
 class SimilarityHoughImpl CV_FINAL : public SimilarityHough
 {
 public:
@@ -149,8 +158,7 @@ public:
         const double logScaleBin = std::log(scaleBin_);
         // Bins map to an index; the votes are stored flat (bin, match) and grouped by bin
         // afterwards with a counting sort, so that a vote costs no allocation of its own.
-        static thread_local HoughScratch scratch;
-        HoughScratch& h = scratch;
+        HoughScratch& h = threadScratch();
         h.reset(std::min<size_t>(matches.size() * 16, (size_t)maxBinsPerView_ * viewKeypoints.size()));
         std::vector<BinKey>& binKeys = h.binKeys;
         std::vector<std::pair<int, int> >& votes = h.votes;
