@@ -6,14 +6,20 @@
 // view 0 under a 40-degree perspective warp in clutter. Stages, timed apart on the
 // same data: extract (SIFT on the query), match (kNN + ratio test against the
 // database), vote (Hough), and vote+verify_<method> (recognizeMatches, which votes
-// and verifies). Counters: detections, the database's bytes per training view
-// (keypoints + descriptors), and the query's keypoint and match counts.
+// and verifies). Counters: detections; per training view, the raw size of its
+// descriptors (128 floats per keypoint) and the heap the database really holds after
+// train() (keypoints, descriptors, FLANN index: glibc's mallinfo2 before and after
+// building it), and their ratio; the query's keypoint and match counts.
 #include <benchmark/benchmark.h>
 
 #include "../test/test_synthetic.hpp"
 
 #include <map>
 #include <memory>
+#if defined(__GLIBC__) && (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 33))
+#include <malloc.h>
+#define RECOG3D_PERF_HEAP 1
+#endif
 
 namespace {
 
@@ -26,8 +32,20 @@ struct Setup
     std::vector<KeyPoint> kps;
     Mat desc;
     std::vector<DMatch> matches;
-    double bytesPerView = 0;
+    double descriptorBytesPerView = 0;
+    double heapBytesPerView = -1;  // -1: not measurable here
 };
+
+//! Bytes allocated on the heap (in use), or -1 where mallinfo2 is missing.
+double heapInUse()
+{
+#ifdef RECOG3D_PERF_HEAP
+    const struct mallinfo2 mi = mallinfo2();
+    return (double)(mi.uordblks + mi.hblkhd);
+#else
+    return -1;
+#endif
+}
 
 const Setup& setup(int views)
 {
@@ -36,17 +54,19 @@ const Setup& setup(int views)
     if (s)
         return *s;
     s.reset(new Setup);
+    const double heapBefore = heapInUse();
     s->rec = HoughRecognizer::create();
     const Size viewSize(320, 240);
-    size_t bytes = 0;
+    size_t descriptorBytes = 0;
     for (int v = 0; v < views; v++)
     {
         s->rec->addView(texturedImage(viewSize, 5000 + v), "view" + std::to_string(v));
-        const std::vector<KeyPoint> k = s->rec->getDatabase()->getViewKeypoints(v);
-        bytes += k.size() * (sizeof(KeyPoint) + 128 * sizeof(float));
+        descriptorBytes += s->rec->getDatabase()->viewKeypoints()[v].size() * 128 * sizeof(float);
     }
     s->rec->train();
-    s->bytesPerView = (double)bytes / views;
+    s->descriptorBytesPerView = (double)descriptorBytes / views;
+    if (heapBefore >= 0)
+        s->heapBytesPerView = (heapInUse() - heapBefore) / views;
     // The query: view 0 warped by a perspective homography into a textured background.
     Matx33d R;
     Vec3d t;
@@ -92,7 +112,12 @@ void Recognize(benchmark::State& state, Stage stage, int method)
         state.counters["detections"] = (double)dets.size();
     if (stage == VOTE)
         state.counters["clusters"] = (double)clusters.size();
-    state.counters["bytes_per_view"] = s.bytesPerView;
+    state.counters["descriptor_bytes_per_view"] = s.descriptorBytesPerView;
+    if (s.heapBytesPerView >= 0)
+    {
+        state.counters["heap_bytes_per_view"] = s.heapBytesPerView;
+        state.counters["heap_over_descriptors"] = s.heapBytesPerView / s.descriptorBytesPerView;
+    }
     state.counters["query_keypoints"] = (double)s.kps.size();
     state.counters["matches"] = (double)s.matches.size();
 }

@@ -83,10 +83,13 @@ def main(path, out):
         lines += ["## Recognize: one 640x480 query against N training views", "",
                   "Milliseconds per query by stage; `vote+verify_*` is `recognizeMatches()` (voting included). "
                   "Ratios are to `vote+verify_lowe`; the last column is homography3d's vote+verify time over "
-                  "SIFT extraction of the query.", "",
+                  "SIFT extraction of the query. Memory per training view: its raw descriptors (128 floats "
+                  "per keypoint) and the heap the trained database holds (keypoints, descriptors and "
+                  "kd-tree index; glibc mallinfo2 before and after building it).", "",
                   "| views | extract | match | vote | vote+verify lowe | homography | homography3d | "
-                  "homography / lowe | homography3d / lowe | homography3d / extract | KB per view |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "homography / lowe | homography3d / lowe | homography3d / extract | descriptors KB per view | "
+                  "database KB per view | database / descriptors |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for views in sorted({v for (_, v) in recog}):
             g = {stage: recog.get((stage, views)) for stage in
                  ["extract", "match", "vote", "vote+verify_lowe", "vote+verify_homography", "vote+verify_homography3d"]}
@@ -99,7 +102,10 @@ def main(path, out):
                          f"{t['vote+verify_homography'] / t['vote+verify_lowe']:.2f} | "
                          f"{t['vote+verify_homography3d'] / t['vote+verify_lowe']:.2f} | "
                          f"{t['vote+verify_homography3d'] / t['extract']:.3f} | "
-                         f"{g['extract']['bytes_per_view'] / 1024:.0f} |")
+                         f"{g['extract']['descriptor_bytes_per_view'] / 1024:.0f} | " +
+                         (f"{g['extract']['heap_bytes_per_view'] / 1024:.0f} | "
+                          f"{g['extract']['heap_over_descriptors']:.2f} |"
+                          if 'heap_bytes_per_view' in g['extract'] else "- | - |"))
         lines.append("")
     with open(out, "w") as f:
         f.write("\n".join(lines))
