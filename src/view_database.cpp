@@ -5,13 +5,21 @@
 // neighbour of another label. Views without descriptors are kept (so view
 // indices stay stable) but never enter the matcher; `matcherView_` maps the
 // matcher's image index back to the view.
+//
+// Float descriptors (the default matcher) are searched by a FLANN kd-tree that the
+// database builds on its own storage: at train() the views' descriptors move into one
+// matrix, each view keeps a row range of it, and the index points into it. A
+// FlannBasedMatcher would hold two more copies (its merged matrix, and
+// cv::flann::Index's copy of that): 3.6x the raw descriptors per view instead of 1.6x.
 #include "precomp.hpp"
 #include "geometry.hpp"
 #include "persistence.hpp"
 
 #include <opencv2/core/utils/logger.hpp>
+#include <opencv2/flann.hpp>
 
 #include <map>
+#include <memory>
 
 namespace cv {
 namespace {
@@ -108,23 +116,35 @@ public:
             descCols_ = descriptors_[v].cols;
         }
         activeMatcher_.release();
-        if (!used.empty())
+        kdTree_.reset();
+        merged_.release();
+        viewStart_.clear();
+        if (used.empty())
         {
-            if (userMatcher_)
-                activeMatcher_ = userMatcher_->clone(true);
-            else if (descType_ == CV_8U)
-                activeMatcher_ = BFMatcher::create(NORM_HAMMING);
-            else
-                activeMatcher_ = makePtr<FlannBasedMatcher>(makePtr<flann::KDTreeIndexParams>(4),
-                                                            makePtr<flann::SearchParams>(64));
-            activeMatcher_->add(used);
-            // FLANN's randomised kd-trees draw from cv::theRNG(): a fixed seed makes training
-            // repeatable; the caller's generator state is restored afterwards.
-            const RNG saved = theRNG();
-            theRNG() = RNG(0x5eed);
-            activeMatcher_->train();
-            theRNG() = saved;
+            trained_ = true;
+            return;
         }
+        // FLANN's randomised kd-trees draw from cv::theRNG(): a fixed seed makes training
+        // repeatable; the caller's generator state is restored afterwards.
+        const RNG saved = theRNG();
+        theRNG() = RNG(0x5eed);
+        try
+        {
+            if (userMatcher_ || descType_ == CV_8U)
+            {
+                activeMatcher_ = userMatcher_ ? userMatcher_->clone(true) : Ptr<DescriptorMatcher>(BFMatcher::create(NORM_HAMMING));
+                activeMatcher_->add(used);
+                activeMatcher_->train();
+            }
+            else
+                buildKdTree(used);
+        }
+        catch (...)
+        {
+            theRNG() = saved;
+            throw;
+        }
+        theRNG() = saved;
         trained_ = true;
     }
 
@@ -139,6 +159,9 @@ public:
         labelIds_.clear();
         matcherView_.clear();
         activeMatcher_.release();
+        kdTree_.reset();
+        merged_.release();
+        viewStart_.clear();
         trained_ = false;
     }
 
@@ -185,7 +208,7 @@ public:
         if (!trained_)
             CV_Error(Error::StsError, "ViewDatabase::match: call train() first");
         Mat q = queryDescriptors.getMat();
-        if (q.empty() || !activeMatcher_)
+        if (q.empty() || (!activeMatcher_ && !kdTree_))
             return;
         if (q.type() != descType_ || q.cols != descCols_)
             CV_Error_(Error::StsBadArg, ("ViewDatabase::match: query descriptors are type %d x %d columns, the views "
@@ -198,7 +221,10 @@ public:
         for (int v : matcherView_)
             total += descriptors_[v].rows;
         std::vector<std::vector<DMatch> > knn;
-        activeMatcher_->knnMatch(q, knn, std::min(knn_, total));
+        if (kdTree_)
+            kdTreeKnn(q, std::min(knn_, total), knn);
+        else
+            activeMatcher_->knnMatch(q, knn, std::min(knn_, total));
         matches.reserve(knn.size());
         for (const std::vector<DMatch>& nn : knn)
         {
@@ -323,6 +349,59 @@ private:
         desc = selectRows(desc, keep);
     }
 
+    typedef cvflann::L2<float> KdDistance;
+    typedef cvflann::Index<KdDistance> KdTree;
+
+    /** Moves the descriptors of the matcher's views into one matrix (each view keeps a
+    row range of it) and builds 4 randomised kd-trees on it, as FlannBasedMatcher with
+    KDTreeIndexParams(4) would, without its copies. */
+    void buildKdTree(const std::vector<Mat>& used)
+    {
+        int rows = 0;
+        for (const Mat& d : used)
+            rows += d.rows;
+        merged_.create(rows, descCols_, CV_32F);
+        viewStart_.resize(used.size() + 1);
+        int at = 0;
+        for (size_t k = 0; k < used.size(); k++)
+        {
+            viewStart_[k] = at;
+            used[k].copyTo(merged_.rowRange(at, at + used[k].rows));
+            descriptors_[matcherView_[k]] = merged_.rowRange(at, at + used[k].rows);
+            at += used[k].rows;
+        }
+        viewStart_[used.size()] = at;
+        const cvflann::Matrix<float> data(merged_.ptr<float>(), (size_t)merged_.rows, (size_t)merged_.cols);
+        kdTree_.reset(new KdTree(data, cvflann::KDTreeIndexParams(4)));
+        kdTree_->buildIndex();
+    }
+
+    /** k nearest neighbours of each query row in the kd-tree (64 checks), converted as
+    FlannBasedMatcher does: imgIdx the matcher's view, distance the L2 norm. */
+    void kdTreeKnn(const Mat& queryIn, int k, std::vector<std::vector<DMatch> >& knn) const
+    {
+        const Mat query = queryIn.isContinuous() ? queryIn : queryIn.clone();
+        Mat indices(query.rows, k, CV_32S), dists(query.rows, k, CV_32F);
+        const cvflann::Matrix<float> q((float*)query.ptr<float>(), (size_t)query.rows, (size_t)query.cols);
+        cvflann::Matrix<int> idx(indices.ptr<int>(), (size_t)indices.rows, (size_t)k);
+        cvflann::Matrix<float> dst(dists.ptr<float>(), (size_t)dists.rows, (size_t)k);
+        kdTree_->knnSearch(q, idx, dst, k, cvflann::SearchParams(64));
+        knn.assign(query.rows, std::vector<DMatch>());
+        for (int i = 0; i < query.rows; i++)
+        {
+            knn[i].reserve(k);
+            for (int j = 0; j < k; j++)
+            {
+                const int global = indices.at<int>(i, j);
+                if (global < 0)
+                    continue;
+                const int view = (int)(std::upper_bound(viewStart_.begin(), viewStart_.end(), global) -
+                                       viewStart_.begin()) - 1;
+                knn[i].push_back(DMatch(i, global - viewStart_[view], view, std::sqrt(dists.at<float>(i, j))));
+            }
+        }
+    }
+
     int checkView(int view) const
     {
         CV_CheckGE(view, 0, "view index out of range");
@@ -333,6 +412,9 @@ private:
     Ptr<Feature2D> features_;
     Ptr<DescriptorMatcher> userMatcher_;
     Ptr<DescriptorMatcher> activeMatcher_;
+    std::unique_ptr<KdTree> kdTree_;  // float descriptors and no matcher given
+    Mat merged_;                      // the kd-tree's data; descriptors_ of its views are row ranges of it
+    std::vector<int> viewStart_;      // first row in merged_ of each matcher view, and the total
     double ratio_;
     int knn_;
     std::vector<std::vector<KeyPoint> > keypoints_;

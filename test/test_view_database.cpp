@@ -73,6 +73,67 @@ TEST(Recog3D_ViewDatabase, float_and_binary_descriptors)
     }
 }
 
+// The default float matcher is a kd-tree the database builds on its own copy of the
+// descriptors. It must return exactly what a FlannBasedMatcher with the same index and
+// search parameters returns (the matcher OpenCV users would write), view by view and
+// neighbour by neighbour; and each view's descriptors stay readable and unchanged.
+TEST(Recog3D_ViewDatabase, default_kd_tree_matches_flann_based_matcher)
+{
+    RNG rng(21);
+    std::vector<std::vector<KeyPoint> > kps(5);
+    std::vector<Mat> desc(5);
+    for (int v = 0; v < 5; v++)
+    {
+        const int n = 150 + 40 * v;
+        desc[v].create(n, 128, CV_32F);
+        rng.fill(desc[v], RNG::UNIFORM, 0, 60);
+        for (int i = 0; i < n; i++)
+            kps[v].push_back(KeyPoint(rng.uniform(0.f, 300.f), rng.uniform(0.f, 200.f), 4.f));
+    }
+    Mat query(400, 128, CV_32F);
+    for (int i = 0; i < query.rows; i++)
+    {
+        // Most queries are noisy copies of a view's descriptor, the rest random.
+        const int v = i % 5;
+        if (i % 4 == 3)
+            rng.fill(query.row(i), RNG::UNIFORM, 0, 60);
+        else
+        {
+            Mat noise(1, 128, CV_32F);
+            rng.fill(noise, RNG::NORMAL, 0, 3);
+            query.row(i) = desc[v].row(i % desc[v].rows) + noise;
+        }
+    }
+    std::vector<DMatch> result[2];
+    for (int mode = 0; mode < 2; mode++)
+    {
+        Ptr<DescriptorMatcher> flann;
+        if (mode == 1)
+            flann = makePtr<FlannBasedMatcher>(makePtr<flann::KDTreeIndexParams>(4), makePtr<flann::SearchParams>(64));
+        // Ratio 1 keeps nearly every query's best neighbour, including the random
+        // queries', where an approximate search is most likely to differ.
+        Ptr<ViewDatabase> db = ViewDatabase::create(Ptr<Feature2D>(), flann, 1.);
+        for (int v = 0; v < 5; v++)
+            db->addViewFeatures(kps[v], desc[v], v < 3 ? "A" : "B", Size(300, 200));
+        std::srand(1);  // FLANN's tree construction also draws from std::rand()
+        db->train();
+        EXPECT_EQ(mode == 0, db->getMatcher().empty());
+        for (int v = 0; v < 5; v++)
+            EXPECT_EQ(0., cv::norm(desc[v], db->getViewDescriptors(v), NORM_INF)) << "view " << v;
+        db->match(query, result[mode]);
+    }
+    ASSERT_GT(result[0].size(), 390u);
+    ASSERT_EQ(result[1].size(), result[0].size());
+    for (size_t i = 0; i < result[0].size(); i++)
+    {
+        const DMatch &a = result[0][i], &b = result[1][i];
+        ASSERT_TRUE(a.queryIdx == b.queryIdx && a.trainIdx == b.trainIdx && a.imgIdx == b.imgIdx &&
+                    a.distance == b.distance)
+            << "match " << i << ": " << a.queryIdx << "/" << a.trainIdx << "/" << a.imgIdx << "/" << a.distance
+            << " vs " << b.queryIdx << "/" << b.trainIdx << "/" << b.imgIdx << "/" << b.distance;
+    }
+}
+
 TEST(Recog3D_ViewDatabase, bad_input)
 {
     Ptr<ViewDatabase> db = ViewDatabase::create();

@@ -25,8 +25,13 @@ Matches come back as DMatch with `imgIdx` = view index, `trainIdx` = keypoint of
 that view, `queryIdx` = query keypoint.
 
 The default matcher fits the descriptor type: a FLANN kd-tree for float
-descriptors, brute-force Hamming for binary ones. The kd-tree is built with a
-fixed seed (cv::theRNG() is saved and restored around it) so that training is repeatable.
+descriptors, brute-force Hamming for binary ones. The kd-tree (4 randomised trees,
+64 checks: what FlannBasedMatcher(KDTreeIndexParams(4), SearchParams(64)) returns) is
+built by the database on its own storage: train() moves the views' descriptors into
+one matrix that the index points into, so the database holds them once (about 1.6x
+the raw descriptors with the index; a FlannBasedMatcher would hold two more copies).
+It is built with a fixed seed (cv::theRNG() is saved and restored around it) so that
+training is repeatable; FLANN's tree construction also draws from std::rand().
 */
 class CV_EXPORTS_W ViewDatabase : public Algorithm
 {
@@ -101,7 +106,8 @@ public:
     CV_WRAP virtual Ptr<Feature2D> getFeature2D() const = 0;
     //! Replaces the detector and extractor (not null); views already added keep their features.
     CV_WRAP virtual void setFeature2D(const Ptr<Feature2D>& features) = 0;
-    //! The matcher in use: the one given, else after train() the default chosen for the descriptors.
+    /** The matcher in use: the one given; else, after train(), brute-force Hamming for binary
+    descriptors, and empty for float ones (the database's own kd-tree, see the class description). */
     CV_WRAP virtual Ptr<DescriptorMatcher> getMatcher() const = 0;
     //! Replaces the matcher; the database must be trained again.
     CV_WRAP virtual void setMatcher(const Ptr<DescriptorMatcher>& matcher) = 0;
