@@ -115,7 +115,6 @@ TEST(Recog3D_ViewDatabase, default_kd_tree_matches_flann_based_matcher)
         Ptr<ViewDatabase> db = ViewDatabase::create(Ptr<Feature2D>(), flann, 1.);
         for (int v = 0; v < 5; v++)
             db->addViewFeatures(kps[v], desc[v], v < 3 ? "A" : "B", Size(300, 200));
-        std::srand(1);  // FLANN's tree construction also draws from std::rand()
         db->train();
         EXPECT_EQ(mode == 0, db->getMatcher().empty());
         for (int v = 0; v < 5; v++)

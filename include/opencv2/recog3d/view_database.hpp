@@ -30,8 +30,8 @@ descriptors, brute-force Hamming for binary ones. The kd-tree (4 randomised tree
 built by the database on its own storage: train() moves the views' descriptors into
 one matrix that the index points into, so the database holds them once (about 1.6x
 the raw descriptors with the index; a FlannBasedMatcher would hold two more copies).
-It is built with a fixed seed (cv::theRNG() is saved and restored around it) so that
-training is repeatable; FLANN's tree construction also draws from std::rand().
+It is built with a fixed seed (FLANN draws from cv::theRNG(), which is saved and
+restored around it) so that training is repeatable.
 */
 class CV_EXPORTS_W ViewDatabase : public Algorithm
 {
