@@ -30,6 +30,33 @@ struct PoolEntry
     double scaleRatio;           // query size / train size
     double trainAngle, queryAngle; // degrees
     bool usable;
+    // Derived by collect() the first time an entry gets that far, then reused in later
+    // rounds: log2(scaleRatio), and the unit orientation vectors.
+    mutable bool hasLog2Scale = false, hasDirs = false;
+    mutable double log2Scale;
+    mutable Vec2d trainDir, queryDir;
+
+    double scaleLog2() const
+    {
+        if (!hasLog2Scale)
+        {
+            log2Scale = std::log2(scaleRatio);
+            hasLog2Scale = true;
+        }
+        return log2Scale;
+    }
+    void directions(Vec2d& train, Vec2d& query) const
+    {
+        if (!hasDirs)
+        {
+            const double ta = trainAngle * CV_PI / 180., qa = queryAngle * CV_PI / 180.;
+            trainDir = Vec2d(std::cos(ta), std::sin(ta));
+            queryDir = Vec2d(std::cos(qa), std::sin(qa));
+            hasDirs = true;
+        }
+        train = trainDir;
+        query = queryDir;
+    }
 };
 
 class HomographyHoughVerifierImpl CV_FINAL : public HomographyHoughVerifier
@@ -321,14 +348,15 @@ private:
             if (!localJacobian(H, e.p1, J, &w) || w <= 0)
                 continue;
             const double det = J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0);
-            if (!(det > 0) || std::abs(0.5 * std::log2(det) - std::log2(e.scaleRatio)) > scaleTol_)
+            if (!(det > 0) || std::abs(0.5 * std::log2(det) - e.scaleLog2()) > scaleTol_)
                 continue;
             if (orientTol_ > 0)
             {
-                const double ta = e.trainAngle * CV_PI / 180., qa = e.queryAngle * CV_PI / 180.;
-                const Vec2d d = J * Vec2d(std::cos(ta), std::sin(ta));
+                Vec2d trainDir, queryDir;
+                e.directions(trainDir, queryDir);
+                const Vec2d d = J * trainDir;
                 const double len = std::sqrt(d.dot(d));
-                const double c = (d[0] * std::cos(qa) + d[1] * std::sin(qa)) / len;
+                const double c = (d[0] * queryDir[0] + d[1] * queryDir[1]) / len;
                 if (!(c >= cosTol))
                     continue;
             }
