@@ -198,8 +198,9 @@ const double kWarmDamping = 1e-4;
 `iterations` receives the accepted steps. A trial point is evaluated with its normal
 equations, so an accepted step needs no second pass over the points.
 
-The fit stops when a step gains less than 1e-10 of the cost, or when a step taken
-with little damping moves the model by less than kConvergedShiftPx.
+The fit stops when a step gains less than 1e-10 of the cost, when a step taken with
+little damping moves the model by less than kConvergedShiftPx, or when a rejected step
+is below 1e-12 (a fit already exact: three seed matches and an affinity).
 
 `damping`, when given, carries the Marquardt damping across fits: a value > 0 on
 input warm-starts from it (floored at kWarmDamping), otherwise the fit starts heavily
@@ -258,6 +259,8 @@ inline double minimiseDampedCost(HomographyParams& h, const Point2d* p1, const P
                 improved = true;
                 lambda = std::max(lambda * 0.3, 1e-12);
             }
+            else if (norm(step) < 1e-12)
+                break;  // more damping only shortens a step already too short to gain
             else
                 lambda *= 10;
         }
