@@ -23,16 +23,23 @@ TEST(Recog3D_HomographyHoughVerifier, damping_function_and_derivative)
     }
 }
 
+//! Homography parameters near the identity: each entry off by up to `spread`, the projective ones by a fifth of that.
+recog3d::HomographyParams randomParams(RNG& rng, double spread)
+{
+    recog3d::HomographyParams h;
+    for (int i = 0; i < 8; i++)
+        h[i] = (i == 0 || i == 4 ? 1. : 0.) + rng.uniform(-spread, spread);
+    h[6] *= 0.2;
+    h[7] *= 0.2;
+    return h;
+}
+
 TEST(Recog3D_HomographyHoughVerifier, damped_residual_jacobian_matches_finite_differences)
 {
     RNG rng(7);
     for (int trial = 0; trial < 50; trial++)
     {
-        recog3d::HomographyParams h;
-        for (int i = 0; i < 8; i++)
-            h[i] = (i == 0 || i == 4 ? 1. : 0.) + rng.uniform(-0.2, 0.2);
-        h[6] *= 0.2;
-        h[7] *= 0.2;
+        const recog3d::HomographyParams h = randomParams(rng, 0.2);
         const Point2d p1(rng.uniform(-1., 1.), rng.uniform(-1., 1.)), p2(rng.uniform(-1., 1.), rng.uniform(-1., 1.));
         const double pxPerUnit = 150., sigma = 1.5;
         Vec2d r;
@@ -68,11 +75,7 @@ TEST(Recog3D_HomographyHoughVerifier, normal_equations_match_per_point_jacobians
     const double pxPerUnit = 180., sigma = 1.5;
     for (int trial = 0; trial < 20; trial++)
     {
-        recog3d::HomographyParams h;
-        for (int i = 0; i < 8; i++)
-            h[i] = (i == 0 || i == 4 ? 1. : 0.) + rng.uniform(-0.3, 0.3);
-        h[6] *= 0.2;
-        h[7] *= 0.2;
+        const recog3d::HomographyParams h = randomParams(rng, 0.3);
         for (int active : { 6, 8 })
         {
             Matx<double, 8, 8> expectJtJ = Matx<double, 8, 8>::zeros();
