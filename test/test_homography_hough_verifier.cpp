@@ -99,10 +99,10 @@ TEST(Recog3D_HomographyHoughVerifier, normal_equations_match_per_point_jacobians
             const double cost = recog3d::dampedNormalEquations(h, p1.data(), p2.data(), (int)p1.size(), pxPerUnit,
                                                                sigma, active, JtJ, Jtr);
             EXPECT_NEAR(expectCost, cost, 1e-9 * expectCost);
-            const double scale = norm(expectJtJ);
+            const double scale = cv::norm(expectJtJ);
             for (int a = 0; a < 8; a++)
             {
-                EXPECT_NEAR(expectJtr[a], Jtr[a], 1e-12 * norm(expectJtr)) << "active " << active << " a " << a;
+                EXPECT_NEAR(expectJtr[a], Jtr[a], 1e-12 * cv::norm(expectJtr)) << "active " << active << " a " << a;
                 for (int b = a; b < 8; b++)
                     EXPECT_NEAR(expectJtJ(a, b), JtJ(a, b), 1e-12 * scale)
                         << "active " << active << " entry " << a << "," << b;
@@ -353,7 +353,9 @@ TEST(Recog3D_HomographyHoughVerifier, seed_mixing_two_planes_recovers_one)
         const Verification v = verifier->verify(s.query, s.train, s.matches, seed, Matx33d::zeros(), s.trainSize,
                                                 s.querySize);
         if (restarts)
+        {
             ASSERT_NE(VERIFY_REJECT, v.decision);
+        }
         int a = 0, b = 0, wrong = 0;
         for (int i : v.inliers)
         {
