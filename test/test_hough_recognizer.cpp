@@ -477,7 +477,9 @@ TEST(Recog3D_HoughRecognizer, rendered_box_is_3d_verified_with_pose)
             // 0.51 -> 0.30 / 0.67 deg (OpenGV's angular error does not favour rotation here).
             EXPECT_LT(tErr, closedT) << "refinement " << refinement;
             if (refinement == POSE_REFINE_CERES)
+            {
                 EXPECT_LT(rotErr, closedRot);
+            }
         }
     }
 }
