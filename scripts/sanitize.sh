@@ -17,9 +17,25 @@ build() { # dir flags
 }
 
 build build-asan "-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
-ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1" \
-UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
-  "$root/build-asan/bin/opencv_test_recog3d"
+# LeakSanitizer's stop-the-world tracer itself sometimes crashes at process exit
+# ("Tracer caught signal 11", google/sanitizers#1353): not a leak report, and the
+# tests have passed by then. Only that exact case is run once more; a leak report,
+# a sanitizer error or a failed test fails at once.
+asan_log="$root/build-asan/asan-test.log"
+for attempt in 1 2; do
+  rc=0
+  ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1" \
+  UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1" \
+    "$root/build-asan/bin/opencv_test_recog3d" 2>&1 | tee "$asan_log" || rc=$?
+  [ "$rc" = 0 ] && break
+  if [ "$attempt" = 1 ] && grep -q "^Tracer caught signal" "$asan_log" &&
+     grep -q "LeakSanitizer has encountered a fatal error" "$asan_log" &&
+     grep -q "^\[  PASSED  \]" "$asan_log" && ! grep -qE "^\[  FAILED  \]|ERROR: (Address|LeakSanitizer: detected|UndefinedBehavior)|runtime error:" "$asan_log"; then
+    echo "sanitize.sh: LeakSanitizer's tracer crashed after all tests passed; running the suite once more" >&2
+    continue
+  fi
+  exit "$rc"
+done
 
 build build-tsan "-fsanitize=thread -fno-omit-frame-pointer"
 RECOG3D_TEST_OPENCV_THREADS=0 \
