@@ -88,14 +88,23 @@ void setQualityCounters(benchmark::State& state, const PlaneScene& s, bool found
     state.counters["recall"] = recall;
 }
 
+/** Times `method` on the scene and sets the quality counters; returns whether a model
+was found (`H`, and for the two-plane scene `second`). */
+bool measure(benchmark::State& state, int method, const PlaneScene& s, bool twoPlane, Matx33d& H,
+             TwoPlaneResult& second)
+{
+    std::vector<char> mask;
+    const bool found = timeMethod(state, method, s, twoPlane, H, mask, second);
+    setQualityCounters(state, s, found, mask);
+    return found;
+}
+
 void Verify(benchmark::State& state, int method)
 {
     const PlaneScene& s = scenario((int)state.range(0), (int)state.range(1));
     Matx33d H;
-    std::vector<char> mask;
     TwoPlaneResult second;
-    const bool found = timeMethod(state, method, s, false, H, mask, second);
-    setQualityCounters(state, s, found, mask);
+    const bool found = measure(state, method, s, false, H, second);
     state.counters["transfer_error_px"] = found && std::count(s.isInlier.begin(), s.isInlier.end(), 1) > 0 ? meanTransferError(H, s.H, s.trainSize) : -1.;
 }
 
@@ -107,10 +116,8 @@ void VerifyTwoPlane(benchmark::State& state, int method)
 {
     const TwoPlaneScene& s = twoPlaneScenario((int)state.range(0), (int)state.range(1));
     Matx33d H;
-    std::vector<char> mask;
     TwoPlaneResult second;
-    const bool found = timeMethod(state, method, s, true, H, mask, second);
-    setQualityCounters(state, s, found, mask);
+    const bool found = measure(state, method, s, true, H, second);
     state.counters["consistent"] = found && second.decision == TWO_PLANE_CONSISTENT;
 }
 
