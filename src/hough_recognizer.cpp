@@ -35,6 +35,9 @@ struct QueryState
     std::vector<int> globalToLive;                // match index -> live index in its view, or -1
     std::vector<char> livePoolBuilt;
     std::vector<char> consumed, explained;        // per match
+    // per view: clusters verified against its current pool with an outcome that
+    // depended on the seed and the pool alone (no detection, no two-plane search)
+    std::vector<std::vector<int> > settled;
 };
 
 class HoughRecognizerImpl CV_FINAL : public HoughRecognizer
@@ -106,6 +109,7 @@ public:
         st.live.resize(nViews);
         st.liveGlobal.resize(nViews);
         st.livePoolBuilt.assign(nViews, 0);
+        st.settled.resize(nViews);
         st.globalToLive.assign(matches.size(), -1);
         st.consumed.assign(matches.size(), 0);
         st.explained.assign(matches.size(), 0);
@@ -131,6 +135,11 @@ public:
                 }
             if (fresh < hough_->getMinVotes() || 2 * known >= fresh)
                 continue;
+            // Overlapping bins often hold exactly the same matches: verifying them again
+            // would repeat the same outcome.
+            if (std::any_of(st.settled[v].begin(), st.settled[v].end(),
+                            [&](int c0) { return clusters[c0].matches == cl.matches; }))
+                continue;
             ensureLivePool(st, byView, matches, v);
             const std::vector<int> seed = toLive(st, cl.matches);
             const std::vector<DMatch>& pool = st.live[v];
@@ -140,7 +149,7 @@ public:
             det.label = db_->getLabel(v);
             det.method = method_;
             Verification ver;
-            bool detected = false;
+            bool detected = false, searchedSecondPlane = false;
             if (method_ == RECOG3D_LOWE)
             {
                 const double share = totalFeatures ? (double)viewKps[v].size() / totalFeatures : 1.;
@@ -163,13 +172,18 @@ public:
                     det.geometry = twoPlane_->verify(keypoints, viewKps[v], pool, ver, candidates, homography_,
                                                      viewSizes[v], imageSize);
                     det.has3D = det.geometry.decision != TWO_PLANE_NO_3D_EVIDENCE;
+                    searchedSecondPlane = true;
                     detected = seekPose || det.geometry.decision == TWO_PLANE_CONSISTENT;
                 }
             }
             for (int i : ver.inliers)
                 st.explained[st.liveGlobal[v][i]] = 1;
             if (!detected)
+            {
+                if (!searchedSecondPlane)
+                    st.settled[v].push_back(c);
                 continue;
+            }
 
             if (duplicatesEarlier(ver, pool, keypoints, viewKps[v], detections, v))
                 continue;
@@ -197,6 +211,7 @@ public:
                 }
             }
             st.livePoolBuilt[v] = 0;  // consumed matches leave the pool
+            st.settled[v].clear();
             detections.push_back(det);
         }
         std::stable_sort(detections.begin(), detections.end(),
