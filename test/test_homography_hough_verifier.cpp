@@ -23,6 +23,54 @@ TEST(Recog3D_HomographyHoughVerifier, damping_function_and_derivative)
     }
 }
 
+//! Distance in units in the last place between two finite doubles of the same sign.
+double ulpDistance(double a, double b)
+{
+    int64 ia, ib;
+    std::memcpy(&ia, &a, sizeof(a));
+    std::memcpy(&ib, &b, sizeof(b));
+    return (double)std::abs(ia - ib);
+}
+
+TEST(Recog3D_HomographyHoughVerifier, log1p_is_within_one_ulp_of_std_log1p)
+{
+    // Logarithmically spaced over 1e-30 .. 1e30 (the fit's errors in sigma units span
+    // 1e-12 .. 1e4), plus the places where the reduction changes: u near sqrt(2) and
+    // near the powers of two.
+    std::vector<double> xs = { 0., 1e-300, 5e-324 };
+    for (double e = -30; e <= 30; e += 0.001)
+        xs.push_back(std::pow(10., e));
+    for (int k = 0; k < 60; k++)
+        for (double d : { -1e-15, 0., 1e-15 })
+        {
+            xs.push_back(std::ldexp(std::sqrt(2.), k) * (1 + d) - 1);
+            xs.push_back(std::ldexp(1., k) * (1 + d) - 1);
+        }
+    double worst = 0, worstAt = 0;
+    for (double x : xs)
+    {
+        if (!(x >= 0))
+            continue;
+        const double d = ulpDistance(recog3d::log1pNonNegative<recog3d::ScalarLanes>(x), std::log1p(x));
+        if (d > worst)
+            worst = d, worstAt = x;
+    }
+    EXPECT_LE(worst, 1.) << "at x = " << worstAt;
+    EXPECT_EQ(std::numeric_limits<double>::infinity(),
+              recog3d::log1pNonNegative<recog3d::ScalarLanes>(std::numeric_limits<double>::infinity()));
+    EXPECT_TRUE(cvIsNaN(recog3d::log1pNonNegative<recog3d::ScalarLanes>(std::numeric_limits<double>::quiet_NaN())));
+#if CV_SIMD128_64F
+    // The two-lane version computes the same operations: the same bits.
+    for (size_t i = 0; i + 1 < xs.size(); i += 2)
+    {
+        double lanes[2];
+        v_store(lanes, recog3d::log1pNonNegative<recog3d::PairLanes>(v_float64x2(xs[i], xs[i + 1])));
+        ASSERT_EQ(recog3d::log1pNonNegative<recog3d::ScalarLanes>(xs[i]), lanes[0]) << xs[i];
+        ASSERT_EQ(recog3d::log1pNonNegative<recog3d::ScalarLanes>(xs[i + 1]), lanes[1]) << xs[i + 1];
+    }
+#endif
+}
+
 //! Homography parameters near the identity: each entry off by up to `spread`, the projective ones by a fifth of that.
 recog3d::HomographyParams randomParams(RNG& rng, double spread)
 {
