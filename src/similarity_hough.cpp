@@ -49,6 +49,9 @@ struct BinKeyHash
 
 // Location bin indices beyond this are garbage input (coordinates near float limits).
 const double kMaxBinIndex = 1e6;
+// Scale bins -32..31 keep their location bin width for the whole call (with the default
+// factor-2 bins: scale ratios 2^-32..2^32); others compute it per vote.
+const int kCachedScaleBins = 32;
 
 // The bin table starts at most this large (3 MB) and doubles when a call needs more.
 const size_t kMaxInitialSlots = size_t(1) << 17;
@@ -164,6 +167,18 @@ public:
         std::vector<std::pair<int, int> >& votes = h.votes;
         std::vector<int> binsOfView(viewKeypoints.size(), 0);
         size_t refused = 0;
+        // scaleBin^(bs + 0.5), the location bin width of scale bin bs over the view size,
+        // computed once per scale bin met: every match needs two.
+        double binPowers[2 * kCachedScaleBins];
+        std::fill(binPowers, binPowers + 2 * kCachedScaleBins, -1.);
+        const auto scalePower = [&](int bs) {
+            if (bs < -kCachedScaleBins || bs >= kCachedScaleBins)
+                return std::pow(scaleBin_, bs + 0.5);
+            double& p = binPowers[bs + kCachedScaleBins];
+            if (p < 0)
+                p = std::pow(scaleBin_, bs + 0.5);
+            return p;
+        };
 
         for (size_t i = 0; i < matches.size(); i++)
         {
@@ -194,7 +209,7 @@ public:
             for (int ds = 0; ds < 2; ds++)
             {
                 const int bs = s0 + ds;
-                const double width = locationBin_ * maxDim * std::pow(scaleBin_, bs + 0.5);
+                const double width = locationBin_ * maxDim * scalePower(bs);
                 const double vx = p.x / width, vy = p.y / width;
                 if (!(std::abs(vx) < kMaxBinIndex && std::abs(vy) < kMaxBinIndex))
                     continue;
