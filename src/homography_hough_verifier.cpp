@@ -19,6 +19,10 @@ using namespace recog3d;
 const int kAffineFirstBelow = 12;
 // Inlier support thinner than this (minor/major spread) counts as collinear.
 const double kMinSpread = 0.02;
+// A restart fits its first round to at most this many matches of its half (every
+// k-th of them), enough to find its basin; later rounds fit all the matches it
+// collects. On the real sets 64 changed results, 128 only in the 3rd-4th digit.
+const int kRestartSample = 128;
 
 /** One match of the pool. Only what every match needs is computed up front; the
 normalised coordinates (gather()) and the log scale and orientations (collect()) are
@@ -137,6 +141,7 @@ public:
             splitSupport(pool, largeSupport ? inliers : set, halves[0], halves[1]);
             for (std::vector<int>& half : halves)
             {
+                thinOut(half, kRestartSample);
                 HomographyParams hr = h;
                 iterations += refine(pool, matches, T1, T2, pxPerUnit, false, hr, half, &first);
                 const double loss = poolLoss(pool, T1, T2, hr);
@@ -441,6 +446,17 @@ private:
             loss += project(H, e.p1, q) ? std::min((q - e.p2).dot(q - e.p2), t2) / t2 : 1.;
         }
         return loss;
+    }
+
+    //! Keeps at most `n` elements of `set`, evenly spaced.
+    static void thinOut(std::vector<int>& set, int n)
+    {
+        if ((int)set.size() <= n)
+            return;
+        const double stride = (double)set.size() / n;
+        for (int k = 0; k < n; k++)
+            set[k] = set[(size_t)(k * stride)];
+        set.resize(n);
     }
 
     //! Splits a support at the median of its training points along their major axis.
