@@ -135,6 +135,19 @@ inline bool matrixToParams(const Matx33d& H, HomographyParams& h)
     return true;
 }
 
+/** (u, v) = the image of p under h, and iw = 1 / w; false when p maps through or
+beyond the line at infinity (w <= 1e-9: the fit keeps w > 0 on its support). */
+inline bool mapPoint(const HomographyParams& h, const Point2d& p, double& u, double& v, double& iw)
+{
+    const double w = h[6] * p.x + h[7] * p.y + 1.;
+    if (!(w > 1e-9))
+        return false;
+    iw = 1. / w;
+    u = (h[0] * p.x + h[1] * p.y + h[2]) * iw;
+    v = (h[3] * p.x + h[4] * p.y + h[5]) * iw;
+    return true;
+}
+
 /** Damped residual r = sigma f(e / sigma) of one correspondence (two components, pixels)
 and, when J is given, its Jacobian with respect to h. False when the point maps
 through the line at infinity. */
@@ -142,12 +155,9 @@ inline bool dampedResidual(const HomographyParams& h, const Point2d& p1, const P
                            double sigma, Vec2d& r, Matx<double, 2, 8>* J)
 {
     const double x = p1.x, y = p1.y;
-    const double w = h[6] * x + h[7] * y + 1.;
-    if (!(w > 1e-9))
+    double u, v, iw;
+    if (!mapPoint(h, p1, u, v, iw))
         return false;
-    const double iw = 1. / w;
-    const double u = (h[0] * x + h[1] * y + h[2]) * iw;
-    const double v = (h[3] * x + h[4] * y + h[5]) * iw;
     const double ex = (p2.x - u) * pxPerUnit, ey = (p2.y - v) * pxPerUnit;
     r[0] = sigma * damp(ex / sigma);
     r[1] = sigma * damp(ey / sigma);
@@ -213,11 +223,10 @@ inline double dampedNormalEquations(const HomographyParams& h, const Point2d* p1
         for (int i = 0; i < n; i++)
         {
             const double x = p1[i].x, y = p1[i].y;
-            const double w = h[6] * x + h[7] * y + 1.;
-            if (!(w > 1e-9))
+            double u, v, iw;
+            if (!mapPoint(h, p1[i], u, v, iw))
                 return std::numeric_limits<double>::infinity();
-            const double iw = 1. / w;
-            const v_float64x2 uv((h[0] * x + h[1] * y + h[2]) * iw, (h[3] * x + h[4] * y + h[5]) * iw);
+            const v_float64x2 uv(u, v);
             const v_float64x2 t = (v_float64x2(p2[i].x, p2[i].y) - uv) * toSigmaUnits;
             const v_float64x2 at = v_abs(t);
             v_float64x2 derivative;  // f'(t) = 1 / (1 + |t|)
@@ -271,12 +280,9 @@ inline double dampedNormalEquations(const HomographyParams& h, const Point2d* p1
     for (int i = 0; i < n; i++)
     {
         const double x = p1[i].x, y = p1[i].y;
-        const double w = h[6] * x + h[7] * y + 1.;
-        if (!(w > 1e-9))
+        double u, v, iw;
+        if (!mapPoint(h, p1[i], u, v, iw))
             return std::numeric_limits<double>::infinity();
-        const double iw = 1. / w;
-        const double u = (h[0] * x + h[1] * y + h[2]) * iw;
-        const double v = (h[3] * x + h[4] * y + h[5]) * iw;
         const double tx = (p2[i].x - u) * pxPerUnit / sigma, ty = (p2[i].y - v) * pxPerUnit / sigma;
         const double r0 = sigma * damp(tx), r1 = sigma * damp(ty);
         c += r0 * r0 + r1 * r1;
