@@ -34,16 +34,17 @@ struct BinKey
     }
 };
 
+//! Multiply-xor hash of the five fields; the high bits are folded in for the table's mask.
 struct BinKeyHash
 {
     size_t operator()(const BinKey& k) const
     {
-        uint64_t h = (uint64_t)(uint32_t)k.view * 0x9E3779B97F4A7C15ull;
-        h ^= ((uint64_t)(uint32_t)k.x + 0x7F4A7C15ull + (h << 6) + (h >> 2));
-        h ^= ((uint64_t)(uint32_t)k.y * 0xBF58476D1CE4E5B9ull + (h << 6) + (h >> 2));
-        h ^= ((uint64_t)(uint32_t)k.s * 0x94D049BB133111EBull + (h << 6) + (h >> 2));
-        h ^= ((uint64_t)(uint32_t)k.o + (h << 6) + (h >> 2));
-        return (size_t)h;
+        uint64_t h = (uint64_t)(uint32_t)k.view * 0x9E3779B97F4A7C15ull ^
+                     (uint64_t)(uint32_t)k.x * 0xBF58476D1CE4E5B9ull ^ (uint64_t)(uint32_t)k.y * 0x94D049BB133111EBull ^
+                     (uint64_t)(uint32_t)k.s * 0xD6E8FEB86659FD93ull ^ (uint64_t)(uint32_t)k.o * 0xA0761D6478BD642Full;
+        h ^= h >> 29;
+        h *= 0xE7037ED1A0B428DBull;
+        return (size_t)(h ^ (h >> 32));
     }
 };
 
@@ -52,6 +53,8 @@ const double kMaxBinIndex = 1e6;
 // Scale bins -32..31 keep their location bin width for the whole call (with the default
 // factor-2 bins: scale ratios 2^-32..2^32); others compute it per vote.
 const int kCachedScaleBins = 32;
+// Up to this many orientation bins (0.35 degrees wide) keep their cos and sin for the call.
+const int kCachedOrientationBins = 1024;
 
 // The bin table starts at most this large (3 MB) and doubles when a call needs more.
 const size_t kMaxInitialSlots = size_t(1) << 17;
@@ -63,44 +66,56 @@ call allocates nothing. Only the slots a call used are cleared at the next call;
 call that needed more than four times the usual table, its memory is released. */
 struct HoughScratch
 {
-    std::vector<BinKey> slotKey;
-    std::vector<int> slotBin;   // -1: empty
+    //! A table slot: a key and its bin (-1: empty), side by side so a probe reads one line.
+    struct Slot
+    {
+        BinKey key;
+        int bin;
+    };
+    std::vector<Slot> slots;
     std::vector<size_t> used;   // slots taken in this call
     std::vector<BinKey> binKeys;
     std::vector<std::pair<int, int> > votes;  // (bin index, match index), in vote order
-    std::vector<int> start, fill, grouped, kept;
+    std::vector<int> start, fill, grouped;
+    std::vector<int> lastBin;   // per query keypoint: the last bin that counted it
+    std::vector<Vec2d> orientCosSin;  // per orientation bin; cos > 1: not computed yet
+    //! A bin worth a cluster, with what orders the clusters.
+    struct Kept
+    {
+        int size;
+        BinKey key;
+        int bin;
+        bool operator<(const Kept& b) const { return size != b.size ? size > b.size : key < b.key; }
+    };
+    std::vector<Kept> kept;
 
     //! Empties the table for a call expecting about `expectedBins` bins (it grows beyond).
     void reset(size_t expectedBins)
     {
         for (size_t i : used)
-            slotBin[i] = -1;
+            slots[i].bin = -1;
         used.clear();
         size_t capacity = 64;
         while (capacity < 2 * expectedBins && capacity < kMaxInitialSlots)
             capacity *= 2;
-        if (slotBin.size() > 4 * std::max(capacity, kMaxInitialSlots))
+        if (slots.size() > 4 * std::max(capacity, kMaxInitialSlots))
         {
             // After a much larger call, give the memory back (assign() would keep it).
-            std::vector<BinKey>().swap(slotKey);
-            std::vector<int>().swap(slotBin);
+            std::vector<Slot>().swap(slots);
             std::vector<std::pair<int, int> >().swap(votes);
             std::vector<int>().swap(grouped);
         }
-        if (capacity > slotBin.size())
-        {
-            slotKey.assign(capacity, BinKey());
-            slotBin.assign(capacity, -1);
-        }
+        if (capacity > slots.size())
+            slots.assign(capacity, Slot{ BinKey(), -1 });
         binKeys.clear();
         votes.clear();
     }
     //! The slot of `key`: its bin, or the empty slot where it would go.
     size_t slot(const BinKey& key) const
     {
-        const size_t mask = slotBin.size() - 1;
+        const size_t mask = slots.size() - 1;
         size_t i = BinKeyHash()(key) & mask;
-        while (slotBin[i] >= 0 && !(slotKey[i] == key))
+        while (slots[i].bin >= 0 && !(slots[i].key == key))
             i = (i + 1) & mask;
         return i;
     }
@@ -109,23 +124,20 @@ struct HoughScratch
     {
         const int bin = (int)binKeys.size();
         binKeys.push_back(key);
-        slotKey[i] = key;
-        slotBin[i] = bin;
+        slots[i] = Slot{ key, bin };
         used.push_back(i);
-        if (2 * used.size() > slotBin.size())
+        if (2 * used.size() > slots.size())
             grow();
         return bin;
     }
     void grow()
     {
-        slotKey.assign(slotBin.size() * 2, BinKey());
-        slotBin.assign(slotKey.size(), -1);
+        slots.assign(slots.size() * 2, Slot{ BinKey(), -1 });
         used.clear();
         for (size_t b = 0; b < binKeys.size(); b++)
         {
             const size_t i = slot(binKeys[b]);
-            slotKey[i] = binKeys[b];
-            slotBin[i] = (int)b;
+            slots[i] = Slot{ binKeys[b], (int)b };
             used.push_back(i);
         }
     }
@@ -180,6 +192,21 @@ public:
             return p;
         };
 
+        // cos and sin of the orientation bins' centres, computed once per bin met.
+        const bool cacheOrientations = nOrient <= kCachedOrientationBins;
+        std::vector<Vec2d>& orientCosSin = h.orientCosSin;
+        orientCosSin.assign(cacheOrientations ? nOrient : 0, Vec2d(2., 2.));
+        Vec2d uncached;
+        const auto orientationCosSin = [&](int bo) -> const Vec2d& {
+            Vec2d& cs = cacheOrientations ? orientCosSin[bo] : uncached;
+            if (!cacheOrientations || cs[0] > 1.)
+            {
+                const double theta = (bo + 0.5) * orientationBin_ * CV_PI / 180.;
+                cs = Vec2d(std::cos(theta), std::sin(theta));
+            }
+            return cs;
+        };
+
         for (size_t i = 0; i < matches.size(); i++)
         {
             const DMatch& m = matches[i];
@@ -206,6 +233,13 @@ public:
             const double vo = theta / orientationBin_;
             const int s0 = (int)std::floor(vs_ - 0.5);
             const int o0 = (int)std::floor(vo - 0.5);
+            int orient[2];
+            for (int dor = 0; dor < 2; dor++)
+            {
+                orient[dor] = (o0 + dor) % nOrient;
+                if (orient[dor] < 0)
+                    orient[dor] += nOrient;
+            }
             for (int ds = 0; ds < 2; ds++)
             {
                 const int bs = s0 + ds;
@@ -218,12 +252,9 @@ public:
                     for (int dy = 0; dy < 2; dy++)
                         for (int dor = 0; dor < 2; dor++)
                         {
-                            int bo = (o0 + dor) % nOrient;
-                            if (bo < 0)
-                                bo += nOrient;
-                            const BinKey key{ m.imgIdx, x0 + dx, y0 + dy, bs, bo };
+                            const BinKey key{ m.imgIdx, x0 + dx, y0 + dy, bs, orient[dor] };
                             const size_t at = h.slot(key);
-                            int bin = h.slotBin[at];
+                            int bin = h.slots[at].bin;
                             if (bin < 0)
                             {
                                 // A full view takes votes into its existing bins only.
@@ -256,35 +287,32 @@ public:
         h.fill.assign(start.begin(), start.end() - 1);
         for (const std::pair<int, int>& v : votes)
             grouped[h.fill[v.first]++] = v.second;
-        std::vector<int>& kept = h.kept;
+        // Bins in cluster order: most votes first, ties by key.
+        std::vector<HoughScratch::Kept>& kept = h.kept;
         kept.clear();
+        h.lastBin.assign(queryKeypoints.size(), -1);
         for (int b = 0; b < nBins; b++)
         {
             const int size = start[b + 1] - start[b];
-            if (size < minVotes_ || distinctQueries(&grouped[start[b]], size, matches) < minVotes_)
+            if (size < minVotes_ || distinctQueries(&grouped[start[b]], size, matches, b, h.lastBin) < minVotes_)
                 continue;
-            kept.push_back(b);
+            kept.push_back(HoughScratch::Kept{ size, binKeys[b], b });
         }
-        std::sort(kept.begin(), kept.end(), [&](int a, int b) {
-            const int sa = start[a + 1] - start[a], sb = start[b + 1] - start[b];
-            if (sa != sb)
-                return sa > sb;
-            return binKeys[a] < binKeys[b];
-        });
+        std::sort(kept.begin(), kept.end());
         clusters.resize(kept.size());
         for (size_t k = 0; k < kept.size(); k++)
         {
-            const BinKey& key = binKeys[kept[k]];
+            const BinKey& key = kept[k].key;
             HoughCluster& c = clusters[k];
             c.view = key.view;
             c.bin = Vec4i(key.x, key.y, key.s, key.o);
-            c.matches.assign(grouped.begin() + start[kept[k]], grouped.begin() + start[kept[k] + 1]);
+            c.matches.assign(grouped.begin() + start[kept[k].bin], grouped.begin() + start[kept[k].bin + 1]);
             const Size vs = viewSizes[key.view];
             const double maxDim = std::max(vs.width, vs.height);
-            const double scale = std::pow(scaleBin_, key.s + 0.5);
+            const double scale = scalePower(key.s);
             const double width = locationBin_ * maxDim * scale;
-            const double theta = (key.o + 0.5) * orientationBin_ * CV_PI / 180.;
-            Matx33d S = similarityMatrix(scale, theta, 0, 0);
+            const Vec2d& cs = orientationCosSin(key.o);
+            Matx33d S(scale * cs[0], -scale * cs[1], 0, scale * cs[1], scale * cs[0], 0, 0, 0, 1);
             const Point2d centre((vs.width - 1) * 0.5, (vs.height - 1) * 0.5);
             S(0, 2) = (key.x + 0.5) * width - (S(0, 0) * centre.x + S(0, 1) * centre.y);
             S(1, 2) = (key.y + 0.5) * width - (S(1, 0) * centre.x + S(1, 1) * centre.y);
@@ -351,24 +379,18 @@ public:
     }
 
 private:
-    static int distinctQueries(const int* idx, int size, const std::vector<DMatch>& matches)
+    /** Distinct query keypoints among the matches `idx` of bin `bin`; `lastBin` (one entry
+    per query keypoint) remembers the last bin that counted each, so bins are counted in
+    increasing order without clearing it. */
+    static int distinctQueries(const int* idx, int size, const std::vector<DMatch>& matches, int bin,
+                               std::vector<int>& lastBin)
     {
-        // Bins are small; a quadratic scan beats a set for typical sizes and allocates nothing.
-        if (size > 64)
-        {
-            std::vector<int> q(size);
-            for (int i = 0; i < size; i++)
-                q[i] = matches[idx[i]].queryIdx;
-            std::sort(q.begin(), q.end());
-            return (int)(std::unique(q.begin(), q.end()) - q.begin());
-        }
         int n = 0;
         for (int i = 0; i < size; i++)
         {
-            bool seen = false;
-            for (int j = 0; j < i && !seen; j++)
-                seen = matches[idx[j]].queryIdx == matches[idx[i]].queryIdx;
-            n += !seen;
+            int& last = lastBin[matches[idx[i]].queryIdx];
+            n += last != bin;
+            last = bin;
         }
         return n;
     }
