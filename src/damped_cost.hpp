@@ -369,6 +369,29 @@ const double kConvergedShiftPx = 1e-2;
 //! Damping floor of a warm start (the fit continues near a minimum).
 const double kWarmDamping = 1e-4;
 
+/** The Marquardt step on the first `n` unknowns, (JtJ + lambda diag(JtJ)) step = -Jtr, the
+others 0. Solving the n x n block gives the bits the 8 x 8 system with unit rows for the
+fixed unknowns gives (their rows and columns only add exact zeros), at 6^3 / 8^3 the cost. */
+template <int n>
+inline bool dampedStep(const Matx<double, 8, 8>& JtJ, const HomographyParams& Jtr, double lambda, HomographyParams& step)
+{
+    Matx<double, n, n> A;
+    Vec<double, n> b, x;
+    for (int a = 0; a < n; a++)
+    {
+        for (int c = 0; c < n; c++)
+            A(a, c) = JtJ(a, c);
+        A(a, a) += lambda * std::max(JtJ(a, a), 1e-12);
+        b[a] = -Jtr[a];
+    }
+    if (!choleskySolve(A, b, x))
+        return false;
+    step = HomographyParams::all(0.);
+    for (int a = 0; a < n; a++)
+        step[a] = x[a];
+    return true;
+}
+
 /** Levenberg-Marquardt on the damped cost. `affineOnly` keeps h[6] = h[7] fixed
 (used when the support is too small for eight unknowns). Returns the final cost;
 `iterations` receives the accepted steps. A trial point is evaluated with its normal
@@ -408,19 +431,7 @@ inline double minimiseDampedCost(HomographyParams& h, const Point2d* p1, const P
         HomographyParams step;
         for (int tries = 0; tries < 8 && !improved; tries++)
         {
-            Matx<double, 8, 8> A = JtJ;
-            HomographyParams b = -Jtr;
-            for (int a = 0; a < 8; a++)
-            {
-                if (a < active)
-                    A(a, a) += lambda * std::max(JtJ(a, a), 1e-12);
-                else
-                {
-                    A(a, a) = 1.;
-                    b[a] = 0.;
-                }
-            }
-            if (!choleskySolve(A, b, step))
+            if (!(active == 6 ? dampedStep<6>(JtJ, Jtr, lambda, step) : dampedStep<8>(JtJ, Jtr, lambda, step)))
             {
                 lambda *= 10;
                 continue;
