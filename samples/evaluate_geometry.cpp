@@ -41,7 +41,8 @@ const char* kDefinitions =
     "are ground-truth-consistent, over its inliers; correct: their number (summed over pairs\n"
     "in the summary). eq7_error (pairs.csv): the two-plane self-consistency error of the best detection\n"
     "whenever a second homography was evaluated (consistent or not), own_sampson the median Sampson error\n"
-    "(px) of its own H1 and H2 inliers against its F. rot_err, t_err: degrees, relative pose\n"
+    "(px) of its own H1 and H2 inliers against its F. consistent (pairs.csv): the pair's matches that are consistent\n"
+    "with the ground-truth model, the most correct inliers a method can have. rot_err, t_err: degrees, relative pose\n"
     "against the cameras/ files (t: angle between translation directions).\n";
 
 struct Pair
@@ -177,6 +178,7 @@ struct PairData
     std::vector<cv::Point2d> g1, g2;      // ground-truth-consistent correspondences
     std::vector<cv::Point2d> hErrPoints;  // where H errors are measured
     std::map<std::pair<int, int>, int> poolIndex; // (queryIdx, trainIdx) -> index into matches
+    int consistentMatches = 0;            // matches consistent with the ground truth
     double hThr = 3, fThr = 2;
 
     //! Ground-truth-consistent share of the matches `idx`; `correct` receives their number.
@@ -231,6 +233,7 @@ PairData preparePair(const Pair& p, const cv::Mat& im1, const cv::Mat& im2, cons
         d.m1.emplace_back(view[m.trainIdx].pt);
         d.m2.emplace_back(d.kps[m.queryIdx].pt);
         d.poolIndex[std::make_pair(m.queryIdx, m.trainIdx)] = (int)i;
+        d.consistentMatches += consistent(p, d.m1.back(), d.m2.back(), hThr, fThr);
     }
     for (size_t i = 0; i < p.p1.size(); i++)
         if (p.label[i] == 1)
@@ -400,7 +403,7 @@ int main(int argc, char** argv)
             rows.resize(limit);
         std::ofstream out(outDir + "/pairs.csv");
         out << "image1,image2,kind,method,success,inliers,correct,has_3d,h_error,sampson,precision,rot_err,t_err,ms,"
-               "eq7_error,own_sampson\n";
+               "eq7_error,own_sampson,consistent\n";
         std::map<std::string, std::vector<Row> > all;
         double prepMs = 0;
         for (size_t k = 0; k < rows.size(); k++)
@@ -428,7 +431,8 @@ int main(int argc, char** argv)
                     << r.method << "," << (r.success ? 1 : 0) << "," << r.inliers << "," << r.correct << "," << (r.has3D ? 1 : 0) << ","
                     << jsonNumber(r.hError) << "," << jsonNumber(r.sampson) << "," << jsonNumber(r.precision) << ","
                     << jsonNumber(r.rotErr) << "," << jsonNumber(r.tErr) << "," << jsonNumber(r.ms) << ","
-                    << jsonNumber(r.consistency) << "," << jsonNumber(r.ownSampson) << "\n";
+                    << jsonNumber(r.consistency) << "," << jsonNumber(r.ownSampson) << ","
+                    << (p.hasModel ? std::to_string(d.consistentMatches) : std::string("null")) << "\n";
                 all[r.method].push_back(r);
             }
             if (figures)

@@ -32,10 +32,12 @@ def pair_table(path, methods):
     for r in rows:
         name = os.path.splitext(os.path.basename(r["image1"]))[0]
         pairs.setdefault(name, {})[r["method"]] = r
-    lines = ["Per pair: correct / inliers (median H error px).", "",
-             "| pair | " + " | ".join(methods) + " |", "|---|" + "---|" * len(methods)]
+    lines = ["Per pair: correct / inliers (median H error px); consistent: the pair's matches that agree with "
+             "the ground truth (3 px), the most correct inliers a method can have.", "",
+             "| pair | consistent | " + " | ".join(methods) + " |", "|---|---|" + "---|" * len(methods)]
     for name, by in pairs.items():
-        cells = []
+        consistent = next(iter(by.values())).get("consistent")
+        cells = [consistent if consistent not in (None, "", "null") else "-"]
         for m in methods:
             r = by.get(m)
             if r is None or r["success"] != "1":
@@ -44,6 +46,32 @@ def pair_table(path, methods):
                 err = "-" if r["h_error"] in ("", "null") else f"{float(r['h_error']):.2f}"
                 cells.append(f"{r['correct']} / {r['inliers']} ({err})")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
+def hard_negatives(path, methods, n_positive):
+    """What bounds tpr_at_fpr0: per method, the most confident negative and wrong label, and the
+    TPR above the most confident negative alone (what every wrong label removed would reach)."""
+    rows = list(csv.DictReader(open(path))) if os.path.exists(path) else []
+    if not rows or not n_positive:
+        return []
+    lines = ["What bounds tpr_at_fpr0: the most confident negative image and the most confident wrong label "
+             "(score, inliers), and the TPR that the threshold just above the negative alone would give.", "",
+             "| method | top negative | top wrong label | TPR above the top negative |", "|---|---|---|---|"]
+    for m in methods:
+        det = [r for r in rows if r["method"] == m and r["detected_label"]]
+        neg = [r for r in det if not r["label"]]
+        wrong = [r for r in det if r["label"] and r["label"] != r["detected_label"]]
+        if not neg and not wrong:
+            continue
+        top = max(neg, key=lambda r: float(r["score"])) if neg else None
+        bad = max(wrong, key=lambda r: float(r["score"])) if wrong else None
+        thr = float(top["score"]) if top else float("-inf")
+        above = sum(1 for r in det if r["label"] == r["detected_label"] and float(r["score"]) > thr)
+        cell = lambda r, t: "-" if r is None else f"{float(r['score']):.1f} ({r['inliers']}): {t}"
+        lines.append(f"| {m} | {cell(top, '-> ' + top['detected_label'] if top else '')} | "
+                     f"{cell(bad, (bad['label'] + ' -> ' + bad['detected_label']) if bad else '')} | "
+                     f"{above / n_positive:.3f} |")
     return lines + [""]
 
 
@@ -70,6 +98,8 @@ def main(out, md):
             lines += ["", f"combined: slope {fmt(c['slope'])} -> {c['first']} (threshold {fmt(c['first_threshold'], 2)}) "
                       f"with weight {fmt(c['weight_first'])}, else {c['second']} (threshold {fmt(c['second_threshold'], 2)})."]
         lines.append("")
+        lines += hard_negatives(os.path.join(rec, name, "detections.csv"),
+                                [m for m in s["methods"] if m != "combined"], s["n_positive"])
     geo = os.path.join(out, "geometry")
     for name in sorted(os.listdir(geo)) if os.path.isdir(geo) else []:
         s = json.load(open(os.path.join(geo, name, "summary.json")))
@@ -81,6 +111,15 @@ def main(out, md):
             lines.append(f"| {m} | {fmt(v['success_rate'], 2)} | {fmt(v['rate_3d'], 2)} | {v['correct_inliers']} | "
                          f"{fmt(v['median_h_error'], 2)} | {fmt(v['median_sampson'], 2)} | {fmt(v['median_precision'])} | "
                          f"{fmt(v['median_rot_err_deg'], 2)} | {fmt(v['median_t_err_deg'], 2)} | {fmt(v['median_ms'], 2)} |")
+        pairs_csv = os.path.join(geo, name, "pairs.csv")
+        seen, total = set(), 0
+        for r in csv.DictReader(open(pairs_csv)) if os.path.exists(pairs_csv) else []:
+            if (r["image1"], r["image2"]) not in seen and r.get("consistent") not in (None, "", "null"):
+                seen.add((r["image1"], r["image2"]))
+                total += int(r["consistent"])
+        if seen:
+            lines += ["", f"Matches consistent with the ground truth, over all pairs: {total} "
+                          "(the most correct inliers a method can have)."]
         lines.append("")
         lines += pair_table(os.path.join(geo, name, "pairs.csv"), list(s["methods"]))
     with open(md, "w") as f:
