@@ -214,29 +214,49 @@ inline void checkMatch(const DMatch& m, size_t index, size_t nQuery, size_t nTra
                                          (int)index, m.queryIdx, m.trainIdx, (int)nQuery, (int)nTrain));
 }
 
-//! This thread's buffer for keepOnePerQuery(), out of line for the reason given at threadScratch() (similarity_hough.cpp).
-inline RECOG3D_NOINLINE std::vector<std::pair<int, int> >& keepOnePerQueryBuffer()
+/** Per-thread marks of keepOnePerQuery(): mark[q] is the call that last kept query keypoint q.
+Out of line for the reason given at threadScratch() (similarity_hough.cpp). */
+struct QueryMarks
 {
-    static thread_local std::vector<std::pair<int, int> > buffer;
-    return buffer;
+    std::vector<unsigned> mark;
+    unsigned call = 0;
+};
+inline RECOG3D_NOINLINE QueryMarks& keepOnePerQueryMarks()
+{
+    static thread_local QueryMarks marks;
+    return marks;
 }
 
-/** Keeps one entry per query keypoint in `idx` (indices into `matches`, ascending):
-the first, so that the result does not depend on anything but the input order. */
+/** Keeps one entry per query keypoint in `idx` (indices into `matches`): the lowest index,
+so that the result does not depend on anything but the input order; `idx` ends ascending.
+One pass over an ascending `idx` (collect() builds it so), with no allocation once the
+marks cover the query's keypoints. */
 inline void keepOnePerQuery(const std::vector<DMatch>& matches, std::vector<int>& idx)
 {
-    // Called once per re-collection round: a per-thread buffer keeps the rounds allocation-free.
-    std::vector<std::pair<int, int> >& byQuery = keepOnePerQueryBuffer();
-    byQuery.resize(idx.size());
-    for (size_t k = 0; k < idx.size(); k++)
-        byQuery[k] = std::make_pair(matches[idx[k]].queryIdx, idx[k]);
-    std::sort(byQuery.begin(), byQuery.end());
+    if (!std::is_sorted(idx.begin(), idx.end()))
+        std::sort(idx.begin(), idx.end());
+    QueryMarks& m = keepOnePerQueryMarks();
+    int maxQuery = -1;
+    for (int i : idx)
+        maxQuery = std::max(maxQuery, matches[i].queryIdx);
+    if (m.mark.size() < (size_t)maxQuery + 1)
+        m.mark.resize((size_t)maxQuery + 1, 0u);
+    if (++m.call == 0)  // wrapped: forget every mark
+    {
+        std::fill(m.mark.begin(), m.mark.end(), 0u);
+        m.call = 1;
+    }
     size_t w = 0;
-    for (size_t k = 0; k < byQuery.size(); k++)
-        if (k == 0 || byQuery[k].first != byQuery[k - 1].first)
-            idx[w++] = byQuery[k].second;
+    for (size_t k = 0; k < idx.size(); k++)
+    {
+        unsigned& mark = m.mark[matches[idx[k]].queryIdx];
+        if (mark != m.call)
+        {
+            mark = m.call;
+            idx[w++] = idx[k];
+        }
+    }
     idx.resize(w);
-    std::sort(idx.begin(), idx.end());
 }
 
 //! The seed's indices whose pool entries are usable, distinct and ascending; throws on an index outside the pool.
