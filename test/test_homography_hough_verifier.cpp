@@ -168,6 +168,80 @@ TEST(Recog3D_HomographyHoughVerifier, normal_equations_match_per_point_jacobians
               recog3d::dampedNormalEquations(h, &far, &any, 1, pxPerUnit, sigma, 8, JtJ, Jtr));
 }
 
+// An affine-only step solves the 6 x 6 block; the 8 x 8 system with unit rows for the
+// fixed projective unknowns (what the fit solved before) must give the same bits.
+TEST(Recog3D_HomographyHoughVerifier, affine_step_equals_the_full_system_with_unit_rows)
+{
+    RNG rng(12);
+    std::vector<Point2d> p1(25), p2(25);
+    for (size_t i = 0; i < p1.size(); i++)
+    {
+        p1[i] = Point2d(rng.uniform(-1.4, 1.4), rng.uniform(-1.4, 1.4));
+        p2[i] = Point2d(rng.uniform(-1.4, 1.4), rng.uniform(-1.4, 1.4));
+    }
+    for (int trial = 0; trial < 50; trial++)
+    {
+        const recog3d::HomographyParams h = randomParams(rng, 0.3);
+        Matx<double, 8, 8> JtJ;
+        recog3d::HomographyParams Jtr;
+        recog3d::dampedNormalEquations(h, p1.data(), p2.data(), (int)p1.size(), 180., 1.5, 6, JtJ, Jtr);
+        for (int a = 0; a < 6; a++)
+            for (int b = 0; b < a; b++)
+                JtJ(a, b) = JtJ(b, a);
+        const double lambda = std::pow(10., rng.uniform(-8., 3.));
+        Matx<double, 8, 8> A = JtJ;
+        recog3d::HomographyParams rhs = -Jtr, full, block;
+        for (int a = 0; a < 8; a++)
+        {
+            if (a < 6)
+                A(a, a) += lambda * std::max(JtJ(a, a), 1e-12);
+            else
+            {
+                A(a, a) = 1.;
+                rhs[a] = 0.;
+            }
+        }
+        ASSERT_TRUE(recog3d::choleskySolve(A, rhs, full));
+        ASSERT_TRUE(recog3d::dampedStep<6>(JtJ, Jtr, lambda, block));
+        EXPECT_EQ(0, std::memcmp(full.val, block.val, sizeof(full.val))) << "trial " << trial << ": " << full << " vs " << block;
+    }
+}
+
+// The inliers of a re-collection keep one match per query keypoint: the lowest index,
+// ascending, whatever the order and repetitions of the input.
+TEST(Recog3D_HomographyHoughVerifier, one_match_per_query_keypoint_keeps_the_lowest_index)
+{
+    RNG rng(13);
+    for (int trial = 0; trial < 200; trial++)
+    {
+        std::vector<DMatch> matches(rng.uniform(1, 300));
+        const int nQuery = rng.uniform(1, 400);
+        for (DMatch& m : matches)
+            m = DMatch(rng.uniform(0, nQuery), 0, 0.f);
+        std::vector<int> idx;
+        for (int i = 0; i < (int)matches.size(); i++)
+            if (rng.uniform(0., 1.) < 0.6)
+                idx.push_back(i);
+        if (trial % 2)  // shuffled, with repeats
+        {
+            for (int k = 0; k < 5 && !idx.empty(); k++)
+                idx.push_back(idx[rng.uniform(0, (int)idx.size())]);
+            for (int k = (int)idx.size() - 1; k > 0; k--)
+                std::swap(idx[k], idx[rng.uniform(0, k + 1)]);
+        }
+        std::map<int, int> lowest;  // query keypoint -> lowest index
+        for (int i : idx)
+            if (!lowest.count(matches[i].queryIdx) || i < lowest[matches[i].queryIdx])
+                lowest[matches[i].queryIdx] = i;
+        std::vector<int> expect;
+        for (const auto& q : lowest)
+            expect.push_back(q.second);
+        std::sort(expect.begin(), expect.end());
+        recog3d::keepOnePerQuery(matches, idx);
+        EXPECT_EQ(expect, idx) << "trial " << trial;
+    }
+}
+
 // The later rounds of a refinement fit an almost equal set, starting at the previous
 // round's minimum. Warm-started with the damping the previous fit ended with, such a
 // fit needs few steps; started cold it takes the heavily damped steps again. Both must
