@@ -4,6 +4,7 @@
 #include "test_synthetic.hpp"
 
 #include <set>
+#include <tuple>
 
 namespace opencv_test { namespace {
 
@@ -43,6 +44,38 @@ TEST(Recog3D_SimilarityHough, sixteen_votes_exact_bins)
     EXPECT_EQ(expected, binsOf(clusters));
     for (const HoughCluster& c : clusters)
         EXPECT_EQ(std::vector<int>{ 0 }, c.matches);
+}
+
+// minVotes counts distinct query keypoints, not matches; bins of equal size come in
+// ascending (view, x, y, scale, orientation) order.
+TEST(Recog3D_SimilarityHough, min_votes_counts_query_keypoints_and_ties_sort_by_bin)
+{
+    // Three training keypoints at one place: every match of a query keypoint there votes
+    // into the same 16 bins.
+    const std::vector<std::vector<KeyPoint> > views = { std::vector<KeyPoint>(3, KeyPoint(49.5f, 49.5f, 10.f, 0.f)) };
+    const std::vector<Size> sizes = { Size(100, 100) };
+    const std::vector<KeyPoint> query(3, KeyPoint(200.f, 100.f, 10.f, 0.f));
+    std::vector<DMatch> matches = { DMatch(0, 0, 0, 0.f), DMatch(0, 1, 0, 0.f), DMatch(0, 2, 0, 0.f) };
+    std::vector<HoughCluster> clusters;
+    Ptr<SimilarityHough> hough = SimilarityHough::create(30, 2, 0.25, 3);
+    hough->cluster(query, matches, views, sizes, clusters);
+    EXPECT_TRUE(clusters.empty()) << "three matches of one query keypoint are one vote";
+    matches.push_back(DMatch(1, 0, 0, 0.f));
+    hough->cluster(query, matches, views, sizes, clusters);
+    EXPECT_TRUE(clusters.empty()) << "two query keypoints";
+    matches.push_back(DMatch(2, 0, 0, 0.f));
+    hough->cluster(query, matches, views, sizes, clusters);
+    ASSERT_EQ(16u, clusters.size());
+    for (size_t k = 0; k < clusters.size(); k++)
+    {
+        EXPECT_EQ((std::vector<int>{ 0, 1, 2, 3, 4 }), clusters[k].matches);
+        if (k > 0)
+        {
+            const Vec4i &a = clusters[k - 1].bin, &b = clusters[k].bin;
+            EXPECT_TRUE(std::make_tuple(a[0], a[1], a[2], a[3]) < std::make_tuple(b[0], b[1], b[2], b[3]))
+                << a << " before " << b;
+        }
+    }
 }
 
 TEST(Recog3D_SimilarityHough, orientation_wraps_around)
