@@ -177,6 +177,10 @@ public:
         }
 
         int tried = 0;
+        // Overlapping Hough bins often leave the same seed once H1's inliers are masked; its
+        // verification would repeat the earlier one's outcome (rejected, or inconsistent and
+        // so no better than `best`), so a repeated seed still counts as tried but is skipped.
+        std::vector<std::vector<int> > verifiedSeeds;
         for (const std::vector<int>& cand : candidates)
         {
             if (tried >= maxSecondClusters_)
@@ -191,6 +195,9 @@ public:
             if ((int)seed.size() < 3)
                 continue;
             tried++;
+            if (std::find(verifiedSeeds.begin(), verifiedSeeds.end(), seed) != verifiedSeeds.end())
+                continue;
+            verifiedSeeds.push_back(seed);
             const Verification second = verifier->verify(queryKeypoints, trainKeypoints, pool, seed, Matx33d::zeros(),
                                                          trainSize, querySize);
             if (second.decision == VERIFY_REJECT)
