@@ -55,6 +55,98 @@ double distanceUpToScale(const Matx33d& A, const Matx33d& B)
     return std::min(cv::norm(a - b), cv::norm(a + b));
 }
 
+//! A HomographyHoughVerifier that counts its verify() calls and hands them to a real one.
+class CountingVerifier CV_FINAL : public HomographyHoughVerifier
+{
+public:
+    Ptr<HomographyHoughVerifier> inner = HomographyHoughVerifier::create();
+    mutable int calls = 0;
+    Verification verify(const std::vector<KeyPoint>& q, const std::vector<KeyPoint>& t, const std::vector<DMatch>& m,
+                        const std::vector<int>& seed, const Matx33d& seedTransform, Size trainSize,
+                        Size querySize) const CV_OVERRIDE
+    {
+        calls++;
+        return inner->verify(q, t, m, seed, seedTransform, trainSize, querySize);
+    }
+    double getSigma() const CV_OVERRIDE { return inner->getSigma(); }
+    void setSigma(double v) CV_OVERRIDE { inner->setSigma(v); }
+    double getInlierThreshold() const CV_OVERRIDE { return inner->getInlierThreshold(); }
+    void setInlierThreshold(double v) CV_OVERRIDE { inner->setInlierThreshold(v); }
+    double getScaleTolerance() const CV_OVERRIDE { return inner->getScaleTolerance(); }
+    void setScaleTolerance(double v) CV_OVERRIDE { inner->setScaleTolerance(v); }
+    double getOrientationTolerance() const CV_OVERRIDE { return inner->getOrientationTolerance(); }
+    void setOrientationTolerance(double v) CV_OVERRIDE { inner->setOrientationTolerance(v); }
+    int getMinInliers() const CV_OVERRIDE { return inner->getMinInliers(); }
+    void setMinInliers(int v) CV_OVERRIDE { inner->setMinInliers(v); }
+    double getAcceptFraction() const CV_OVERRIDE { return inner->getAcceptFraction(); }
+    void setAcceptFraction(double v) CV_OVERRIDE { inner->setAcceptFraction(v); }
+    int getMaxIterations() const CV_OVERRIDE { return inner->getMaxIterations(); }
+    void setMaxIterations(int v) CV_OVERRIDE { inner->setMaxIterations(v); }
+    int getMaxFitIterations() const CV_OVERRIDE { return inner->getMaxFitIterations(); }
+    void setMaxFitIterations(int v) CV_OVERRIDE { inner->setMaxFitIterations(v); }
+    double getMaxScaleChange() const CV_OVERRIDE { return inner->getMaxScaleChange(); }
+    void setMaxScaleChange(double v) CV_OVERRIDE { inner->setMaxScaleChange(v); }
+    int getRestartSupport() const CV_OVERRIDE { return inner->getRestartSupport(); }
+    void setRestartSupport(int v) CV_OVERRIDE { inner->setRestartSupport(v); }
+};
+
+// A candidate whose seed repeats an earlier one's is not verified again, but counts
+// against maxSecondClusters; the answer is the one without the repeats.
+TEST(Recog3D_TwoPlaneEpipolarConsistency, repeated_candidate_seeds_are_verified_once)
+{
+    // One plane and outliers: no second plane, so every candidate is verified until the cap.
+    Matx33d R;
+    Vec3d t;
+    orbitCamera(30., 3., R, t, 5.);
+    const Size size(640, 480);
+    const PlaneScene s = makePlaneScene(planeHomography(intrinsics(600, size), intrinsics(600, size), R, t,
+                                                        Vec3d(0, 0, 1), 3.),
+                                        200, 200, 72);
+    Ptr<SimilarityHough> hough = SimilarityHough::create();
+    std::vector<HoughCluster> clusters;
+    hough->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+    ASSERT_FALSE(clusters.empty());
+    Ptr<CountingVerifier> ver = makePtr<CountingVerifier>();
+    const Verification first = ver->verify(s.query, s.train, s.matches, clusters[0].matches, Matx33d::zeros(),
+                                           s.trainSize, s.querySize);
+    ASSERT_NE(VERIFY_REJECT, first.decision);
+    // Candidates of six outliers each, every one listed twice in a row.
+    RNG rng(73);
+    std::vector<int> outliers;
+    for (size_t i = 0; i < s.matches.size(); i++)
+        if (!s.isInlier[i])
+            outliers.push_back((int)i);
+    std::vector<std::vector<int> > once, twice;
+    for (int c = 0; c < 4; c++)
+    {
+        std::vector<int> seed;
+        for (int k = 0; k < 6; k++)
+            seed.push_back(outliers[rng.uniform(0, (int)outliers.size())]);
+        std::sort(seed.begin(), seed.end());
+        seed.erase(std::unique(seed.begin(), seed.end()), seed.end());
+        once.push_back(seed);
+        twice.push_back(seed);
+        twice.push_back(seed);
+    }
+    Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
+    tp->setMaxSecondClusters(100);
+    ver->calls = 0;
+    const TwoPlaneResult a = tp->verify(s.query, s.train, s.matches, first, once, ver, s.trainSize, s.querySize);
+    const int callsOnce = ver->calls;
+    ver->calls = 0;
+    const TwoPlaneResult b = tp->verify(s.query, s.train, s.matches, first, twice, ver, s.trainSize, s.querySize);
+    EXPECT_EQ(callsOnce, ver->calls);
+    EXPECT_GT(callsOnce, 1) << "the test needs more than one verified candidate";
+    EXPECT_EQ(a.decision, b.decision);
+    EXPECT_EQ(a.inliers2, b.inliers2);
+    EXPECT_EQ(0, std::memcmp(a.F.val, b.F.val, sizeof(a.F.val)));
+    // The repeats count as tried: with a cap of 2, only the first candidate is verified.
+    tp->setMaxSecondClusters(2);
+    ver->calls = 0;
+    tp->verify(s.query, s.train, s.matches, first, twice, ver, s.trainSize, s.querySize);
+    EXPECT_LE(ver->calls, 1);
+}
+
 TEST(Recog3D_TwoPlaneEpipolarConsistency, exact_geometry_recovers_F)
 {
     RNG rng(2024);
