@@ -109,17 +109,25 @@ TEST(Recog3D_HomographyHoughVerifier, damped_residual_jacobian_matches_finite_di
     }
 }
 
+//! `n` random point pairs in the square of Hartley-normalised coordinates.
+void randomNormalisedPairs(RNG& rng, int n, std::vector<Point2d>& p1, std::vector<Point2d>& p2)
+{
+    p1.resize(n);
+    p2.resize(n);
+    for (int i = 0; i < n; i++)
+    {
+        p1[i] = Point2d(rng.uniform(-1.4, 1.4), rng.uniform(-1.4, 1.4));
+        p2[i] = Point2d(rng.uniform(-1.4, 1.4), rng.uniform(-1.4, 1.4));
+    }
+}
+
 // The normal equations are assembled from monomials of (x, y); they must equal the sums
 // of J^T J and J^T r over the per-point Jacobians, for the full and the affine-only fit.
 TEST(Recog3D_HomographyHoughVerifier, normal_equations_match_per_point_jacobians)
 {
     RNG rng(11);
-    std::vector<Point2d> p1(40), p2(40);
-    for (size_t i = 0; i < p1.size(); i++)
-    {
-        p1[i] = Point2d(rng.uniform(-1.4, 1.4), rng.uniform(-1.4, 1.4));
-        p2[i] = Point2d(rng.uniform(-1.4, 1.4), rng.uniform(-1.4, 1.4));
-    }
+    std::vector<Point2d> p1, p2;
+    randomNormalisedPairs(rng, 40, p1, p2);
     const double pxPerUnit = 180., sigma = 1.5;
     for (int trial = 0; trial < 20; trial++)
     {
@@ -173,12 +181,8 @@ TEST(Recog3D_HomographyHoughVerifier, normal_equations_match_per_point_jacobians
 TEST(Recog3D_HomographyHoughVerifier, affine_step_equals_the_full_system_with_unit_rows)
 {
     RNG rng(12);
-    std::vector<Point2d> p1(25), p2(25);
-    for (size_t i = 0; i < p1.size(); i++)
-    {
-        p1[i] = Point2d(rng.uniform(-1.4, 1.4), rng.uniform(-1.4, 1.4));
-        p2[i] = Point2d(rng.uniform(-1.4, 1.4), rng.uniform(-1.4, 1.4));
-    }
+    std::vector<Point2d> p1, p2;
+    randomNormalisedPairs(rng, 25, p1, p2);
     for (int trial = 0; trial < 50; trial++)
     {
         const recog3d::HomographyParams h = randomParams(rng, 0.3);
