@@ -227,14 +227,20 @@ PairData preparePair(const Pair& p, const cv::Mat& im1, const cv::Mat& im2, cons
     rec->getDatabase()->detectAndCompute(im2, d.kps, desc);
     rec->getDatabase()->match(desc, d.matches);
     const std::vector<cv::KeyPoint>& view = rec->getDatabase()->viewKeypoints()[0];
+    std::vector<cv::Point2d> c1, c2;  // the matches consistent with the ground truth
     for (size_t i = 0; i < d.matches.size(); i++)
     {
         const cv::DMatch& m = d.matches[i];
         d.m1.emplace_back(view[m.trainIdx].pt);
         d.m2.emplace_back(d.kps[m.queryIdx].pt);
         d.poolIndex[std::make_pair(m.queryIdx, m.trainIdx)] = (int)i;
-        d.consistentMatches += consistent(p, d.m1.back(), d.m2.back(), hThr, fThr);
+        if (consistent(p, d.m1.back(), d.m2.back(), hThr, fThr))
+        {
+            c1.push_back(d.m1.back());
+            c2.push_back(d.m2.back());
+        }
     }
+    d.consistentMatches = (int)c1.size();
     for (size_t i = 0; i < p.p1.size(); i++)
         if (p.label[i] == 1)
         {
@@ -242,12 +248,10 @@ PairData preparePair(const Pair& p, const cv::Mat& im1, const cv::Mat& im2, cons
             d.g2.push_back(p.p2[i]);
         }
     if (d.g1.empty())
-        for (size_t i = 0; i < d.m1.size(); i++)
-            if (consistent(p, d.m1[i], d.m2[i], hThr, fThr))
-            {
-                d.g1.push_back(d.m1[i]);
-                d.g2.push_back(d.m2[i]);
-            }
+    {
+        d.g1.swap(c1);
+        d.g2.swap(c2);
+    }
     if (p.kind == "H" && p.hasModel)
     {
         if (!d.g1.empty() && !p.p1.empty())

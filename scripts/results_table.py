@@ -23,9 +23,14 @@ def opencv_version():
         return "?"
 
 
-def pair_table(path, methods):
+def consistent_of(row):
+    """The pair's ground-truth-consistent matches (pairs.csv column `consistent`), or None."""
+    v = row.get("consistent")
+    return None if v in (None, "", "null") else int(v)
+
+
+def pair_table(rows, methods):
     """Per pair of a plane set: correct / inliers and H error of every method."""
-    rows = list(csv.DictReader(open(path))) if os.path.exists(path) else []
     if not rows or any(r["kind"] != "H" for r in rows):
         return []
     pairs = {}
@@ -36,8 +41,8 @@ def pair_table(path, methods):
              "the ground truth (3 px), the most correct inliers a method can have.", "",
              "| pair | consistent | " + " | ".join(methods) + " |", "|---|---|" + "---|" * len(methods)]
     for name, by in pairs.items():
-        consistent = next(iter(by.values())).get("consistent")
-        cells = [consistent if consistent not in (None, "", "null") else "-"]
+        consistent = consistent_of(next(iter(by.values())))
+        cells = [fmt(consistent)]
         for m in methods:
             r = by.get(m)
             if r is None or r["success"] != "1":
@@ -112,16 +117,14 @@ def main(out, md):
                          f"{fmt(v['median_h_error'], 2)} | {fmt(v['median_sampson'], 2)} | {fmt(v['median_precision'])} | "
                          f"{fmt(v['median_rot_err_deg'], 2)} | {fmt(v['median_t_err_deg'], 2)} | {fmt(v['median_ms'], 2)} |")
         pairs_csv = os.path.join(geo, name, "pairs.csv")
-        seen, total = set(), 0
-        for r in csv.DictReader(open(pairs_csv)) if os.path.exists(pairs_csv) else []:
-            if (r["image1"], r["image2"]) not in seen and r.get("consistent") not in (None, "", "null"):
-                seen.add((r["image1"], r["image2"]))
-                total += int(r["consistent"])
-        if seen:
-            lines += ["", f"Matches consistent with the ground truth, over all pairs: {total} "
+        rows = list(csv.DictReader(open(pairs_csv))) if os.path.exists(pairs_csv) else []
+        per_pair = {(r["image1"], r["image2"]): consistent_of(r) for r in rows}
+        known = [c for c in per_pair.values() if c is not None]
+        if known:
+            lines += ["", f"Matches consistent with the ground truth, over all pairs: {sum(known)} "
                           "(the most correct inliers a method can have)."]
         lines.append("")
-        lines += pair_table(os.path.join(geo, name, "pairs.csv"), list(s["methods"]))
+        lines += pair_table(rows, list(s["methods"]))
     with open(md, "w") as f:
         f.write("\n".join(lines))
 
