@@ -369,6 +369,33 @@ const double kConvergedShiftPx = 1e-2;
 //! Damping floor of a warm start (the fit continues near a minimum).
 const double kWarmDamping = 1e-4;
 
+/** When to give a fit up as going nowhere: the first time it has taken `afterSteps`
+accepted steps with the damping down to kSmallDamping (steps close to Gauss-Newton's),
+fewer than `minPoints` of its points have both residual components within `radius`
+(sigma units). Such a fit is on matches that no homography explains (a Hough bin of
+chance votes), and would otherwise creep on to maxIterations. minPoints 0: never. */
+struct FitAbandon
+{
+    int minPoints = 0;
+    double radius = 0;
+    int afterSteps = 0;
+};
+
+//! Whether at least `enough` points have both residual components within `radius` (sigma units).
+inline bool enoughWithin(const HomographyParams& h, const Point2d* p1, const Point2d* p2, int n, double pxPerUnit,
+                         double sigma, double radius, int enough)
+{
+    const double limit = radius * sigma / pxPerUnit;  // normalised units
+    int count = 0;
+    for (int i = 0; i < n && count < enough; i++)
+    {
+        double u, v, iw;
+        if (mapPoint(h, p1[i], u, v, iw) && std::abs(p2[i].x - u) <= limit && std::abs(p2[i].y - v) <= limit)
+            count++;
+    }
+    return count >= enough;
+}
+
 /** The Marquardt step on the first `n` unknowns, (JtJ + lambda diag(JtJ)) step = -Jtr, the
 others 0. Solving the n x n block gives the bits the 8 x 8 system with unit rows for the
 fixed unknowns gives (their rows and columns only add exact zeros), at 6^3 / 8^3 the cost. */
@@ -398,16 +425,18 @@ inline bool dampedStep(const Matx<double, 8, 8>& JtJ, const HomographyParams& Jt
 equations, so an accepted step needs no second pass over the points.
 
 The fit stops when a step gains less than 1e-10 of the cost, when a step taken with
-little damping moves the model by less than kConvergedShiftPx, or when a rejected step
-is below 1e-12 (a fit already exact: three seed matches and an affinity).
+little damping moves the model by less than kConvergedShiftPx, when a rejected step
+is below 1e-12 (a fit already exact: three seed matches and an affinity), or, given
+`abandon`, when it is going nowhere (FitAbandon).
 
 `damping`, when given, carries the Marquardt damping across fits: a value > 0 on
 input warm-starts from it (floored at kWarmDamping), otherwise the fit starts heavily
 damped (a trust region around the start); on output it holds the final damping. */
 inline double minimiseDampedCost(HomographyParams& h, const Point2d* p1, const Point2d* p2, int n, double pxPerUnit,
                                  double sigma, int maxIterations, bool affineOnly, int* iterations = 0,
-                                 double* damping = 0)
+                                 double* damping = 0, const FitAbandon& abandon = FitAbandon())
 {
+    bool abandonChecked = abandon.minPoints <= 0;
     const int active = affineOnly ? 6 : 8;
     Matx<double, 8, 8> JtJ, trialJtJ;
     HomographyParams Jtr, trialJtr;
@@ -459,6 +488,12 @@ inline double minimiseDampedCost(HomographyParams& h, const Point2d* p1, const P
         if (gain <= 1e-10 * cost || norm(step) < 1e-12 ||
             (lambda <= kSmallDamping && maxShift(h - step, h, pxPerUnit) < kConvergedShiftPx))
             break;
+        if (!abandonChecked && accepted >= abandon.afterSteps && lambda <= kSmallDamping)
+        {
+            abandonChecked = true;
+            if (!enoughWithin(h, p1, p2, n, pxPerUnit, sigma, abandon.radius, abandon.minPoints))
+                break;
+        }
     }
     if (iterations)
         *iterations = accepted;

@@ -23,6 +23,13 @@ const double kMinSpread = 0.02;
 // k-th of them), enough to find its basin; later rounds fit all the matches it
 // collects. On the real sets 64 changed results, 128 only in the 3rd-4th digit.
 const int kRestartSample = 128;
+// A fit with fewer than minInliers points within the inlier threshold when it first
+// has this many steps behind it, near Gauss-Newton, is given up (FitAbandon): a Hough
+// bin of chance votes otherwise creeps on to maxFitIterations. On the real sets, at 10
+// three wrong 3D detections went (0-25% of their inliers correct) and one half-wrong
+// came; at 5 or 8, fits that converge late were lost too (at 5, kusvod2's 3D pairs fell
+// from 18 to 13 of 24).
+const int kAbandonAfterSteps = 10;
 
 /** One match of the pool. Only what every match needs is computed up front; the
 normalised coordinates (gather()) and the log scale and orientations (collect()) are
@@ -385,12 +392,16 @@ private:
         // with the damping the previous one ended with, near the minimum of an almost
         // equal set. The affine-only first round's damping does not carry over.
         double damping = -1;
+        FitAbandon abandon;
+        abandon.minPoints = minInliers_;
+        abandon.radius = threshold_ / sigma_;
+        abandon.afterSteps = kAbandonAfterSteps;
         while (it < maxIterations_)
         {
             gather(pool, set, T1, T2, b1, b2);
             const bool affineOnly = affineFirst && it == 0;
             minimiseDampedCost(h, b1.data(), b2.data(), (int)b1.size(), pxPerUnit, sigma_, maxFitIterations_,
-                               affineOnly, 0, affineOnly ? 0 : &damping);
+                               affineOnly, 0, affineOnly ? 0 : &damping, abandon);
             it++;
             collect(pool, matches, T2.inv() * paramsToMatrix(h) * T1, next);
             const bool same = next == set || (known && sameBasin(next, *known));

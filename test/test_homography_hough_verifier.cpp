@@ -291,6 +291,71 @@ TEST(Recog3D_HomographyHoughVerifier, warm_started_fit_reaches_the_same_minimum_
     EXPECT_LT(recog3d::maxShift(warm, truth, pxPerUnit), 1.);
 }
 
+// A fit on matches no homography explains is given up once it is near Gauss-Newton and
+// still holds fewer than minPoints points within the radius; a fit on a plane never is.
+TEST(Recog3D_HomographyHoughVerifier, fit_on_chance_matches_is_abandoned_fit_on_a_plane_is_not)
+{
+    RNG rng(9);
+    const double pxPerUnit = 200., sigma = 1.5;
+    recog3d::FitAbandon abandon;
+    abandon.minPoints = 6;
+    abandon.radius = 2.;
+    abandon.afterSteps = 10;
+
+    // The plane: 300 noisy points of H (10% gross outliers), from a similarity seed.
+    const Matx33d H(1.1, 0.2, 0.05, -0.1, 0.9, -0.1, 0.15, -0.2, 1.);
+    std::vector<Point2d> p1, p2;
+    for (int i = 0; i < 300; i++)
+    {
+        const Point2d a(rng.uniform(-1.3, 1.3), rng.uniform(-1.3, 1.3));
+        Point2d b;
+        ASSERT_TRUE(recog3d::project(H, a, b));
+        b += i % 10 == 0 ? Point2d(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3))
+                         : Point2d(rng.gaussian(0.7), rng.gaussian(0.7)) * (1. / pxPerUnit);
+        p1.push_back(a);
+        p2.push_back(b);
+    }
+    const recog3d::HomographyParams seed(1., 0.2, 0.05, -0.2, 1., -0.1, 0., 0.);
+    recog3d::HomographyParams free = seed, kept = seed;
+    int freeSteps = 0, keptSteps = 0;
+    recog3d::minimiseDampedCost(free, p1.data(), p2.data(), 300, pxPerUnit, sigma, 50, false, &freeSteps);
+    recog3d::minimiseDampedCost(kept, p1.data(), p2.data(), 300, pxPerUnit, sigma, 50, false, &keptSteps, 0, abandon);
+    EXPECT_GT(freeSteps, abandon.afterSteps);  // the check ran
+    EXPECT_EQ(freeSteps, keptSteps);
+    EXPECT_EQ(0, std::memcmp(free.val, kept.val, sizeof(free.val)));
+
+    // Chance matches: no homography puts 6 of 30 random pairs within 2 sigma.
+    randomNormalisedPairs(rng, 30, p1, p2);
+    recog3d::HomographyParams chanceFree = recog3d::HomographyParams(1., 0., 0., 0., 1., 0., 0., 0.);
+    recog3d::HomographyParams chanceKept = chanceFree;
+    recog3d::minimiseDampedCost(chanceFree, p1.data(), p2.data(), 30, pxPerUnit, sigma, 50, false, &freeSteps);
+    recog3d::minimiseDampedCost(chanceKept, p1.data(), p2.data(), 30, pxPerUnit, sigma, 50, false, &keptSteps, 0,
+                                abandon);
+    std::cout << "chance matches: " << freeSteps << " steps, abandoned after " << keptSteps << std::endl;
+    EXPECT_GT(freeSteps, keptSteps);
+    EXPECT_GE(keptSteps, abandon.afterSteps);
+    EXPECT_FALSE(recog3d::enoughWithin(chanceKept, p1.data(), p2.data(), 30, pxPerUnit, sigma, abandon.radius,
+                                       abandon.minPoints));
+
+    // enoughWithin against a direct count, for radii that hold none, some and all points.
+    const recog3d::HomographyParams h = randomParams(rng, 0.3);
+    for (double radius : { 1., 100., 200., 400., 1e6 })
+    {
+        const double limit = radius * sigma / pxPerUnit;
+        int count = 0;
+        for (int i = 0; i < 30; i++)
+        {
+            double u, v, iw;
+            count += recog3d::mapPoint(h, p1[i], u, v, iw) && std::abs(p2[i].x - u) <= limit &&
+                     std::abs(p2[i].y - v) <= limit;
+        }
+        for (int enough : { 1, count, count + 1 })
+            EXPECT_EQ(count >= enough, recog3d::enoughWithin(h, p1.data(), p2.data(), 30, pxPerUnit, sigma, radius,
+                                                             enough))
+                << "radius " << radius << " enough " << enough;
+    }
+}
+
 struct PerspectiveCase
 {
     double degrees;

@@ -30,7 +30,9 @@ difference agrees with the local rotation of H within that many degrees. The
 loop stops when the set no longer changes or after `maxIterations` rounds; the
 paper reports that two rounds are typical. The returned inliers are those of the
 final H. Each fit runs at most `maxFitIterations` Levenberg-Marquardt steps (it
-stops earlier once the cost no longer falls). The default, 20, is measured: from a
+stops earlier once the cost no longer falls, and is given up when, after 10 steps and
+close to Gauss-Newton, fewer than `minInliers` of its matches are within
+`inlierThreshold` in x and y: a bin of chance votes). The default, 20, is measured: from a
 fit to one part of a plane, 10 steps stopped half-way on the homogr pairs BostonLib
 and WhiteBoard (173 of 423 and 150 of 218 ground-truth-consistent matches), while
 14-16 steps reach the minimum that a start from the true H reaches (421 and 214).
