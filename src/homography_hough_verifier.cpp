@@ -32,7 +32,7 @@ const int kRestartSample = 128;
 const int kAbandonAfterSteps = 10;
 
 /** One match of the pool. Only what every match needs is computed up front; the
-normalised coordinates (gather()) and the log scale and orientations (collect()) are
+normalised coordinates (gather()) and the orientations (collect()) are
 derived where they are used, for the few matches that get there: in recognition most
 pools belong to wrong views and are rejected after one or two passes. */
 struct PoolEntry
@@ -42,20 +42,10 @@ struct PoolEntry
     double trainAngle, queryAngle; // degrees
     bool usable;
     // Derived by collect() the first time an entry gets that far, then reused in later
-    // rounds: log2(scaleRatio), and the unit orientation vectors.
-    mutable bool hasLog2Scale = false, hasDirs = false;
-    mutable double log2Scale;
+    // rounds: the unit orientation vectors.
+    mutable bool hasDirs = false;
     mutable Vec2d trainDir, queryDir;
 
-    double scaleLog2() const
-    {
-        if (!hasLog2Scale)
-        {
-            log2Scale = std::log2(scaleRatio);
-            hasLog2Scale = true;
-        }
-        return log2Scale;
-    }
     void directions(Vec2d& train, Vec2d& query) const
     {
         if (!hasDirs)
@@ -347,6 +337,8 @@ private:
         out.clear();
         const double thr2 = threshold_ * threshold_;
         const double cosTol = std::cos(orientTol_ * CV_PI / 180.);
+        // |log2 sqrt(det) - log2(scaleRatio)| <= scaleTol, without a logarithm per match.
+        const double scaleBand = std::exp2(2. * scaleTol_);
         for (size_t i = 0; i < pool.size(); i++)
         {
             const PoolEntry& e = pool[i];
@@ -360,7 +352,8 @@ private:
             if (!localJacobian(H, e.p1, J, &w) || w <= 0)
                 continue;
             const double det = J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0);
-            if (!(det > 0) || std::abs(0.5 * std::log2(det) - e.scaleLog2()) > scaleTol_)
+            const double squaredRatio = e.scaleRatio * e.scaleRatio;
+            if (!(det >= squaredRatio / scaleBand && det <= squaredRatio * scaleBand))
                 continue;
             if (orientTol_ > 0)
             {
