@@ -121,6 +121,26 @@ void randomNormalisedPairs(RNG& rng, int n, std::vector<Point2d>& p1, std::vecto
     }
 }
 
+//! n normalised points of H, 0.7 px noise (at pxPerUnit), every 10th a gross outlier.
+void noisyPlanePairs(RNG& rng, const Matx33d& H, int n, double pxPerUnit, std::vector<Point2d>& p1,
+                     std::vector<Point2d>& p2)
+{
+    p1.clear();
+    p2.clear();
+    for (int i = 0; i < n; i++)
+    {
+        const Point2d a(rng.uniform(-1.3, 1.3), rng.uniform(-1.3, 1.3));
+        Point2d b;
+        ASSERT_TRUE(recog3d::project(H, a, b));
+        if (i % 10 == 0)
+            b += Point2d(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3));
+        else
+            b += Point2d(rng.gaussian(0.7), rng.gaussian(0.7)) * (1. / pxPerUnit);
+        p1.push_back(a);
+        p2.push_back(b);
+    }
+}
+
 // The normal equations are assembled from monomials of (x, y); they must equal the sums
 // of J^T J and J^T r over the per-point Jacobians, for the full and the affine-only fit.
 TEST(Recog3D_HomographyHoughVerifier, normal_equations_match_per_point_jacobians)
@@ -256,18 +276,7 @@ TEST(Recog3D_HomographyHoughVerifier, warm_started_fit_reaches_the_same_minimum_
     const double pxPerUnit = 200., sigma = 1.5;
     const Matx33d H(1.1, 0.2, 0.05, -0.1, 0.9, -0.1, 0.15, -0.2, 1.);
     std::vector<Point2d> p1, p2;
-    for (int i = 0; i < 300; i++)
-    {
-        const Point2d a(rng.uniform(-1.3, 1.3), rng.uniform(-1.3, 1.3));
-        Point2d b;
-        ASSERT_TRUE(recog3d::project(H, a, b));
-        if (i % 10 == 0)  // 10% gross outliers
-            b += Point2d(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3));
-        else
-            b += Point2d(rng.gaussian(0.7), rng.gaussian(0.7)) * (1. / pxPerUnit);
-        p1.push_back(a);
-        p2.push_back(b);
-    }
+    noisyPlanePairs(rng, H, 300, pxPerUnit, p1, p2);
     // Round 1: the first 200 points, from the similarity part of H, as a Hough seed.
     recog3d::HomographyParams h(1., 0.2, 0.05, -0.2, 1., -0.1, 0., 0.);
     double damping = -1;
@@ -302,19 +311,10 @@ TEST(Recog3D_HomographyHoughVerifier, fit_on_chance_matches_is_abandoned_fit_on_
     abandon.radius = 2.;
     abandon.afterSteps = 10;
 
-    // The plane: 300 noisy points of H (10% gross outliers), from a similarity seed.
+    // The plane: 300 noisy points of H, from a similarity seed.
     const Matx33d H(1.1, 0.2, 0.05, -0.1, 0.9, -0.1, 0.15, -0.2, 1.);
     std::vector<Point2d> p1, p2;
-    for (int i = 0; i < 300; i++)
-    {
-        const Point2d a(rng.uniform(-1.3, 1.3), rng.uniform(-1.3, 1.3));
-        Point2d b;
-        ASSERT_TRUE(recog3d::project(H, a, b));
-        b += i % 10 == 0 ? Point2d(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3))
-                         : Point2d(rng.gaussian(0.7), rng.gaussian(0.7)) * (1. / pxPerUnit);
-        p1.push_back(a);
-        p2.push_back(b);
-    }
+    noisyPlanePairs(rng, H, 300, pxPerUnit, p1, p2);
     const recog3d::HomographyParams seed(1., 0.2, 0.05, -0.2, 1., -0.1, 0., 0.);
     recog3d::HomographyParams free = seed, kept = seed;
     int freeSteps = 0, keptSteps = 0;
