@@ -371,21 +371,21 @@ const double kWarmDamping = 1e-4;
 
 /** When to give a fit up as going nowhere: the first time it has taken `afterSteps`
 accepted steps with the damping down to kSmallDamping (steps close to Gauss-Newton's),
-fewer than `minPoints` of its points have both residual components within `radius`
-(sigma units). Such a fit is on matches that no homography explains (a Hough bin of
+fewer than `minPoints` of its points have both residual components within `radiusPx`
+pixels. Such a fit is on matches that no homography explains (a Hough bin of
 chance votes), and would otherwise creep on to maxIterations. minPoints 0: never. */
 struct FitAbandon
 {
     int minPoints = 0;
-    double radius = 0;
+    double radiusPx = 0;
     int afterSteps = 0;
 };
 
-//! Whether at least `enough` points have both residual components within `radius` (sigma units).
+//! Whether at least `enough` points have both residual components within `radiusPx` pixels.
 inline bool enoughWithin(const HomographyParams& h, const Point2d* p1, const Point2d* p2, int n, double pxPerUnit,
-                         double sigma, double radius, int enough)
+                         double radiusPx, int enough)
 {
-    const double limit = radius * sigma / pxPerUnit;  // normalised units
+    const double limit = radiusPx / pxPerUnit;  // normalised units
     int count = 0;
     for (int i = 0; i < n && count < enough; i++)
     {
@@ -491,7 +491,7 @@ inline double minimiseDampedCost(HomographyParams& h, const Point2d* p1, const P
         if (!abandonChecked && accepted >= abandon.afterSteps && lambda <= kSmallDamping)
         {
             abandonChecked = true;
-            if (!enoughWithin(h, p1, p2, n, pxPerUnit, sigma, abandon.radius, abandon.minPoints))
+            if (!enoughWithin(h, p1, p2, n, pxPerUnit, abandon.radiusPx, abandon.minPoints))
                 break;
         }
     }

@@ -387,7 +387,7 @@ private:
         double damping = -1;
         FitAbandon abandon;
         abandon.minPoints = minInliers_;
-        abandon.radius = threshold_ / sigma_;
+        abandon.radiusPx = threshold_;
         abandon.afterSteps = kAbandonAfterSteps;
         while (it < maxIterations_)
         {

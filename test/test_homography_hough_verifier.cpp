@@ -308,7 +308,7 @@ TEST(Recog3D_HomographyHoughVerifier, fit_on_chance_matches_is_abandoned_fit_on_
     const double pxPerUnit = 200., sigma = 1.5;
     recog3d::FitAbandon abandon;
     abandon.minPoints = 6;
-    abandon.radius = 2.;
+    abandon.radiusPx = 3.;
     abandon.afterSteps = 10;
 
     // The plane: 300 noisy points of H, from a similarity seed.
@@ -324,7 +324,7 @@ TEST(Recog3D_HomographyHoughVerifier, fit_on_chance_matches_is_abandoned_fit_on_
     EXPECT_EQ(freeSteps, keptSteps);
     EXPECT_EQ(0, std::memcmp(free.val, kept.val, sizeof(free.val)));
 
-    // Chance matches: no homography puts 6 of 30 random pairs within 2 sigma.
+    // Chance matches: no homography puts 6 of 30 random pairs within 3 px.
     randomNormalisedPairs(rng, 30, p1, p2);
     recog3d::HomographyParams chanceFree = recog3d::HomographyParams(1., 0., 0., 0., 1., 0., 0., 0.);
     recog3d::HomographyParams chanceKept = chanceFree;
@@ -334,14 +334,14 @@ TEST(Recog3D_HomographyHoughVerifier, fit_on_chance_matches_is_abandoned_fit_on_
     std::cout << "chance matches: " << freeSteps << " steps, abandoned after " << keptSteps << std::endl;
     EXPECT_GT(freeSteps, keptSteps);
     EXPECT_GE(keptSteps, abandon.afterSteps);
-    EXPECT_FALSE(recog3d::enoughWithin(chanceKept, p1.data(), p2.data(), 30, pxPerUnit, sigma, abandon.radius,
+    EXPECT_FALSE(recog3d::enoughWithin(chanceKept, p1.data(), p2.data(), 30, pxPerUnit, abandon.radiusPx,
                                        abandon.minPoints));
 
     // enoughWithin against a direct count, for radii that hold none, some and all points.
     const recog3d::HomographyParams h = randomParams(rng, 0.3);
-    for (double radius : { 1., 100., 200., 400., 1e6 })
+    for (double radiusPx : { 1.5, 150., 300., 600., 1.5e6 })
     {
-        const double limit = radius * sigma / pxPerUnit;
+        const double limit = radiusPx / pxPerUnit;
         int count = 0;
         for (int i = 0; i < 30; i++)
         {
@@ -350,9 +350,9 @@ TEST(Recog3D_HomographyHoughVerifier, fit_on_chance_matches_is_abandoned_fit_on_
                      std::abs(p2[i].y - v) <= limit;
         }
         for (int enough : { 1, count, count + 1 })
-            EXPECT_EQ(count >= enough, recog3d::enoughWithin(h, p1.data(), p2.data(), 30, pxPerUnit, sigma, radius,
-                                                             enough))
-                << "radius " << radius << " enough " << enough;
+            EXPECT_EQ(count >= enough,
+                      recog3d::enoughWithin(h, p1.data(), p2.data(), 30, pxPerUnit, radiusPx, enough))
+                << "radius " << radiusPx << " px, enough " << enough;
     }
 }
 
