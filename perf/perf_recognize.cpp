@@ -5,7 +5,8 @@
 // 1000 training views (seeded synthetic textures, 320x240, SIFT). The query holds
 // view 0 under a 40-degree perspective warp in clutter. Stages, timed apart on the
 // same data: extract (SIFT on the query), match (kNN + ratio test against the
-// database), vote (Hough), and vote+verify_<method> (recognizeMatches, which votes
+// database; its kd-tree search runs on OpenCV's threads) and match_1thread (the same
+// under cv::setNumThreads(1)), vote (Hough), and vote+verify_<method> (recognizeMatches, which votes
 // and verifies). Counters: detections; per training view, the raw size of its
 // descriptors (128 floats per keypoint) and the heap the database really holds after
 // train() (keypoints, descriptors, FLANN index: glibc's mallinfo2 before and after
@@ -84,7 +85,7 @@ const Setup& setup(int views)
     return *s;
 }
 
-enum Stage { EXTRACT, MATCH, VOTE, VERIFY };
+enum Stage { EXTRACT, MATCH, MATCH_1THREAD, VOTE, VERIFY };
 
 void Recognize(benchmark::State& state, Stage stage, int method)
 {
@@ -97,17 +98,22 @@ void Recognize(benchmark::State& state, Stage stage, int method)
     std::vector<Detection> dets;
     const std::vector<std::vector<KeyPoint> >& viewKps = s.rec->getDatabase()->viewKeypoints();
     const std::vector<Size>& viewSizes = s.rec->getDatabase()->viewSizes();
+    const int threads = getNumThreads();
+    if (stage == MATCH_1THREAD)
+        setNumThreads(1);
     for (auto _ : state)
     {
         switch (stage)
         {
         case EXTRACT: s.rec->getDatabase()->detectAndCompute(s.query, kps, desc); break;
-        case MATCH: s.rec->getDatabase()->match(s.desc, matches); break;
+        case MATCH:
+        case MATCH_1THREAD: s.rec->getDatabase()->match(s.desc, matches); break;
         case VOTE: s.rec->getHough()->cluster(s.kps, s.matches, viewKps, viewSizes, clusters); break;
         case VERIFY: s.rec->recognizeMatches(s.kps, s.matches, s.query.size(), dets); break;
         }
         benchmark::ClobberMemory();
     }
+    setNumThreads(threads);
     if (stage == VERIFY)
         state.counters["detections"] = (double)dets.size();
     if (stage == VOTE)
@@ -132,6 +138,7 @@ void registerAll()
     };
     const Entry entries[] = { { "extract", EXTRACT, RECOG3D_LOWE },
                               { "match", MATCH, RECOG3D_LOWE },
+                              { "match_1thread", MATCH_1THREAD, RECOG3D_LOWE },
                               { "vote", VOTE, RECOG3D_LOWE },
                               { "vote+verify_lowe", VERIFY, RECOG3D_LOWE },
                               { "vote+verify_homography", VERIFY, RECOG3D_HOMOGRAPHY },

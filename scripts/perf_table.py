@@ -81,22 +81,26 @@ def main(path, out):
         lines.append("")
     if recog:
         lines += ["## Recognize: one 640x480 query against N training views", "",
-                  "Milliseconds per query by stage; `vote+verify_*` is `recognizeMatches()` (voting included). "
+                  "Milliseconds per query by stage; `match` searches the kd-tree on OpenCV's threads "
+                  f"({ctx.get('num_cpus', '?')} CPUs here), `match 1 thread` under `cv::setNumThreads(1)`; "
+                  "`vote+verify_*` is `recognizeMatches()` (voting included). "
                   "Ratios are to `vote+verify_lowe`; the last column is homography3d's vote+verify time over "
                   "SIFT extraction of the query. Memory per training view: its raw descriptors (128 floats "
                   "per keypoint) and the heap the trained database holds (keypoints, descriptors and "
                   "kd-tree index; glibc mallinfo2 before and after building it).", "",
-                  "| views | extract | match | vote | vote+verify lowe | homography | homography3d | "
+                  "| views | extract | match | match 1 thread | vote | vote+verify lowe | homography | homography3d | "
                   "homography / lowe | homography3d / lowe | homography3d / extract | descriptors KB per view | "
                   "database KB per view | database / descriptors |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for views in sorted({v for (_, v) in recog}):
             g = {stage: recog.get((stage, views)) for stage in
-                 ["extract", "match", "vote", "vote+verify_lowe", "vote+verify_homography", "vote+verify_homography3d"]}
+                 ["extract", "match", "match_1thread", "vote", "vote+verify_lowe", "vote+verify_homography",
+                  "vote+verify_homography3d"]}
             if any(v is None for v in g.values()):
                 continue
             t = {k: ms(v) for k, v in g.items()}
-            lines.append(f"| {views} | {t['extract']:.1f} | {t['match']:.1f} | {t['vote']:.2f} | "
+            lines.append(f"| {views} | {t['extract']:.1f} | {t['match']:.1f} | {t['match_1thread']:.1f} | "
+                         f"{t['vote']:.2f} | "
                          f"{t['vote+verify_lowe']:.2f} | {t['vote+verify_homography']:.2f} | "
                          f"{t['vote+verify_homography3d']:.2f} | "
                          f"{t['vote+verify_homography'] / t['vote+verify_lowe']:.2f} | "

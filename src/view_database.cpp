@@ -377,29 +377,37 @@ private:
     }
 
     /** k nearest neighbours of each query row in the kd-tree (64 checks), converted as
-    FlannBasedMatcher does: imgIdx the matcher's view, distance the L2 norm. */
+    FlannBasedMatcher does: imgIdx the matcher's view, distance the L2 norm. The rows are
+    searched in blocks under cv::parallel_for_ (cvflann searches one row at a time, with
+    its own result set: the same neighbours for any thread count). */
     void kdTreeKnn(const Mat& queryIn, int k, std::vector<std::vector<DMatch> >& knn) const
     {
         const Mat query = queryIn.isContinuous() ? queryIn : queryIn.clone();
-        Mat indices(query.rows, k, CV_32S), dists(query.rows, k, CV_32F);
-        const cvflann::Matrix<float> q((float*)query.ptr<float>(), (size_t)query.rows, (size_t)query.cols);
-        cvflann::Matrix<int> idx(indices.ptr<int>(), (size_t)indices.rows, (size_t)k);
-        cvflann::Matrix<float> dst(dists.ptr<float>(), (size_t)dists.rows, (size_t)k);
-        kdTree_->knnSearch(q, idx, dst, k, cvflann::SearchParams(64));
         knn.assign(query.rows, std::vector<DMatch>());
-        for (int i = 0; i < query.rows; i++)
-        {
-            knn[i].reserve(k);
-            for (int j = 0; j < k; j++)
+        const int blockRows = 32;
+        const int blocks = (query.rows + blockRows - 1) / blockRows;
+        parallel_for_(Range(0, blocks), [&](const Range& range) {
+            const int begin = range.start * blockRows, end = std::min(query.rows, range.end * blockRows);
+            Mat indices(end - begin, k, CV_32S), dists(end - begin, k, CV_32F);
+            const cvflann::Matrix<float> q((float*)query.ptr<float>(begin), (size_t)(end - begin), (size_t)query.cols);
+            cvflann::Matrix<int> idx(indices.ptr<int>(), (size_t)indices.rows, (size_t)k);
+            cvflann::Matrix<float> dst(dists.ptr<float>(), (size_t)dists.rows, (size_t)k);
+            kdTree_->knnSearch(q, idx, dst, k, cvflann::SearchParams(64));
+            for (int i = begin; i < end; i++)
             {
-                const int global = indices.at<int>(i, j);
-                if (global < 0)
-                    continue;
-                const int view = (int)(std::upper_bound(viewStart_.begin(), viewStart_.end(), global) -
-                                       viewStart_.begin()) - 1;
-                knn[i].push_back(DMatch(i, global - viewStart_[view], view, std::sqrt(dists.at<float>(i, j))));
+                knn[i].reserve(k);
+                for (int j = 0; j < k; j++)
+                {
+                    const int global = indices.at<int>(i - begin, j);
+                    if (global < 0)
+                        continue;
+                    const int view = (int)(std::upper_bound(viewStart_.begin(), viewStart_.end(), global) -
+                                           viewStart_.begin()) - 1;
+                    const float distance = std::sqrt(dists.at<float>(i - begin, j));
+                    knn[i].push_back(DMatch(i, global - viewStart_[view], view, distance));
+                }
             }
-        }
+        });
     }
 
     int checkView(int view) const

@@ -104,9 +104,13 @@ TEST(Recog3D_ViewDatabase, default_kd_tree_matches_flann_based_matcher)
             query.row(i) = desc[v].row(i % desc[v].rows) + noise;
         }
     }
-    std::vector<DMatch> result[2];
-    for (int mode = 0; mode < 2; mode++)
+    // Modes: the kd-tree (its blocks of query rows searched in parallel), FlannBasedMatcher,
+    // the kd-tree on one thread.
+    std::vector<DMatch> result[3];
+    const int threads = getNumThreads();
+    for (int mode = 0; mode < 3; mode++)
     {
+        setNumThreads(mode == 2 ? 1 : threads);
         Ptr<DescriptorMatcher> flann;
         if (mode == 1)
             flann = makePtr<FlannBasedMatcher>(makePtr<flann::KDTreeIndexParams>(4), makePtr<flann::SearchParams>(64));
@@ -116,20 +120,25 @@ TEST(Recog3D_ViewDatabase, default_kd_tree_matches_flann_based_matcher)
         for (int v = 0; v < 5; v++)
             db->addViewFeatures(kps[v], desc[v], v < 3 ? "A" : "B", Size(300, 200));
         db->train();
-        EXPECT_EQ(mode == 0, db->getMatcher().empty());
+        EXPECT_EQ(mode != 1, db->getMatcher().empty());
         for (int v = 0; v < 5; v++)
             EXPECT_EQ(0., cv::norm(desc[v], db->getViewDescriptors(v), NORM_INF)) << "view " << v;
         db->match(query, result[mode]);
     }
+    setNumThreads(threads);
     ASSERT_GT(result[0].size(), 390u);
-    ASSERT_EQ(result[1].size(), result[0].size());
-    for (size_t i = 0; i < result[0].size(); i++)
+    for (int mode = 1; mode < 3; mode++)
     {
-        const DMatch &a = result[0][i], &b = result[1][i];
-        ASSERT_TRUE(a.queryIdx == b.queryIdx && a.trainIdx == b.trainIdx && a.imgIdx == b.imgIdx &&
-                    a.distance == b.distance)
-            << "match " << i << ": " << a.queryIdx << "/" << a.trainIdx << "/" << a.imgIdx << "/" << a.distance
-            << " vs " << b.queryIdx << "/" << b.trainIdx << "/" << b.imgIdx << "/" << b.distance;
+        ASSERT_EQ(result[mode].size(), result[0].size()) << "mode " << mode;
+        for (size_t i = 0; i < result[0].size(); i++)
+        {
+            const DMatch &a = result[0][i], &b = result[mode][i];
+            ASSERT_TRUE(a.queryIdx == b.queryIdx && a.trainIdx == b.trainIdx && a.imgIdx == b.imgIdx &&
+                        a.distance == b.distance)
+                << "mode " << mode << ", match " << i << ": " << a.queryIdx << "/" << a.trainIdx << "/" << a.imgIdx
+                << "/" << a.distance << " vs " << b.queryIdx << "/" << b.trainIdx << "/" << b.imgIdx << "/"
+                << b.distance;
+        }
     }
 }
 

@@ -31,7 +31,9 @@ built by the database on its own storage: train() moves the views' descriptors i
 one matrix that the index points into, so the database holds them once (about 1.6x
 the raw descriptors with the index; a FlannBasedMatcher would hold two more copies).
 It is built with a fixed seed (FLANN draws from cv::theRNG(), which is saved and
-restored around it) so that training is repeatable.
+restored around it) so that training is repeatable. match() searches it in blocks of
+query rows under cv::parallel_for_ (cv::setNumThreads() applies); each row is searched
+on its own, so the matches are the same for any number of threads.
 */
 class CV_EXPORTS_W ViewDatabase : public Algorithm
 {
