@@ -127,6 +127,7 @@ void noisyPlanePairs(RNG& rng, const Matx33d& H, int n, double pxPerUnit, std::v
 {
     p1.clear();
     p2.clear();
+    RNG noise = noiseGenerator(rng.next());
     for (int i = 0; i < n; i++)
     {
         const Point2d a(rng.uniform(-1.3, 1.3), rng.uniform(-1.3, 1.3));
@@ -135,7 +136,7 @@ void noisyPlanePairs(RNG& rng, const Matx33d& H, int n, double pxPerUnit, std::v
         if (i % 10 == 0)
             b += Point2d(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3));
         else
-            b += Point2d(rng.gaussian(0.7), rng.gaussian(0.7)) * (1. / pxPerUnit);
+            b += Point2d(noise.gaussian(0.7), noise.gaussian(0.7)) * (1. / pxPerUnit);
         p1.push_back(a);
         p2.push_back(b);
     }
@@ -408,9 +409,11 @@ TEST_P(Recog3D_HomographyHoughVerifier_Perspective, recovers_true_homography)
         totalIterations += v.iterations;
         runs++;
     }
+    std::cout << "rounds per case: " << (double)paperIterations / runs << " without restarts, "
+              << (double)totalIterations / runs << " with" << std::endl;
     EXPECT_LE((double)paperIterations / runs, 3.0);
-    // Each restart from half the support needs about two rounds to show it is in the same
-    // basin (measured: 6.8-8.0 in all, over these cases).
+    // Each restart from half the support needs one or two rounds to show it is in the
+    // same basin (measured over these cases: 4.6-5.0 rounds in all, 2.4-2.6 without).
     EXPECT_LE((double)totalIterations / runs, 8.5);
 }
 
@@ -421,10 +424,12 @@ INSTANTIATE_TEST_CASE_P(Recog3D, Recog3D_HomographyHoughVerifier_Perspective,
 
 // Why the default seed is the least-squares similarity of the cluster, not the bin
 // centre S_b: over 0-70 degrees of slant and 50-90% outliers (180 scenes, measured
-// with 20 fit steps) both succeed in 180, mean error 0.526 px each, and the LS seed
-// needs slightly fewer rounds (6.74 vs 6.80). With 10 fit steps the gap was larger:
+// with 20 fit steps, on scenes whose noise was still drawn from the positions' stream,
+// see noiseGenerator()) both succeeded in 180, mean error 0.526 px each, and the LS seed
+// needed slightly fewer rounds (6.74 vs 6.80). With 10 fit steps the gap was larger:
 // 180 vs 178, 0.53 vs 0.64 px, 6.4 vs 8.0 rounds. The LS seed also needs no Hough
-// bin. This subset keeps the comparison honest in CI.
+// bin. This subset keeps the comparison honest in CI (measured: 40 of 40 each, error
+// sums 9.372 px each, 199 rounds each).
 TEST(Recog3D_HomographyHoughVerifier, least_squares_seed_beats_bin_centre)
 {
     const Size size(640, 480);
@@ -566,7 +571,7 @@ TEST(Recog3D_HomographyHoughVerifier, seed_mixing_two_planes_recovers_one)
         }
     }
     // Without the restarts the fit to the mixture keeps less than half of a face (measured:
-    // rejected; from Hough clusters of the same scene, 9-15 of 45).
+    // 14 of 45, and 2 of the other face).
     EXPECT_LT(recovered[0], recovered[1] / 2);
 }
 
@@ -650,12 +655,15 @@ TEST(Recog3D_HomographyHoughVerifier, bad_input_rejects_or_throws)
     s = makePlaneScene(H, 40, 0, 4);
     std::vector<DMatch> twice = s.matches;
     twice.insert(twice.end(), s.matches.begin(), s.matches.end());
-    std::vector<int> seedTwice;
+    std::vector<int> seedOnce, seedTwice;
     for (int i = 0; i < (int)twice.size(); i++)
-        seedTwice.push_back(i);
+        (i < (int)s.matches.size() ? seedOnce : seedTwice).push_back(i);
+    seedTwice.insert(seedTwice.begin(), seedOnce.begin(), seedOnce.end());
+    const Verification once = ver->verify(s.query, s.train, s.matches, seedOnce);
     const Verification dup = ver->verify(s.query, s.train, twice, seedTwice);
     ASSERT_NE(VERIFY_REJECT, dup.decision);
-    EXPECT_EQ(40, dup.numInliers);
+    EXPECT_GE(once.numInliers, 38);  // 1 px noise: a match may fall outside 3 px
+    EXPECT_EQ(once.numInliers, dup.numInliers);
     // Indices out of range throw.
     EXPECT_THROW(ver->verify(s.query, s.train, { DMatch(0, 999, 0, 0.f) }, { 0 }), cv::Exception);
     EXPECT_THROW(ver->verify(s.query, s.train, s.matches, { 12345 }), cv::Exception);

@@ -58,8 +58,21 @@ inline Point2d mapPoint(const Matx33d& H, const Point2d& p)
     return Point2d(q[0] / q[2], q[1] / q[2]);
 }
 
-//! Keypoint of the query that the true H makes of a training keypoint (local scale and rotation).
-inline KeyPoint mapKeypoint(const Matx33d& H, const KeyPoint& k, RNG& rng, double posNoise, double scaleNoise)
+/** A generator for noise only, seeded from `seed`. cv::RNG is a multiply-with-carry
+generator, and a gaussian drawn right after a uniform depends on it: after
+uniform(0, 640), the mean of gaussian(1) runs from -1.36 to +1.35 over the eight 80 px
+bins of the uniform (measured, 100000 draws). Pixel noise drawn from the stream that
+drew the positions is then a function of the position (a warp, not noise); drawn from a
+stream of gaussians alone it is not (means within 0.005, variances within 0.02). */
+inline RNG noiseGenerator(uint64 seed)
+{
+    return RNG(seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull);
+}
+
+/** Keypoint of the query that the true H makes of a training keypoint (local scale and
+rotation), with gaussian position and log-scale noise drawn from `noise` (see
+noiseGenerator()). */
+inline KeyPoint mapKeypoint(const Matx33d& H, const KeyPoint& k, RNG& noise, double posNoise, double scaleNoise)
 {
     const Point2d p(k.pt);
     const Point2d q = mapPoint(H, p);
@@ -73,8 +86,8 @@ inline KeyPoint mapKeypoint(const Matx33d& H, const KeyPoint& k, RNG& rng, doubl
     if (angle < 0)
         angle += 360.;
     KeyPoint out = k;
-    out.pt = Point2f((float)(q.x + rng.gaussian(posNoise)), (float)(q.y + rng.gaussian(posNoise)));
-    out.size = (float)(k.size * scale * std::exp(rng.gaussian(scaleNoise)));
+    out.pt = Point2f((float)(q.x + noise.gaussian(posNoise)), (float)(q.y + noise.gaussian(posNoise)));
+    out.size = (float)(k.size * scale * std::exp(noise.gaussian(scaleNoise)));
     out.angle = (float)angle;
     return out;
 }
@@ -94,7 +107,7 @@ Matches are shuffled. */
 inline PlaneScene makePlaneScene(const Matx33d& H, int nInliers, int nOutliers, uint64 seed, double posNoise = 1.,
                                  Size trainSize = Size(640, 480), Size querySize = Size(640, 480))
 {
-    RNG rng(seed);
+    RNG rng(seed), noise = noiseGenerator(seed);
     PlaneScene s;
     s.H = H;
     s.trainSize = trainSize;
@@ -103,7 +116,7 @@ inline PlaneScene makePlaneScene(const Matx33d& H, int nInliers, int nOutliers, 
     {
         KeyPoint k(Point2f(rng.uniform(0.f, (float)trainSize.width - 1), rng.uniform(0.f, (float)trainSize.height - 1)),
                    rng.uniform(3.f, 24.f), rng.uniform(0.f, 360.f));
-        const KeyPoint q = mapKeypoint(H, k, rng, posNoise, 0.1);
+        const KeyPoint q = mapKeypoint(H, k, noise, posNoise, 0.1);
         if (q.pt.x < 0 || q.pt.y < 0 || q.pt.x > querySize.width - 1 || q.pt.y > querySize.height - 1)
             continue;
         s.matches.push_back(DMatch((int)s.query.size(), (int)s.train.size(), 0, 0.f));
