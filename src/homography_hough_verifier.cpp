@@ -20,9 +20,18 @@ const int kAffineFirstBelow = 12;
 // Inlier support thinner than this (minor/major spread) counts as collinear.
 const double kMinSpread = 0.02;
 // A restart fits its first round to at most this many matches of its half (every
-// k-th of them), enough to find its basin; later rounds fit all the matches it
-// collects. On the real sets 64 changed results, 128 only in the 3rd-4th digit.
+// k-th of them), enough to find its basin. On the real sets 64 changed results, 128
+// only in the 3rd-4th digit.
 const int kRestartSample = 128;
+// The first fit's first round fits at most this many matches of the seed (every k-th),
+// and a restart's later rounds at most this many of the matches it collects; the first
+// fit's later rounds fit every match collected, and a restart that wins with more
+// inliers than this is fitted again on all of them. Verify on 5000 matches, 90% inliers:
+// 129.7 -> 79.5 M instructions. On the real sets (whole runs) no 3D detection was lost
+// and strecha-dev's fountain 2-3 gained one (1339 inliers, all correct); with 128 for
+// both, strecha-dev lost two correct ones (Herz-Jesus 6-7, fountain 5-6), as changes
+// of the fit's path do.
+const int kFitSample = 256;
 // A fit with fewer than minInliers points within the inlier threshold when it first
 // has this many steps behind it, near Gauss-Newton, is given up (FitAbandon): a Hough
 // bin of chance votes otherwise creeps on to maxFitIterations. On the real sets, at 10
@@ -120,6 +129,7 @@ public:
             return res;
 
         std::vector<int> inliers = set;
+        thinOut(inliers, kFitSample);
         int iterations = refine(pool, matches, T1, T2, pxPerUnit, (int)set.size() < kAffineFirstBelow, h, inliers);
         // Restarts from each half of a large support, kept when they score better
         // (truncated quadratic loss over the whole pool, as MSAC): a broad Hough bin can
@@ -134,21 +144,25 @@ public:
         {
             const std::vector<int> first = inliers;
             double best = poolLoss(pool, T1, T2, h);
+            bool restartWon = false;
             std::vector<int> halves[2];
             splitSupport(pool, largeSupport ? inliers : set, halves[0], halves[1]);
             for (std::vector<int>& half : halves)
             {
                 thinOut(half, kRestartSample);
                 HomographyParams hr = h;
-                iterations += refine(pool, matches, T1, T2, pxPerUnit, false, hr, half, &first);
+                iterations += refine(pool, matches, T1, T2, pxPerUnit, false, hr, half, &first, kFitSample);
                 const double loss = poolLoss(pool, T1, T2, hr);
                 if ((int)half.size() >= minInliers_ && loss < best && !sameBasin(half, first))
                 {
                     best = loss;
                     h = hr;
                     inliers.swap(half);
+                    restartWon = true;
                 }
             }
+            if (restartWon && (int)inliers.size() > kFitSample)
+                iterations += refine(pool, matches, T1, T2, pxPerUnit, false, h, inliers);
         }
         set.swap(inliers);
         res.iterations = iterations;
@@ -372,13 +386,14 @@ private:
 
     /** Outer iterations: fit to `set`, re-collect the inliers of the fit from the pool,
     until the set no longer changes (or is in the basin of `known`, a solution found before).
+    `fitSample` > 0: each round fits at most that many matches of `set` (every k-th).
     Returns the iterations run; `set` receives the inliers of the final `h`. */
     int refine(const std::vector<PoolEntry>& pool, const std::vector<DMatch>& matches, const Matx33d& T1,
                const Matx33d& T2, double pxPerUnit, bool affineFirst, HomographyParams& h, std::vector<int>& set,
-               const std::vector<int>* known = 0) const
+               const std::vector<int>* known = 0, int fitSample = 0) const
     {
         std::vector<Point2d> b1, b2;
-        std::vector<int> next;
+        std::vector<int> next, sample;
         next.reserve(pool.size());
         int it = 0;
         // The first round starts heavily damped from the seed; each later round starts
@@ -391,7 +406,14 @@ private:
         abandon.afterSteps = kAbandonAfterSteps;
         while (it < maxIterations_)
         {
-            gather(pool, set, T1, T2, b1, b2);
+            if (fitSample > 0 && (int)set.size() > fitSample)
+            {
+                sample = set;
+                thinOut(sample, fitSample);
+                gather(pool, sample, T1, T2, b1, b2);
+            }
+            else
+                gather(pool, set, T1, T2, b1, b2);
             const bool affineOnly = affineFirst && it == 0;
             minimiseDampedCost(h, b1.data(), b2.data(), (int)b1.size(), pxPerUnit, sigma_, maxFitIterations_,
                                affineOnly, 0, affineOnly ? 0 : &damping, abandon);

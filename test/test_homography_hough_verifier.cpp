@@ -575,6 +575,79 @@ TEST(Recog3D_HomographyHoughVerifier, seed_mixing_two_planes_recovers_one)
     EXPECT_LT(recovered[0], recovered[1] / 2);
 }
 
+// A large support: the first round fits a sample of the seed, the later rounds all
+// the matches collected; the final H has the precision of thousands of matches.
+TEST(Recog3D_HomographyHoughVerifier, large_support_final_fit_uses_every_inlier)
+{
+    const Size size(640, 480);
+    const Matx33d K = intrinsics(600, size);
+    Matx33d R;
+    Vec3d t;
+    orbitCamera(40., 3., R, t, 10.);
+    const Matx33d H = planeHomography(K, K, R, t, Vec3d(0, 0, 1), 3.);
+    const PlaneScene s = makePlaneScene(H, 3000, 1000, 4242);
+    std::vector<HoughCluster> clusters;
+    SimilarityHough::create()->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+    ASSERT_FALSE(clusters.empty());
+    const Verification v = HomographyHoughVerifier::create()->verify(s.query, s.train, s.matches, clusters[0].matches,
+                                                                     Matx33d::zeros(), s.trainSize, s.querySize);
+    ASSERT_NE(VERIFY_REJECT, v.decision);
+    int tp = 0;
+    for (int i : v.inliers)
+        tp += s.isInlier[i];
+    // Over the true inliers' training points: where the matches constrain H.
+    double sum = 0;
+    int n = 0;
+    for (size_t i = 0; i < s.matches.size(); i++)
+        if (s.isInlier[i])
+        {
+            const Point2d p(s.train[s.matches[i].trainIdx].pt);
+            sum += cv::norm(mapPoint(v.transform, p) - mapPoint(H, p));
+            n++;
+        }
+    const double err = sum / n;
+    std::cout << "seed " << clusters[0].matches.size() << " matches: " << v.numInliers << " inliers (" << tp
+              << " true), mean transfer error " << err << " px, " << v.iterations << " rounds" << std::endl;
+    EXPECT_GE(tp, 2900);
+    EXPECT_LE(v.numInliers - tp, 10);
+    EXPECT_LT(err, 0.1);
+}
+
+// A restart that wins with a large support is fitted again on all of it: the seed holds
+// both faces of a box corner, a restart from one half finds one face, and the returned H
+// has the precision of all that face's matches, not of the 256-match sample the
+// restart's rounds fit (measured: 0.078 px, 0.166 px without the final fit).
+TEST(Recog3D_HomographyHoughVerifier, winning_restart_is_fitted_on_its_whole_support)
+{
+    const TwoPlaneScene s = makeBoxCornerScene(3000, 90, 78);
+    std::vector<int> seed;
+    for (size_t i = 0; i < s.matches.size(); i++)
+        if (s.isInlier[i])
+            seed.push_back((int)i);
+    const Verification v = HomographyHoughVerifier::create()->verify(s.query, s.train, s.matches, seed,
+                                                                     Matx33d::zeros(), s.trainSize, s.querySize);
+    ASSERT_NE(VERIFY_REJECT, v.decision);
+    int count[2] = { 0, 0 }, wrong = 0;
+    double error[2] = { 0, 0 };
+    for (int i : v.inliers)
+    {
+        const Point2d p(s.train[s.matches[i].trainIdx].pt);
+        const int face = p.x < 320 ? 0 : 1;  // plane B's H maps the right half in these coordinates
+        if (!s.isInlier[i])
+            wrong++;
+        count[face]++;
+        error[face] += cv::norm(mapPoint(v.transform, p) - mapPoint(face ? s.H2 : s.H, p));
+    }
+    const int face = count[1] > count[0] ? 1 : 0;
+    const double meanError = error[face] / count[face];
+    std::cout << "box corner seed of " << seed.size() << ": " << count[face] << " inliers on one face, "
+              << count[1 - face] << " on the other, " << wrong << " wrong; mean error on its face " << meanError
+              << " px, " << v.iterations << " rounds" << std::endl;
+    EXPECT_GE(count[face], 1300);  // of 1350 per face
+    EXPECT_LE(count[1 - face] + wrong, 10);  // at the seam both planes agree
+    EXPECT_LT(meanError, 0.12);
+}
+
 TEST(Recog3D_HomographyHoughVerifier, numerically_stable_for_large_coordinates)
 {
     // The same scene with every coordinate shifted by 1e6 px: the normalised fit must not care.

@@ -49,6 +49,13 @@ face, or is rejected). A restart whose inliers differ from the first solution's 
 the same basin: it stops there and is dropped.
 `iterations` counts the rounds of all runs.
 
+Large supports are fitted on samples (every k-th match) where a sample finds the
+basin as well as the whole: the first round fits at most 256 of the seed's matches, a
+restart's first round at most 128 of its half and its later rounds at most 256. The
+first run's later rounds fit every match they collected, and a restart that wins with
+more than 256 inliers is run again on all of them, so the returned H is fitted to all
+of its support.
+
 A homography is invalid (reject) with fewer than `minInliers` inliers, inlier
 points in either image that are nearly collinear, an orientation flip or a
 singular Jacobian over the training view, a local scale that varies by more than
