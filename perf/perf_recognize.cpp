@@ -69,12 +69,7 @@ const Setup& setup(int views)
     if (heapBefore >= 0)
         s->heapBytesPerView = (heapInUse() - heapBefore) / views;
     // The query: view 0 warped by a perspective homography into a textured background.
-    Matx33d R;
-    Vec3d t;
-    orbitCamera(40., 3., R, t, 10.);
-    const Matx33d K = intrinsics(500, viewSize);
-    Matx33d H = planeHomography(K, K, R, t, Vec3d(0, 0, 1), 3.);
-    H = Matx33d(1, 0, 160, 0, 1, 120, 0, 0, 1) * H;
+    const Matx33d H = Matx33d(1, 0, 160, 0, 1, 120, 0, 0, 1) * orbitPlaneHomography(40., 10., 500., viewSize);
     s->query = texturedImage(Size(640, 480), 99);
     Mat warped, mask;
     warpPerspective(texturedImage(viewSize, 5000), warped, Mat(H), s->query.size());

@@ -22,11 +22,7 @@ inline const PlaneScene& scenario(int matches, int inlierPct)
     std::map<std::pair<int, int>, PlaneScene>::iterator it = cache.find(key);
     if (it == cache.end())
     {
-        const Size size(640, 480);
-        Matx33d R;
-        Vec3d t;
-        orbitCamera(50., 3., R, t, 10.);
-        const Matx33d H = planeHomography(intrinsics(600, size), intrinsics(600, size), R, t, Vec3d(0, 0, 1), 3.);
+        const Matx33d H = orbitPlaneHomography(50.);
         const int nIn = matches * inlierPct / 100;
         it = cache.insert(std::make_pair(key, makePlaneScene(H, nIn, matches - nIn, 1000 + matches + inlierPct))).first;
     }

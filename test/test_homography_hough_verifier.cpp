@@ -372,15 +372,10 @@ class Recog3D_HomographyHoughVerifier_Perspective : public ::testing::TestWithPa
 TEST_P(Recog3D_HomographyHoughVerifier_Perspective, recovers_true_homography)
 {
     const PerspectiveCase pc = GetParam();
-    const Size size(640, 480);
-    const Matx33d K = intrinsics(600, size);
     int totalIterations = 0, paperIterations = 0, runs = 0;
     for (uint64 seed = 1; seed <= 5; seed++)
     {
-        Matx33d R;
-        Vec3d t;
-        orbitCamera(pc.degrees, 3., R, t, 10.);
-        const Matx33d H = planeHomography(K, K, R, t, Vec3d(0, 0, 1), 3.);
+        const Matx33d H = orbitPlaneHomography(pc.degrees);
         const int nIn = 150;
         const int nOut = (int)std::lround(nIn * pc.outlierRatio / (1 - pc.outlierRatio));
         const PlaneScene s = makePlaneScene(H, nIn, nOut, seed * 100 + (uint64)pc.degrees);
@@ -433,17 +428,13 @@ INSTANTIATE_TEST_CASE_P(Recog3D, Recog3D_HomographyHoughVerifier_Perspective,
 TEST(Recog3D_HomographyHoughVerifier, least_squares_seed_beats_bin_centre)
 {
     const Size size(640, 480);
-    const Matx33d K = intrinsics(600, size);
     int success[2] = { 0, 0 }, rounds[2] = { 0, 0 };
     double error[2] = { 0, 0 };
     for (double degrees : { 0., 40., 60., 70. })
         for (double outliers : { 0.5, 0.9 })
             for (uint64 seed = 1; seed <= 5; seed++)
             {
-                Matx33d R;
-                Vec3d t;
-                orbitCamera(degrees, 3., R, t, 10.);
-                const Matx33d H = planeHomography(K, K, R, t, Vec3d(0, 0, 1), 3.);
+                const Matx33d H = orbitPlaneHomography(degrees);
                 const int nOut = (int)std::lround(150 * outliers / (1 - outliers));
                 const PlaneScene s = makePlaneScene(H, 150, nOut, seed * 1000 + (uint64)degrees);
                 std::vector<HoughCluster> clusters;
@@ -479,11 +470,7 @@ TEST(Recog3D_HomographyHoughVerifier, least_squares_seed_beats_bin_centre)
 TEST(Recog3D_HomographyHoughVerifier, fit_from_a_partial_plane_reaches_the_whole_plane)
 {
     const Size size(640, 480);
-    const Matx33d K = intrinsics(600, size);
-    Matx33d R;
-    Vec3d t;
-    orbitCamera(65., 3., R, t, 10.);
-    const Matx33d H = planeHomography(K, K, R, t, Vec3d(0, 0, 1), 3.);
+    const Matx33d H = orbitPlaneHomography(65.);
     const PlaneScene s = makePlaneScene(H, 300, 100, 77, 1.5);
     std::vector<Point2f> part1, part2;
     std::vector<int> support;
@@ -579,12 +566,7 @@ TEST(Recog3D_HomographyHoughVerifier, seed_mixing_two_planes_recovers_one)
 // the matches collected; the final H has the precision of thousands of matches.
 TEST(Recog3D_HomographyHoughVerifier, large_support_final_fit_uses_every_inlier)
 {
-    const Size size(640, 480);
-    const Matx33d K = intrinsics(600, size);
-    Matx33d R;
-    Vec3d t;
-    orbitCamera(40., 3., R, t, 10.);
-    const Matx33d H = planeHomography(K, K, R, t, Vec3d(0, 0, 1), 3.);
+    const Matx33d H = orbitPlaneHomography(40.);
     const PlaneScene s = makePlaneScene(H, 3000, 1000, 4242);
     std::vector<HoughCluster> clusters;
     SimilarityHough::create()->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);

@@ -52,6 +52,18 @@ inline void orbitCamera(double degrees, double depth, Matx33d& R, Vec3d& t, doub
     t = C - R * C;
 }
 
+/** H of the plane z = 3 in front of camera 1 seen by camera 2 after orbitCamera(degrees,
+3, tilt); both cameras have intrinsics(focal, size). */
+inline Matx33d orbitPlaneHomography(double degrees, double tilt = 10., double focal = 600.,
+                                    Size size = Size(640, 480))
+{
+    Matx33d R;
+    Vec3d t;
+    orbitCamera(degrees, 3., R, t, tilt);
+    const Matx33d K = intrinsics(focal, size);
+    return planeHomography(K, K, R, t, Vec3d(0, 0, 1), 3.);
+}
+
 inline Point2d mapPoint(const Matx33d& H, const Point2d& p)
 {
     const Vec3d q = H * Vec3d(p.x, p.y, 1);
