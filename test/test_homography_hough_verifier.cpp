@@ -418,13 +418,12 @@ INSTANTIATE_TEST_CASE_P(Recog3D, Recog3D_HomographyHoughVerifier_Perspective,
                                           PerspectiveCase{ 70, 0.9 }));
 
 // Why the default seed is the least-squares similarity of the cluster, not the bin
-// centre S_b: over 0-70 degrees of slant and 50-90% outliers (180 scenes, measured
-// with 20 fit steps, on scenes whose noise was still drawn from the positions' stream,
-// see noiseGenerator()) both succeeded in 180, mean error 0.526 px each, and the LS seed
-// needed slightly fewer rounds (6.74 vs 6.80). With 10 fit steps the gap was larger:
-// 180 vs 178, 0.53 vs 0.64 px, 6.4 vs 8.0 rounds. The LS seed also needs no Hough
-// bin. This subset keeps the comparison honest in CI (measured: 40 of 40 each, error
-// sums 9.372 px each, 199 rounds each).
+// centre S_b: over 0-70 degrees of slant (steps of 10) and 50/70/90% outliers, 10 seeds
+// each (240 scenes, 150 inliers, measured with 20 fit steps) both succeed in 240, mean
+// error 0.270 px each, and the LS seed needs slightly fewer rounds (4.64 vs 4.70). With
+// 10 fit steps the gap is larger: 240 vs 239, 0.273 vs 0.281 px, 4.58 vs 6.08 rounds.
+// The LS seed also needs no Hough bin. This subset keeps the comparison honest in CI
+// (measured: 40 of 40 each, error sums 9.372 px each, 199 rounds each).
 TEST(Recog3D_HomographyHoughVerifier, least_squares_seed_beats_bin_centre)
 {
     const Size size(640, 480);
