@@ -6,8 +6,8 @@
 // view 0 under a 40-degree perspective warp in clutter. Stages, timed apart on the
 // same data: extract (SIFT on the query), match (kNN + ratio test against the
 // database; its kd-tree search runs on OpenCV's threads) and match_1thread (the same
-// under cv::setNumThreads(1)), vote (Hough), and vote+verify_<method> (recognizeMatches, which votes
-// and verifies). Counters: detections; per training view, the raw size of its
+// under cv::setNumThreads(1)), vote (Hough), and vote+verify_<method>
+// (recognizeMatches, which votes and verifies). Counters: detections; per training view, the raw size of its
 // descriptors (128 floats per keypoint) and the heap the database really holds after
 // train() (keypoints, descriptors, FLANN index: glibc's mallinfo2 before and after
 // building it), and their ratio; the query's keypoint and match counts.

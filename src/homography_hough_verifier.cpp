@@ -20,14 +20,16 @@ const int kAffineFirstBelow = 12;
 // Inlier support thinner than this (minor/major spread) counts as collinear.
 const double kMinSpread = 0.02;
 // A restart fits its first round to at most this many matches of its half (every
-// k-th of them), enough to find its basin. On the real sets 64 changed results, 128
-// only in the 3rd-4th digit.
+// k-th of them), enough to find its basin. On the real sets 128 changed results only
+// in the 3rd-4th digit; 64 (10% fewer instructions on the 10-view Recognize query)
+// worsened strecha-dev's pose medians (closed form 1.40 -> 1.59 deg, Ceres translation
+// 0.08 -> 0.10 deg).
 const int kRestartSample = 128;
 // The first fit's first round fits at most this many matches of the seed (every k-th),
 // and a restart's later rounds at most this many of the matches it collects; the first
 // fit's later rounds fit every match collected, and a restart that wins with more
-// inliers than this is fitted again on all of them. Verify on 5000 matches, 90% inliers:
-// 129.7 -> 79.5 M instructions. On the real sets (whole runs) no 3D detection was lost
+// inliers than this is fitted again on all of them. Verify on 5000 matches, 90% inliers
+// (two calls): 94.7 -> 72.6 M instructions. On the real sets (whole runs) no 3D detection was lost
 // and strecha-dev's fountain 2-3 gained one (1339 inliers, all correct); with 128 for
 // both, strecha-dev lost two correct ones (Herz-Jesus 6-7, fountain 5-6), as changes
 // of the fit's path do.
