@@ -11,6 +11,8 @@
 // error of the returned model over the training view.
 // VerifyTwoPlane/<method>/<matches>/<inlier_pct>: the same on two planes of a box corner
 // (perf_scenarios.hpp), with homography3d as the strict classifier.
+// Hough/vote/<matches>/<inlier_pct>: the Hough voting alone on the Verify scenarios, the
+// part of recog3d's time that no verification can save (counter: clusters).
 #include <benchmark/benchmark.h>
 
 #include "perf_scenarios.hpp"
@@ -121,6 +123,21 @@ void VerifyTwoPlane(benchmark::State& state, int method)
     state.counters["consistent"] = found && second.decision == TWO_PLANE_CONSISTENT;
 }
 
+/** Hough/vote/<matches>/<inlier_pct>: SimilarityHough::cluster() alone on the Verify
+scenario, the floor under recog3d's time per call. Counter `clusters`: bins kept. */
+void HoughVote(benchmark::State& state)
+{
+    const PlaneScene& s = scenario((int)state.range(0), (int)state.range(1));
+    Ptr<SimilarityHough> hough = SimilarityHough::create();
+    std::vector<HoughCluster> clusters;
+    for (auto _ : state)
+    {
+        hough->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+        benchmark::DoNotOptimize(clusters);
+    }
+    state.counters["clusters"] = (double)clusters.size();
+}
+
 void registerAll()
 {
     const std::pair<const char*, int> methods[] = { { "recog3d_homography", kRecog3D },
@@ -138,6 +155,9 @@ void registerAll()
                     ->Args({ n, pct })
                     ->Unit(benchmark::kMicrosecond);
             }
+    for (int n : { 100, 1000, 5000 })
+        for (int pct : { 90, 50, 20, 5, 0 })
+            benchmark::RegisterBenchmark("Hough/vote", HoughVote)->Args({ n, pct })->Unit(benchmark::kMicrosecond);
     for (const auto& m : methods)
         for (int n : { 100, 1000, 5000 })
             for (int pct : { 90, 50, 20, 5, 0 })
@@ -155,7 +175,7 @@ void registerAll()
 
 int main(int argc, char** argv)
 {
-    registerAll();  // Verify/...; perf_recognize.cpp registers Recognize/... at start-up
+    registerAll();  // Verify/..., Hough/vote/...; perf_recognize.cpp registers Recognize/... at start-up
     benchmark::Initialize(&argc, argv);
     benchmark::RunSpecifiedBenchmarks();
     return 0;

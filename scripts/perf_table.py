@@ -17,13 +17,15 @@ def ms(b):
 def main(path, out):
     data = json.load(open(path))
     ctx = data["context"]
-    verify, two, recog = {}, {}, {}
+    verify, two, recog, vote = {}, {}, {}, {}
     for b in data["benchmarks"]:
         if b.get("run_type", "iteration") != "iteration":
             continue
         parts = b["name"].split("/")
         if parts[0] == "Verify" and len(parts) >= 4:
             verify[(parts[1], int(parts[2]), int(parts[3]))] = b
+        elif parts[0] == "Hough" and parts[1] == "vote" and len(parts) >= 4:
+            vote[(int(parts[2]), int(parts[3]))] = b
         elif parts[0] == "VerifyTwoPlane" and len(parts) >= 4:
             two[(parts[1], int(parts[2]), int(parts[3]))] = b
         elif parts[0] == "Recognize" and len(parts) >= 3:
@@ -38,10 +40,13 @@ def main(path, out):
                   "Time per call (ms) of `recog3d_homography` (Hough voting + verification of the clusters in vote "
                   "order until one is not rejected; `recog3d_homography3d` adds the second-plane search of an undecided cluster, which a one-plane scene cannot satisfy) and, for each `findHomography` method, its time divided by "
                   "ours (> 1: we are faster). Quality: inlier precision / recall against the truth; "
-                  "a dash when no model was returned.", "",
-                  "| matches | inliers % | ours ms | ours P / R | homography3d ms | " +
-                  " | ".join(f"{p} x" for p in PEERS) + " | USAC_MAGSAC P / R |",
-                  "|---|---|---|---|---|" + "---|" * len(PEERS) + "---|"]
+                  "a dash when no model was returned. `vote ms` is the Hough voting alone "
+                  "(`Hough/vote`, part of ours); `MAGSAC / vote` is USAC_MAGSAC's whole time over it: "
+                  "where it is below a speed target (3x, 10x on pure outliers), no verification, however "
+                  "fast, could meet that target behind this voting.", "",
+                  "| matches | inliers % | ours ms | vote ms | ours P / R | homography3d ms | " +
+                  " | ".join(f"{p} x" for p in PEERS) + " | USAC_MAGSAC P / R | MAGSAC / vote |",
+                  "|---|---|---|---|---|---|" + "---|" * len(PEERS) + "---|---|"]
         keys = sorted({(n, pct) for (_, n, pct) in verify}, key=lambda k: (k[0], -k[1]))
         for n, pct in keys:
             ours = verify.get(("recog3d_homography", n, pct))
@@ -56,9 +61,10 @@ def main(path, out):
                 cells.append(f"{ms(b) / ms(ours):.2f}" if b else "-")
             mag = verify.get(("USAC_MAGSAC", n, pct))
             h3 = verify.get(("recog3d_homography3d", n, pct))
-            lines.append(f"| {n} | {pct} | {ms(ours):.3f} | {quality(ours)} | {f'{ms(h3):.3f}' if h3 else '-'} | " +
-                         " | ".join(cells) +
-                         f" | {quality(mag) if mag else '-'} |")
+            v = vote.get((n, pct))
+            lines.append(f"| {n} | {pct} | {ms(ours):.3f} | {f'{ms(v):.3f}' if v else '-'} | {quality(ours)} | "
+                         f"{f'{ms(h3):.3f}' if h3 else '-'} | " + " | ".join(cells) +
+                         f" | {quality(mag) if mag else '-'} | {f'{ms(mag) / ms(v):.2f}' if mag and v else '-'} |")
         lines.append("")
     if two:
         lines += ["## VerifyTwoPlane: two planes of one box corner, the same shuffled matches for every method", "",

@@ -43,6 +43,19 @@ PERF_TEST_P(Recog3D_Verify, recog3d_homography, testing::Combine(RECOG3D_SCENARI
     SANITY_CHECK_NOTHING();
 }
 
+// The Hough voting alone (Hough/vote in the standalone suite): the floor under
+// recog3d_homography's time.
+PERF_TEST_P(Recog3D_Verify, hough_vote, testing::Combine(RECOG3D_SCENARIOS))
+{
+    const PlaneScene& s = scenario(get<0>(GetParam()), get<1>(GetParam()));
+    Ptr<SimilarityHough> hough = SimilarityHough::create();
+    std::vector<HoughCluster> clusters;
+    TEST_CYCLE() hough->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+    // Every scenario has bins of at least minVotes chance or true votes.
+    EXPECT_FALSE(clusters.empty());
+    SANITY_CHECK_NOTHING();
+}
+
 PERF_TEST_P(Recog3D_Verify_findHomography, peer, testing::Combine(VerifyMethod::all(), RECOG3D_SCENARIOS))
 {
     const int method = get<0>(GetParam());
