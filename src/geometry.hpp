@@ -327,6 +327,79 @@ inline double sampson(const Matx33d& F, const Point2d& a, const Point2d& b)
     return den > 0 ? std::abs(num) / std::sqrt(den) : std::numeric_limits<double>::infinity();
 }
 
+/** Whether a point lies within `radius` of any point of a fixed set: the test a scan of
+every pair makes, (p - q).dot(p - q) <= radius^2, answered from square cells 2 x radius
+wide (at least 1) sorted by row and column, so that a query reads the 3 x 3 cells around
+its own. The scan's answers exactly: a pair within the radius is at most one cell apart
+along each axis (the cell is twice the radius, and the cell coordinates, below 2^50,
+are off by less than 1/4), non-finite points never match (every comparison with NaN is
+false), and points beyond the grid's range are scanned. */
+class RadiusQuery
+{
+public:
+    RadiusQuery(const std::vector<Point2d>& points, double radius)
+        : r2_(radius * radius), cell_(std::max(2. * radius, 1.))
+    {
+        for (const Point2d& q : points)
+        {
+            int64 cx, cy;
+            if (cellOf(q, cx, cy))
+                grid_.push_back(Entry{ cy, cx, q });
+            else if (std::isfinite(q.x) && std::isfinite(q.y))
+                outside_.push_back(q);
+        }
+        std::sort(grid_.begin(), grid_.end());
+    }
+
+    bool anyWithin(const Point2d& p) const
+    {
+        for (const Point2d& q : outside_)
+            if ((p - q).dot(p - q) <= r2_)
+                return true;
+        int64 cx, cy;
+        if (!cellOf(p, cx, cy))
+        {
+            // Far out (or not finite): the grid's cells say nothing about the distance.
+            for (const Entry& e : grid_)
+                if ((p - e.pt).dot(p - e.pt) <= r2_)
+                    return true;
+            return false;
+        }
+        for (int64 row = cy - 1; row <= cy + 1; row++)
+        {
+            const Entry first{ row, cx - 1, Point2d() };
+            for (std::vector<Entry>::const_iterator it = std::lower_bound(grid_.begin(), grid_.end(), first);
+                 it != grid_.end() && it->row == row && it->col <= cx + 1; ++it)
+                if ((p - it->pt).dot(p - it->pt) <= r2_)
+                    return true;
+        }
+        return false;
+    }
+
+private:
+    struct Entry
+    {
+        int64 row, col;
+        Point2d pt;
+        bool operator<(const Entry& b) const { return row != b.row ? row < b.row : col < b.col; }
+    };
+
+    bool cellOf(const Point2d& p, int64& cx, int64& cy) const
+    {
+        const double x = p.x / cell_, y = p.y / cell_;
+        const double limit = 1125899906842624.;  // 2^50
+        if (!(std::abs(x) < limit && std::abs(y) < limit))
+            return false;
+        cx = (int64)std::floor(x);
+        cy = (int64)std::floor(y);
+        return true;
+    }
+
+    double r2_, cell_;
+    std::vector<Entry> grid_;
+    std::vector<Point2d> outside_;  // finite, beyond the grid's range
+};
+
 //! F = K2^-T [t]x R K1^-1 of the pose X2 = R X1 + t (not normalised).
 inline Matx33d fundamentalFromPose(const Matx33d& R, const Vec3d& t, const Matx33d& K1, const Matx33d& K2)
 {

@@ -155,7 +155,7 @@ public:
             in1.push_back(Point2d(trainKeypoints[matches[i].trainIdx].pt));
             in2.push_back(Point2d(queryKeypoints[matches[i].queryIdx].pt));
         }
-        const double r2 = maskRadius_ * maskRadius_;
+        const RadiusQuery near1(in1, maskRadius_), near2(in2, maskRadius_);
         std::vector<int> toLocal(matches.size(), -1);
         std::vector<DMatch> pool;
         std::vector<int> toGlobal;
@@ -163,13 +163,7 @@ public:
         {
             checkMatch(matches[i], i, queryKeypoints.size(), trainKeypoints.size());
             const Point2d a(trainKeypoints[matches[i].trainIdx].pt), b(queryKeypoints[matches[i].queryIdx].pt);
-            bool masked = false;
-            for (size_t k = 0; k < in1.size() && !masked; k++)
-            {
-                const Point2d da = a - in1[k], db = b - in2[k];
-                masked = da.dot(da) <= r2 || db.dot(db) <= r2;
-            }
-            if (masked)
+            if (near1.anyWithin(a) || near2.anyWithin(b))
                 continue;
             toLocal[i] = (int)pool.size();
             pool.push_back(matches[i]);

@@ -2,6 +2,7 @@
 // in the LICENSE file found in the top-level directory of this distribution.
 #include "test_precomp.hpp"
 #include "test_synthetic.hpp"
+#include "../src/geometry.hpp"
 
 namespace opencv_test { namespace {
 
@@ -61,11 +62,13 @@ class CountingVerifier CV_FINAL : public HomographyHoughVerifier
 public:
     Ptr<HomographyHoughVerifier> inner = HomographyHoughVerifier::create();
     mutable int calls = 0;
+    mutable std::vector<DMatch> lastPool;  // the matches of the last call
     Verification verify(const std::vector<KeyPoint>& q, const std::vector<KeyPoint>& t, const std::vector<DMatch>& m,
                         const std::vector<int>& seed, const Matx33d& seedTransform, Size trainSize,
                         Size querySize) const CV_OVERRIDE
     {
         calls++;
+        lastPool = m;
         return inner->verify(q, t, m, seed, seedTransform, trainSize, querySize);
     }
     double getSigma() const CV_OVERRIDE { return inner->getSigma(); }
@@ -145,6 +148,113 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, repeated_candidate_seeds_are_verified_
     ver->calls = 0;
     tp->verify(s.query, s.train, s.matches, first, twice, ver, s.trainSize, s.querySize);
     EXPECT_LE(ver->calls, 1);
+}
+
+//! The masking test of a scan over every pair, which RadiusQuery answers from a grid.
+bool anyWithinByScan(const std::vector<Point2d>& points, double radius, const Point2d& p)
+{
+    for (const Point2d& q : points)
+        if ((p - q).dot(p - q) <= radius * radius)
+            return true;
+    return false;
+}
+
+// The grid gives the scan's answer exactly, also at the radius itself, across cell
+// borders, for a radius of 0 or below half a pixel, for non-finite points and for
+// coordinates beyond the grid's range.
+TEST(Recog3D_TwoPlaneEpipolarConsistency, radius_query_matches_a_scan_of_every_pair)
+{
+    RNG rng(81);
+    const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
+    for (double radius : { 0., 0.3, 1.5, 4., 25., 1e30 })
+    {
+        std::vector<Point2d> points;
+        for (int i = 0; i < 300; i++)
+            points.push_back(Point2d(rng.uniform(-50., 690.), rng.uniform(-50., 530.)));
+        // On cell borders (multiples of 2 x radius and of 1) and far out.
+        points.push_back(Point2d(2 * radius, -2 * radius));
+        points.push_back(Point2d(8., 8.));
+        points.push_back(Point2d(nan, 3.));
+        points.push_back(Point2d(inf, 4.));
+        points.push_back(Point2d(1e300, -1e300));
+        points.push_back(Point2d(3e18, 5.));
+        std::vector<Point2d> queries;
+        for (int i = 0; i < 3000; i++)
+            queries.push_back(Point2d(rng.uniform(-60., 700.), rng.uniform(-60., 540.)));
+        for (size_t k = 0; k < points.size(); k++)
+        {
+            const Point2d& q = points[k];
+            const double a = rng.uniform(0., 2 * CV_PI);
+            // At the radius exactly along an axis, just inside and just outside on a diagonal.
+            queries.push_back(q + Point2d(radius, 0.));
+            queries.push_back(q - Point2d(0., radius));
+            queries.push_back(q + Point2d(std::cos(a), std::sin(a)) * (radius * (1 - 1e-12)));
+            queries.push_back(q + Point2d(std::cos(a), std::sin(a)) * (radius * (1 + 1e-9) + 1e-9));
+            queries.push_back(q);
+        }
+        queries.push_back(Point2d(nan, nan));
+        queries.push_back(Point2d(-inf, 0.));
+        queries.push_back(Point2d(1e300, -1e300));
+        const recog3d::RadiusQuery grid(points, radius);
+        int within = 0;
+        for (const Point2d& p : queries)
+        {
+            const bool expected = anyWithinByScan(points, radius, p);
+            ASSERT_EQ(expected, grid.anyWithin(p)) << "radius " << radius << " at " << p;
+            within += expected;
+        }
+        // Both answers occur: the queries probe the border from both sides.
+        EXPECT_GT(within, 300);
+        EXPECT_LT(within, (int)queries.size());
+    }
+    const recog3d::RadiusQuery empty(std::vector<Point2d>(), 3.);
+    EXPECT_FALSE(empty.anyWithin(Point2d(0, 0)));
+}
+
+// The second homography is searched among the matches farther than maskRadius from
+// every H1 inlier in both images: the pool handed to the verifier is exactly those, in
+// their order.
+TEST(Recog3D_TwoPlaneEpipolarConsistency, second_search_masks_the_first_inliers_in_both_images)
+{
+    const PlaneScene s = makePlaneScene(orbitPlaneHomography(30.), 300, 300, 74);
+    Ptr<SimilarityHough> hough = SimilarityHough::create();
+    std::vector<HoughCluster> clusters;
+    hough->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+    ASSERT_GE(clusters.size(), 2u);
+    Ptr<CountingVerifier> ver = makePtr<CountingVerifier>();
+    const Verification first = ver->verify(s.query, s.train, s.matches, clusters[0].matches, Matx33d::zeros(),
+                                           s.trainSize, s.querySize);
+    ASSERT_NE(VERIFY_REJECT, first.decision);
+    std::vector<int> all(s.matches.size());
+    for (size_t i = 0; i < all.size(); i++)
+        all[i] = (int)i;
+    std::vector<Point2d> in1, in2;
+    for (int i : first.inliers)
+    {
+        in1.push_back(Point2d(s.train[s.matches[i].trainIdx].pt));
+        in2.push_back(Point2d(s.query[s.matches[i].queryIdx].pt));
+    }
+    for (double radius : { 0., 2., 12. })
+    {
+        Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
+        tp->setMaskRadius(radius);
+        tp->setMaxSecondClusters(1);
+        ver->lastPool.clear();
+        tp->verify(s.query, s.train, s.matches, first, { all }, ver, s.trainSize, s.querySize);
+        std::vector<DMatch> expected;
+        for (const DMatch& m : s.matches)
+            if (!anyWithinByScan(in1, radius, Point2d(s.train[m.trainIdx].pt)) &&
+                !anyWithinByScan(in2, radius, Point2d(s.query[m.queryIdx].pt)))
+                expected.push_back(m);
+        ASSERT_EQ(expected.size(), ver->lastPool.size()) << "maskRadius " << radius;
+        for (size_t k = 0; k < expected.size(); k++)
+            ASSERT_TRUE(expected[k].queryIdx == ver->lastPool[k].queryIdx &&
+                        expected[k].trainIdx == ver->lastPool[k].trainIdx);
+        // Radius 0 masks the inliers themselves; a larger one masks more.
+        EXPECT_LE(expected.size(), s.matches.size() - first.inliers.size());
+        if (radius == 12.)
+            EXPECT_LT(expected.size(), s.matches.size() - first.inliers.size());
+    }
 }
 
 TEST(Recog3D_TwoPlaneEpipolarConsistency, exact_geometry_recovers_F)
