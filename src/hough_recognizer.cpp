@@ -5,10 +5,13 @@
 // and one verifier per cluster in vote order. Per query it keeps, for each view,
 // a "live" pool of matches not yet consumed by a detection, and marks every match
 // that some verified transform already explained, so that the up to 16
-// overlapping bins of one object are not verified again and again.
+// overlapping bins of one object are not verified again and again. The two-plane
+// searches of one query remember their verifications (RememberingVerifier): on the
+// real sets one in five was a repeat.
 #include "precomp.hpp"
 #include "geometry.hpp"
 #include "persistence.hpp"
+#include "remembering_verifier.hpp"
 
 #include <opencv2/core/utils/logger.hpp>
 
@@ -121,6 +124,10 @@ public:
         for (const std::vector<KeyPoint>& k : viewKps)
             totalFeatures += k.size();
 
+        // The two-plane searches of this call verify their candidates through it.
+        const Ptr<HomographyHoughVerifier> secondVerifier =
+            method_ == RECOG3D_HOMOGRAPHY_3D ? Ptr<HomographyHoughVerifier>(makePtr<RememberingVerifier>(homography_))
+                                             : homography_;
         const int nClusters = std::min((int)clusters.size(), maxClusters_);
         for (int c = 0; c < nClusters; c++)
         {
@@ -169,7 +176,7 @@ public:
                     for (int c2 = c + 1; c2 < (int)clusters.size() && (int)candidates.size() < maxCandidates; c2++)
                         if (clusters[c2].view == v)
                             candidates.push_back(toLive(st, clusters[c2].matches));
-                    det.geometry = twoPlane_->verify(keypoints, viewKps[v], pool, ver, candidates, homography_,
+                    det.geometry = twoPlane_->verify(keypoints, viewKps[v], pool, ver, candidates, secondVerifier,
                                                      viewSizes[v], imageSize);
                     det.has3D = det.geometry.decision != TWO_PLANE_NO_3D_EVIDENCE;
                     searchedSecondPlane = true;
