@@ -192,8 +192,18 @@ public:
                 continue;
             }
 
-            if (duplicatesEarlier(ver, pool, keypoints, viewKps[v], detections, v))
+            std::vector<int> leftovers;
+            if (duplicatesEarlier(ver, pool, keypoints, viewKps[v], detections, v, leftovers))
+            {
+                // Its inliers that the earlier pose explains are that detection's: out of the
+                // pool, or seed after seed finds them again (strecha-dev fountain-P11 1-2:
+                // ten clusters in a row re-found the same 243 leftovers).
+                for (int i : leftovers)
+                    st.consumed[st.liveGlobal[v][i]] = 1;
+                st.livePoolBuilt[v] = 0;
+                st.settled[v].clear();
                 continue;
+            }
             det.decision = ver.decision;
             det.transform = ver.transform;
             det.numInliers = ver.numInliers;
@@ -320,25 +330,26 @@ private:
     }
 
     /** A second "instance" whose inliers mostly agree with the pose of an earlier detection
-    of the same view is that detection again (its leftover matches), not a new object. */
+    of the same view is that detection again (its leftover matches), not a new object;
+    `agreeing` receives those inliers. */
     static bool duplicatesEarlier(const Verification& ver, const std::vector<DMatch>& pool,
                                   const std::vector<KeyPoint>& queryKps, const std::vector<KeyPoint>& viewKps,
-                                  const std::vector<Detection>& detections, int view)
+                                  const std::vector<Detection>& detections, int view, std::vector<int>& agreeing)
     {
         for (const Detection& d : detections)
         {
             if (d.view != view)
                 continue;
-            int agree = 0;
+            agreeing.clear();
             for (int i : ver.inliers)
             {
                 Point2d q;
                 const Point2d p2(queryKps[pool[i].queryIdx].pt);
                 if (project(d.transform, Point2d(viewKps[pool[i].trainIdx].pt), q) &&
                     (q - p2).dot(q - p2) <= kDuplicateDistance * kDuplicateDistance)
-                    agree++;
+                    agreeing.push_back(i);
             }
-            if (2 * agree >= (int)ver.inliers.size())
+            if (2 * agreeing.size() >= ver.inliers.size())
                 return true;
         }
         return false;

@@ -515,11 +515,60 @@ TEST(Recog3D_HoughRecognizer, accepted_detection_gets_a_pose_when_intrinsics_are
     EXPECT_LT(cv::norm(rvec) * 180. / CV_PI, 2.);
 }
 
-// A trained recognizer is documented thread-safe for recognize*(): 8 threads x 200
-// queries must give exactly the serial results. RECOG3D_TEST_OPENCV_THREADS, when set,
-// is passed to cv::setNumThreads() first: scripts/sanitize.sh sets 0 under
-// ThreadSanitizer, which cannot see the synchronisation of Debian's (uninstrumented)
-// TBB inside OpenCV and would report OpenCV's own worker threads.
+/** A ghost of the object (its matches 6 px off the detection's pose, say a second,
+blurred print) is that detection again: it is not reported, and its matches leave the
+pool. A second instance 15 px away, which shares Hough bins with the ghost, is a
+detection of its own. (Without the ghost's matches leaving the pool the detections are
+the same here: clusters mostly of explained matches are skipped anyway. What it saves,
+re-finding the ghost from seed after seed, shows in the real sets' times, doc/results.md.) */
+TEST(Recog3D_HoughRecognizer, ghost_of_a_detection_is_that_detection_again)
+{
+    RNG rng(91), noise = noiseGenerator(91);
+    const Size size(640, 480);
+    const Matx33d H = Matx33d(0.8, -0.1, 90, 0.1, 0.8, 60, 0, 0, 1);
+    std::vector<KeyPoint> train, query;
+    std::vector<DMatch> matches;
+    for (int i = 0; i < 400; i++)
+        train.push_back(KeyPoint(Point2f(rng.uniform(0.f, 639.f), rng.uniform(0.f, 479.f)), rng.uniform(6.f, 24.f),
+                                 rng.uniform(0.f, 360.f)));
+    // group 0: the object (train 0-159); 1: its ghost at +6 px (train 0-99);
+    // 2: a second instance at +15 px (train 160-229); 3: outliers.
+    std::vector<int> group;
+    const auto add = [&](int t, const KeyPoint& q, int g) {
+        matches.push_back(DMatch((int)query.size(), t, 0, 0.f));
+        query.push_back(q);
+        group.push_back(g);
+    };
+    for (int t = 0; t < 160; t++)
+        add(t, mapKeypoint(H, train[t], noise, 0.5, 0.05), 0);
+    for (int t = 0; t < 100; t++)
+        add(t, mapKeypoint(Matx33d(1, 0, 6, 0, 1, 0, 0, 0, 1) * H, train[t], noise, 0.5, 0.05), 1);
+    for (int t = 160; t < 230; t++)
+        add(t, mapKeypoint(Matx33d(1, 0, 15, 0, 1, 0, 0, 0, 1) * H, train[t], noise, 0.5, 0.05), 2);
+    for (int i = 0; i < 100; i++)
+        add(rng.uniform(0, 400),
+            KeyPoint(Point2f(rng.uniform(0.f, 639.f), rng.uniform(0.f, 479.f)), rng.uniform(6.f, 24.f),
+                     rng.uniform(0.f, 360.f)),
+            3);
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->addViewFeatures(train, Mat(400, 128, CV_32F, Scalar(0)), "object", size);
+    rec->train();
+    rec->setMethod(RECOG3D_HOMOGRAPHY);
+    std::vector<Detection> dets;
+    rec->recognizeMatches(query, matches, size, dets);
+    ASSERT_EQ(2u, dets.size());
+    for (int k = 0; k < 2; k++)
+    {
+        // Every inlier from one group: the object, then the second instance.
+        std::vector<int> count(4, 0);
+        for (const DMatch& m : dets[k].inliers)
+            count[group[m.queryIdx]]++;
+        const int g = k == 0 ? 0 : 2;
+        EXPECT_EQ(dets[k].numInliers, count[g]) << "detection " << k;
+        EXPECT_GE(count[g], k == 0 ? 150 : 60) << "detection " << k;
+    }
+}
+
 //! Bit-for-bit equality of two verifications.
 void expectSameVerification(const Verification& a, const Verification& b)
 {
@@ -582,6 +631,11 @@ TEST(Recog3D_HoughRecognizer, remembered_verification_is_the_verification)
     EXPECT_EQ(9, inner->getMinInliers());
 }
 
+// A trained recognizer is documented thread-safe for recognize*(): 8 threads x 200
+// queries must give exactly the serial results. RECOG3D_TEST_OPENCV_THREADS, when set,
+// is passed to cv::setNumThreads() first: scripts/sanitize.sh sets 0 under
+// ThreadSanitizer, which cannot see the synchronisation of Debian's (uninstrumented)
+// TBB inside OpenCV and would report OpenCV's own worker threads.
 TEST(Recog3D_HoughRecognizer, concurrent_queries_match_the_serial_run)
 {
     const int savedThreads = getNumThreads();
