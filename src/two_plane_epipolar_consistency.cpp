@@ -24,7 +24,9 @@ typedef std::complex<double> Complex;
 
 // Robust scale (Ceres' Cauchy loss) and minimum gate (OpenGV) of the pose refinement, px.
 const double kRefineScalePx = 1.;
-
+// computePose() picks E's decomposition by the cheirality vote of at most this many of
+// the points (evenly spaced).
+const size_t kPoseVotePoints = 256;
 
 //! Scales H to determinant 1 (sign kept positive); false when H is nearly singular.
 bool unitDeterminant(Matx33d& H)
@@ -243,8 +245,19 @@ public:
         Vec3d w;
         SVD::compute(E, w, U, Vt);
         E = U * Matx33d::diag(Vec3d(1, 1, 0)) * Vt;
+        // Which of E's four decompositions has the points in front of both cameras: a vote
+        // that an even sample of the points decides as the whole would (recoverPose
+        // triangulates every point four times; on strecha-dev's thousand-inlier pairs that
+        // was a sixth of homography3d's time). R and t are E's, whatever the sample.
+        std::vector<Point2d> s1, s2;
+        const size_t stride = (n1.size() + kPoseVotePoints - 1) / kPoseVotePoints;
+        for (size_t i = 0; i < n1.size(); i += stride)
+        {
+            s1.push_back(n1[i]);
+            s2.push_back(n2[i]);
+        }
         Mat R, t;
-        const int good = recoverPose(Mat(E), n1, n2, R, t, 1.0, Point2d(0, 0));
+        const int good = recoverPose(Mat(E), s1, s2, R, t, 1.0, Point2d(0, 0));
         if (good < 5)
             return false;
         result.E = E;

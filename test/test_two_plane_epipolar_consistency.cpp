@@ -18,8 +18,8 @@ struct TwoPlaneGeometry
     std::vector<Point2d> p1, p2;  // points of both planes, image 1 and image 2
 };
 
-//! Random rigid motion and two random planes in front of camera 1.
-TwoPlaneGeometry randomGeometry(RNG& rng)
+//! Random rigid motion and two random planes in front of camera 1, `perPlane` points on each.
+TwoPlaneGeometry randomGeometry(RNG& rng, int perPlane = 20)
 {
     TwoPlaneGeometry g;
     const Size size(640, 480);
@@ -41,7 +41,7 @@ TwoPlaneGeometry randomGeometry(RNG& rng)
     g.F = Ki.t() * skewOf(t) * R * Ki;
     g.F *= 1. / cv::norm(g.F);
     for (int k = 0; k < 2; k++)
-        for (int i = 0; i < 20; i++)
+        for (int i = 0; i < perPlane; i++)
         {
             const Point2d a(rng.uniform(0., 639.), rng.uniform(0., 479.));
             g.p1.push_back(a);
@@ -415,11 +415,17 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, pose_from_exact_geometry)
 {
     RNG rng(8);
     Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
-    for (int trial = 0; trial < 20; trial++)
+    // 40 points, and 1200, of which computePose() lets an even sample pick E's decomposition
+    // (those geometries drawn until 20 have a usable eigen gap).
+    int large = 0;
+    for (int trial = 0; trial < 20 || (large < 20 && trial < 100); trial++)
     {
-        const TwoPlaneGeometry g = randomGeometry(rng);
+        const TwoPlaneGeometry g = randomGeometry(rng, trial < 20 ? 20 : 600);
         TwoPlaneResult r = tp->evaluate(g.H1, g.H2, g.p1, g.p2);
-        ASSERT_EQ(TWO_PLANE_CONSISTENT, r.decision);
+        if (trial >= 20 && r.flags == TWO_PLANE_SMALL_EIGEN_GAP)
+            continue;
+        large += trial >= 20;
+        ASSERT_EQ(TWO_PLANE_CONSISTENT, r.decision) << "trial " << trial << " flags " << r.flags;
         ASSERT_TRUE(tp->computePose(r, g.K, g.K, g.p1, g.p2));
         Vec3d rvec;
         Rodrigues(Mat(r.R * g.R.t()), rvec);
@@ -431,6 +437,7 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, pose_from_exact_geometry)
         EXPECT_NEAR(tn / g.d1, r.inverseDistance1, 1e-6);
         EXPECT_NEAR(tn / g.d2, r.inverseDistance2, 1e-6);
     }
+    EXPECT_EQ(20, large);
 }
 
 }} // namespace
