@@ -247,8 +247,9 @@ public:
         E = U * Matx33d::diag(Vec3d(1, 1, 0)) * Vt;
         // Which of E's four decompositions has the points in front of both cameras: a vote
         // that an even sample of the points decides as the whole would (recoverPose
-        // triangulates every point four times; on strecha-dev's thousand-inlier pairs that
-        // was a sixth of homography3d's time). R and t are E's, whatever the sample.
+        // triangulates every point four times: on strecha-dev fountain-P11 1-2, 1231
+        // points, 70 M instructions a call, 22 M with the sample). R and t are E's, whatever
+        // the sample.
         std::vector<Point2d> s1, s2;
         const size_t stride = (n1.size() + kPoseVotePoints - 1) / kPoseVotePoints;
         for (size_t i = 0; i < n1.size(); i += stride)
