@@ -33,7 +33,10 @@ public:
         Pool* pool = 0;
         for (Pool& p : pools_)
             if (p.hash == hash && p.query == &q && p.train == &t && samePool(p.matches, m))
+            {
                 pool = &p;
+                break;
+            }
         if (!pool)
         {
             pools_.push_back(Pool{ hash, &q, &t, m, std::vector<Outcome>() });

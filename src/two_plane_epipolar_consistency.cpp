@@ -245,11 +245,12 @@ public:
         Vec3d w;
         SVD::compute(E, w, U, Vt);
         E = U * Matx33d::diag(Vec3d(1, 1, 0)) * Vt;
-        // Which of E's four decompositions has the points in front of both cameras: a vote
-        // that an even sample of the points decides as the whole would (recoverPose
-        // triangulates every point four times: on strecha-dev fountain-P11 1-2, 1231
-        // points, 70 M instructions a call, 22 M with the sample). R and t are E's, whatever
-        // the sample.
+        // Which of E's four decompositions has the points in front of both cameras, by the
+        // vote of an even sample of the points: recoverPose triangulates every point four
+        // times (strecha-dev fountain-P11 1-2, 1231 points: 70 M instructions a call, 22 M
+        // with the sample). R and t are E's whatever the sample; only a near tie between two
+        // decompositions, a degenerate E, could go the other way (on the real sets the
+        // sample picked what all the points picked, every time).
         std::vector<Point2d> s1, s2;
         const size_t stride = (n1.size() + kPoseVotePoints - 1) / kPoseVotePoints;
         for (size_t i = 0; i < n1.size(); i += stride)
