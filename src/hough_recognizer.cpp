@@ -41,6 +41,19 @@ struct QueryState
     // per view: clusters verified against its current pool with an outcome that
     // depended on the seed and the pool alone (no detection, no two-plane search)
     std::vector<std::vector<int> > settled;
+
+    //! Marks the live matches `idx` of view v as consumed.
+    void consume(int v, const std::vector<int>& idx)
+    {
+        for (int i : idx)
+            consumed[liveGlobal[v][i]] = 1;
+    }
+    //! Consumed matches leave view v's pool: it is rebuilt, and its settled clusters no longer hold.
+    void poolChanged(int v)
+    {
+        livePoolBuilt[v] = 0;
+        settled[v].clear();
+    }
 };
 
 class HoughRecognizerImpl CV_FINAL : public HoughRecognizer
@@ -198,10 +211,8 @@ public:
                 // Its inliers that the earlier pose explains are that detection's: out of the
                 // pool, or seed after seed finds them again (strecha-dev fountain-P11 1-2:
                 // ten clusters in a row re-found the same 243 leftovers).
-                for (int i : leftovers)
-                    st.consumed[st.liveGlobal[v][i]] = 1;
-                st.livePoolBuilt[v] = 0;
-                st.settled[v].clear();
+                st.consume(v, leftovers);
+                st.poolChanged(v);
                 continue;
             }
             det.decision = ver.decision;
@@ -210,10 +221,8 @@ public:
             det.inlierFraction = ver.inlierFraction;
             det.score = ver.score;
             for (int i : ver.inliers)
-            {
                 det.inliers.push_back(pool[i]);
-                st.consumed[st.liveGlobal[v][i]] = 1;
-            }
+            st.consume(v, ver.inliers);
             if (det.has3D)
             {
                 for (int& i : det.geometry.inliers2)
@@ -227,8 +236,7 @@ public:
                     addPose(det, keypoints, matches);
                 }
             }
-            st.livePoolBuilt[v] = 0;  // consumed matches leave the pool
-            st.settled[v].clear();
+            st.poolChanged(v);
             detections.push_back(det);
         }
         std::stable_sort(detections.begin(), detections.end(),
