@@ -150,30 +150,21 @@ public:
         }
         res.cost = cost / set.size();
 
-        // Lowe's probability model.
-        const Rect2d bounds = queryBounds(querySize, queryKeypoints);
-        int n = 0;
-        for (const KeyPoint& k : trainKeypoints)
-        {
-            Point2d q;
-            if (isUsable(k) && project(A, Point2d(k.pt), q) && bounds.contains(q))
-                n++;
-        }
-        n = std::max(n, res.numInliers);
-        res.inlierFraction = (double)res.numInliers / n;
-        const double s = std::sqrt(std::abs(A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0)));
-        const double tol = locationTolerance(maxDim, s);
-        const double l = std::min(1., CV_PI * tol * tol / std::max(1., bounds.area()));
-        const double r = orientationBin_ / 360.;
-        const double sc = 0.5;
-        const double d = std::min(1., std::max(databaseShare, 1e-12));
-        const double logTail = logBinomialTail(n, res.numInliers, d * l * r * sc);
-        // P(m|f) = P(m) / (P(m) + P(f|~m) (1 - P(m))); score = log10 of its odds.
-        const double logOdds = std::log(prior_) - std::log1p(-prior_) - logTail;
-        res.score = logOdds / std::log(10.);
-        res.probability = 1. / (1. + std::exp(-logOdds));
-        res.decision = (res.probability >= minProbability_ && res.numInliers >= minInliers_) ? VERIFY_ACCEPT
-                                                                                            : VERIFY_REJECT;
+        applyModel(queryKeypoints, trainKeypoints, trainSize, querySize, databaseShare, res);
+        return res;
+    }
+
+    Verification evaluate(const std::vector<KeyPoint>& queryKeypoints, const std::vector<KeyPoint>& trainKeypoints,
+                          const Matx33d& transform, int numInliers, Size trainSize, Size querySize,
+                          double databaseShare) const CV_OVERRIDE
+    {
+        CV_CheckGE(numInliers, 0, "numInliers must be >= 0");
+        Verification res;
+        res.transform = transform;
+        res.numInliers = numInliers;
+        if (!isFinite(transform) || numInliers == 0)
+            return res;
+        applyModel(queryKeypoints, trainKeypoints, trainSize, querySize, databaseShare, res);
         return res;
     }
 
@@ -229,6 +220,57 @@ public:
     }
 
 private:
+    /** Lowe's probability model for res.transform and res.numInliers: fills inlierFraction,
+    score, probability and decision. The location tolerance follows the transform's local
+    scale at the view centre (for an affinity, its 2x2 block). */
+    void applyModel(const std::vector<KeyPoint>& queryKeypoints, const std::vector<KeyPoint>& trainKeypoints,
+                    Size trainSize, Size querySize, double databaseShare, Verification& res) const
+    {
+        const Matx33d& A = res.transform;
+        const double maxDim = trainSize.area() > 0 ? std::max(trainSize.width, trainSize.height) : 1.;
+        const Rect2d bounds = queryBounds(querySize, queryKeypoints);
+        int n = 0;
+        for (const KeyPoint& k : trainKeypoints)
+        {
+            Point2d q;
+            if (isUsable(k) && project(A, Point2d(k.pt), q) && bounds.contains(q))
+                n++;
+        }
+        n = std::max(n, res.numInliers);
+        res.inlierFraction = n ? (double)res.numInliers / n : 0.;
+        const double s = localScale(A, Point2d((trainSize.width - 1) * 0.5, (trainSize.height - 1) * 0.5));
+        if (!(s > 0) || !std::isfinite(s))
+        {
+            res.decision = VERIFY_REJECT;
+            return;
+        }
+        const double tol = locationTolerance(maxDim, s);
+        const double l = std::min(1., CV_PI * tol * tol / std::max(1., bounds.area()));
+        const double r = orientationBin_ / 360.;
+        const double sc = 0.5;
+        const double d = std::min(1., std::max(databaseShare, 1e-12));
+        const double logTail = logBinomialTail(n, res.numInliers, d * l * r * sc);
+        // P(m|f) = P(m) / (P(m) + P(f|~m) (1 - P(m))); score = log10 of its odds.
+        const double logOdds = std::log(prior_) - std::log1p(-prior_) - logTail;
+        res.score = logOdds / std::log(10.);
+        res.probability = 1. / (1. + std::exp(-logOdds));
+        res.decision = (res.probability >= minProbability_ && res.numInliers >= minInliers_) ? VERIFY_ACCEPT
+                                                                                            : VERIFY_REJECT;
+    }
+
+    //! sqrt |det J| of the transform's Jacobian at p (for an affinity, exactly its 2x2 block's).
+    static double localScale(const Matx33d& A, const Point2d& p)
+    {
+        const double w = A(2, 0) * p.x + A(2, 1) * p.y + A(2, 2);
+        if (!(std::abs(w) > 0))
+            return 0.;
+        const double qx = (A(0, 0) * p.x + A(0, 1) * p.y + A(0, 2)) / w;
+        const double qy = (A(1, 0) * p.x + A(1, 1) * p.y + A(1, 2)) / w;
+        const double j00 = (A(0, 0) - qx * A(2, 0)) / w, j01 = (A(0, 1) - qx * A(2, 1)) / w;
+        const double j10 = (A(1, 0) - qy * A(2, 0)) / w, j11 = (A(1, 1) - qy * A(2, 1)) / w;
+        return std::sqrt(std::abs(j00 * j11 - j01 * j10));
+    }
+
     double locationTolerance(double maxDim, double scale) const { return 0.5 * locationBin_ * maxDim * scale; }
 
     //! Top-down matching: every pool match that agrees with A at half the bin tolerances, one per query keypoint.

@@ -22,7 +22,8 @@ namespace {
 
 using namespace recog3d;
 
-const int kRecognizerFormatVersion = 1;
+// 2: RECOG3D_COMBINED and its operating threshold.
+const int kRecognizerFormatVersion = 2;
 
 // Further clusters of the same view offered to the two-plane search, per H1.
 const int kCandidatesPerSecondCluster = 4;
@@ -56,14 +57,34 @@ struct QueryState
     }
 };
 
+//! One cluster's verification with the current method.
+struct ClusterOutcome
+{
+    Verification ver;               // the reported transform: H1, or the affinity (RECOG3D_LOWE, or H1 rejected)
+    std::vector<int> alsoExplained; // inliers of the other verification (RECOG3D_COMBINED's affinity)
+    bool detected = false;
+    bool searchedSecondPlane = false;
+    bool has3D = false;
+    TwoPlaneResult geometry;
+    double lenientScore = 0;
+    int support = 0;
+};
+
+//! RECOG3D_COMBINED's score: strict candidates above lenient-only ones, each tier by Lowe's log-odds.
+double combinedScore(double lenientScore, bool strict)
+{
+    const double L = std::max(lenientScore, 0.);
+    return L / (1. + L) + (strict ? 1. : 0.);
+}
+
 class HoughRecognizerImpl CV_FINAL : public HoughRecognizer
 {
 public:
     HoughRecognizerImpl(const Ptr<Feature2D>& features, const Ptr<DescriptorMatcher>& matcher)
         : db_(ViewDatabase::create(features, matcher)), hough_(SimilarityHough::create()),
           affine_(AffineHoughVerifier::create()), homography_(HomographyHoughVerifier::create()),
-          twoPlane_(TwoPlaneEpipolarConsistency::create()), method_(RECOG3D_HOMOGRAPHY_3D), maxClusters_(200),
-          hasK_(false)
+          twoPlane_(TwoPlaneEpipolarConsistency::create()), method_(RECOG3D_COMBINED), maxClusters_(200),
+          operatingThreshold_(0.), hasK_(false)
     {
     }
 
@@ -89,22 +110,8 @@ public:
                            std::vector<Detection>& detections) const CV_OVERRIDE
     {
         checkTrained();
-        Mat desc = descriptors.getMat();
-        CV_CheckEQ((int)keypoints.size(), desc.empty() ? 0 : desc.rows, "one descriptor row per keypoint is required");
         std::vector<DMatch> matches;
-        const int cap = db_->getMaxKeypoints();
-        if (cap > 0 && (int)keypoints.size() > cap)
-        {
-            // Match only the strongest; the matches keep indexing the caller's keypoints.
-            const std::vector<int> keep = strongestKeypoints(keypoints, cap);
-            CV_LOG_WARNING(NULL, "recog3d: recognizeFeatures: " << keypoints.size() << " query keypoints, matching the "
-                                 << keep.size() << " strongest (ViewDatabase::setMaxKeypoints)");
-            db_->match(selectRows(desc, keep), matches);
-            for (DMatch& m : matches)
-                m.queryIdx = keep[m.queryIdx];
-        }
-        else
-            db_->match(desc, matches);
+        matchQuery(keypoints, descriptors, matches);
         recognizeMatches(keypoints, matches, imageSize, detections);
     }
 
@@ -112,143 +119,55 @@ public:
                           std::vector<Detection>& detections) const CV_OVERRIDE
     {
         checkTrained();
-        detections.clear();
-        const std::vector<std::vector<KeyPoint> >& viewKps = db_->viewKeypoints();
-        const std::vector<Size>& viewSizes = db_->viewSizes();
-        std::vector<HoughCluster> clusters;
-        hough_->cluster(keypoints, matches, viewKps, viewSizes, clusters);
-        if (clusters.empty())
-            return;
-
-        const int nViews = db_->getNumViews();
-        QueryState st;
-        st.live.resize(nViews);
-        st.liveGlobal.resize(nViews);
-        st.livePoolBuilt.assign(nViews, 0);
-        st.settled.resize(nViews);
-        st.globalToLive.assign(matches.size(), -1);
-        st.consumed.assign(matches.size(), 0);
-        st.explained.assign(matches.size(), 0);
-        std::vector<std::vector<int> > byView(nViews);
-        for (size_t i = 0; i < matches.size(); i++)
-            byView[matches[i].imgIdx].push_back((int)i);
-
-        size_t totalFeatures = 0;
-        for (const std::vector<KeyPoint>& k : viewKps)
-            totalFeatures += k.size();
-
-        // The two-plane searches of this call verify their candidates through it.
-        const Ptr<HomographyHoughVerifier> secondVerifier =
-            method_ == RECOG3D_HOMOGRAPHY_3D ? Ptr<HomographyHoughVerifier>(makePtr<RememberingVerifier>(homography_))
-                                             : homography_;
-        const int nClusters = std::min((int)clusters.size(), maxClusters_);
-        for (int c = 0; c < nClusters; c++)
-        {
-            const HoughCluster& cl = clusters[c];
-            const int v = cl.view;
-            int fresh = 0, known = 0;
-            for (int i : cl.matches)
-                if (!st.consumed[i])
-                {
-                    fresh++;
-                    known += st.explained[i];
-                }
-            if (fresh < hough_->getMinVotes() || 2 * known >= fresh)
-                continue;
-            // Overlapping bins often hold exactly the same matches: verifying them again
-            // would repeat the same outcome.
-            if (std::any_of(st.settled[v].begin(), st.settled[v].end(),
-                            [&](int c0) { return clusters[c0].matches == cl.matches; }))
-                continue;
-            ensureLivePool(st, byView, matches, v);
-            const std::vector<int> seed = toLive(st, cl.matches);
-            const std::vector<DMatch>& pool = st.live[v];
-
-            Detection det;
-            det.view = v;
-            det.label = db_->getLabel(v);
-            det.method = method_;
-            Verification ver;
-            bool detected = false, searchedSecondPlane = false;
-            if (method_ == RECOG3D_LOWE)
-            {
-                const double share = totalFeatures ? (double)viewKps[v].size() / totalFeatures : 1.;
-                ver = affine_->verify(keypoints, viewKps[v], pool, seed, viewSizes[v], imageSize, share);
-                detected = ver.decision == VERIFY_ACCEPT;
-            }
-            else
-            {
-                ver = homography_->verify(keypoints, viewKps[v], pool, seed, Matx33d::zeros(), viewSizes[v], imageSize);
-                detected = ver.decision == VERIFY_ACCEPT ||
-                           (method_ == RECOG3D_HOMOGRAPHY && ver.decision == VERIFY_UNDECIDED);
-                const bool seekPose = ver.decision == VERIFY_ACCEPT && hasIntrinsics(v);
-                if (method_ == RECOG3D_HOMOGRAPHY_3D && (ver.decision == VERIFY_UNDECIDED || seekPose))
-                {
-                    std::vector<std::vector<int> > candidates;
-                    const int maxCandidates = kCandidatesPerSecondCluster * twoPlane_->getMaxSecondClusters();
-                    for (int c2 = c + 1; c2 < (int)clusters.size() && (int)candidates.size() < maxCandidates; c2++)
-                        if (clusters[c2].view == v)
-                            candidates.push_back(toLive(st, clusters[c2].matches));
-                    det.geometry = twoPlane_->verify(keypoints, viewKps[v], pool, ver, candidates, secondVerifier,
-                                                     viewSizes[v], imageSize);
-                    det.has3D = det.geometry.decision != TWO_PLANE_NO_3D_EVIDENCE;
-                    searchedSecondPlane = true;
-                    detected = seekPose || det.geometry.decision == TWO_PLANE_CONSISTENT;
-                }
-            }
-            for (int i : ver.inliers)
-                st.explained[st.liveGlobal[v][i]] = 1;
-            if (!detected)
-            {
-                if (!searchedSecondPlane)
-                    st.settled[v].push_back(c);
-                continue;
-            }
-
-            std::vector<int> leftovers;
-            if (duplicatesEarlier(ver, pool, keypoints, viewKps[v], detections, v, leftovers))
-            {
-                // Its inliers that the earlier pose explains are that detection's: out of the
-                // pool, or seed after seed finds them again (strecha-dev fountain-P11 1-2:
-                // ten clusters in a row re-found the same 243 leftovers).
-                st.consume(v, leftovers);
-                st.poolChanged(v);
-                continue;
-            }
-            det.decision = ver.decision;
-            det.transform = ver.transform;
-            det.numInliers = ver.numInliers;
-            det.inlierFraction = ver.inlierFraction;
-            det.score = ver.score;
-            for (int i : ver.inliers)
-                det.inliers.push_back(pool[i]);
-            st.consume(v, ver.inliers);
-            if (det.has3D)
-            {
-                for (int& i : det.geometry.inliers2)
-                {
-                    i = st.liveGlobal[v][i];
-                    st.consumed[i] = 1;
-                }
-                if (det.geometry.decision == TWO_PLANE_CONSISTENT)
-                {
-                    det.score += (double)det.geometry.inliers2.size();
-                    addPose(det, keypoints, matches);
-                }
-            }
-            st.poolChanged(v);
-            detections.push_back(det);
-        }
-        std::stable_sort(detections.begin(), detections.end(),
-                         [](const Detection& a, const Detection& b) { return a.score > b.score; });
+        recognizeWith(method_, operatingThreshold_, keypoints, matches, imageSize, detections);
     }
 
     int getMethod() const CV_OVERRIDE { return method_; }
     void setMethod(int method) CV_OVERRIDE
     {
-        CV_Check(method, method == RECOG3D_LOWE || method == RECOG3D_HOMOGRAPHY || method == RECOG3D_HOMOGRAPHY_3D,
-                 "method must be RECOG3D_LOWE, RECOG3D_HOMOGRAPHY or RECOG3D_HOMOGRAPHY_3D");
+        CV_Check(method, method >= RECOG3D_LOWE && method <= RECOG3D_COMBINED,
+                 "method must be RECOG3D_LOWE, RECOG3D_HOMOGRAPHY, RECOG3D_HOMOGRAPHY_3D or RECOG3D_COMBINED");
         method_ = method;
+    }
+    double getOperatingThreshold() const CV_OVERRIDE { return operatingThreshold_; }
+    void setOperatingThreshold(double threshold) CV_OVERRIDE
+    {
+        CV_Check(threshold, !cvIsNaN(threshold), "the operating threshold must not be NaN");
+        operatingThreshold_ = threshold;
+    }
+
+    RocOperatingPoint calibrateDetections(const std::vector<Detection>& best, const std::vector<String>& labels,
+                                          double costRatio) CV_OVERRIDE
+    {
+        const RocOperatingPoint op = chooseOperatingPoint(best, labels, costRatio);
+        operatingThreshold_ = op.first.threshold;
+        return op;
+    }
+
+    RocOperatingPoint calibrate(InputArrayOfArrays images, const std::vector<String>& labels,
+                                double costRatio) CV_OVERRIDE
+    {
+        checkTrained();
+        std::vector<Mat> imgs;
+        images.getMatVector(imgs);
+        CV_CheckEQ(imgs.size(), labels.size(), "one label per calibration image is required");
+        // Every candidate of the combined method, whatever the method in use and the current threshold.
+        std::vector<Detection> best(imgs.size());
+        parallel_for_(Range(0, (int)imgs.size()), [&](const Range& r) {
+            for (int i = r.start; i < r.end; i++)
+            {
+                std::vector<KeyPoint> kps;
+                Mat desc;
+                std::vector<DMatch> matches;
+                db_->detectAndCompute(imgs[i], kps, desc);
+                matchQuery(kps, desc, matches);
+                std::vector<Detection> dets;
+                recognizeWith(RECOG3D_COMBINED, -DBL_MAX, kps, matches, imgs[i].size(), dets);
+                if (!dets.empty())
+                    best[i] = dets[0];
+            }
+        });
+        return calibrateDetections(best, labels, costRatio);
     }
     int getMaxClusters() const CV_OVERRIDE { return maxClusters_; }
     void setMaxClusters(int n) CV_OVERRIDE
@@ -278,7 +197,8 @@ public:
     void write(FileStorage& fs) const CV_OVERRIDE
     {
         writeFormatHeader(fs, getDefaultName(), kRecognizerFormatVersion);
-        fs << "method" << method_ << "maxClusters" << maxClusters_ << "hasIntrinsics" << (int)hasK_;
+        fs << "method" << method_ << "maxClusters" << maxClusters_ << "operatingThreshold" << operatingThreshold_
+           << "hasIntrinsics" << (int)hasK_;
         writeMatx(fs, "intrinsics", K_);
         writeChild(fs, "hough", hough_);
         writeChild(fs, "affine", affine_);
@@ -291,13 +211,16 @@ public:
     {
         checkFormatHeader(fn, getDefaultName(), kRecognizerFormatVersion);
         int method = method_, maxClusters = maxClusters_, hasK = 0;
+        double threshold = operatingThreshold_;
         readOptional(fn, "method", method);
+        readOptional(fn, "operatingThreshold", threshold);
         readOptional(fn, "maxClusters", maxClusters);
         readOptional(fn, "hasIntrinsics", hasK);
         Matx33d K = K_;
         readOptional(fn, "intrinsics", K);
         setMethod(method);
         setMaxClusters(maxClusters);
+        setOperatingThreshold(threshold);
         if (hasK)
             setIntrinsics(K);
         readChild(fn, "hough", hough_);
@@ -311,6 +234,258 @@ public:
     }
 
 private:
+    //! recognizeMatches() with a given method and (RECOG3D_COMBINED) operating threshold.
+    void recognizeWith(int method, double operatingThreshold, const std::vector<KeyPoint>& keypoints,
+                       const std::vector<DMatch>& matches, Size imageSize, std::vector<Detection>& detections) const
+    {
+        detections.clear();
+        const std::vector<std::vector<KeyPoint> >& viewKps = db_->viewKeypoints();
+        const std::vector<Size>& viewSizes = db_->viewSizes();
+        std::vector<HoughCluster> clusters;
+        hough_->cluster(keypoints, matches, viewKps, viewSizes, clusters);
+        if (clusters.empty())
+            return;
+
+        const int nViews = db_->getNumViews();
+        QueryState st;
+        st.live.resize(nViews);
+        st.liveGlobal.resize(nViews);
+        st.livePoolBuilt.assign(nViews, 0);
+        st.settled.resize(nViews);
+        st.globalToLive.assign(matches.size(), -1);
+        st.consumed.assign(matches.size(), 0);
+        st.explained.assign(matches.size(), 0);
+        std::vector<std::vector<int> > byView(nViews);
+        for (size_t i = 0; i < matches.size(); i++)
+            byView[matches[i].imgIdx].push_back((int)i);
+
+        size_t totalFeatures = 0;
+        for (const std::vector<KeyPoint>& k : viewKps)
+            totalFeatures += k.size();
+
+        // The two-plane searches of this call verify their candidates through it.
+        const Ptr<HomographyHoughVerifier> secondVerifier =
+            method >= RECOG3D_HOMOGRAPHY_3D ? Ptr<HomographyHoughVerifier>(makePtr<RememberingVerifier>(homography_))
+                                             : homography_;
+        const int nClusters = std::min((int)clusters.size(), maxClusters_);
+        for (int c = 0; c < nClusters; c++)
+        {
+            const HoughCluster& cl = clusters[c];
+            const int v = cl.view;
+            int fresh = 0, known = 0;
+            for (int i : cl.matches)
+                if (!st.consumed[i])
+                {
+                    fresh++;
+                    known += st.explained[i];
+                }
+            if (fresh < hough_->getMinVotes() || 2 * known >= fresh)
+                continue;
+            // Overlapping bins often hold exactly the same matches: verifying them again
+            // would repeat the same outcome.
+            if (std::any_of(st.settled[v].begin(), st.settled[v].end(),
+                            [&](int c0) { return clusters[c0].matches == cl.matches; }))
+                continue;
+            ensureLivePool(st, byView, matches, v);
+            const std::vector<int> seed = toLive(st, cl.matches);
+            const std::vector<DMatch>& pool = st.live[v];
+
+            Detection det;
+            det.view = v;
+            det.label = db_->getLabel(v);
+            det.method = method;
+            const double share = totalFeatures ? (double)viewKps[v].size() / totalFeatures : 1.;
+            const ClusterOutcome out =
+                verifyCluster(method, clusters, c, st, keypoints, seed, imageSize, share, secondVerifier);
+            const Verification& ver = out.ver;
+            for (int i : ver.inliers)
+                st.explained[st.liveGlobal[v][i]] = 1;
+            for (int i : out.alsoExplained)
+                st.explained[st.liveGlobal[v][i]] = 1;
+            if (!out.detected)
+            {
+                if (!out.searchedSecondPlane)
+                    st.settled[v].push_back(c);
+                continue;
+            }
+            det.has3D = out.has3D;
+            det.geometry = out.geometry;
+            det.lenientScore = out.lenientScore;
+            det.support = out.support;
+
+            std::vector<int> leftovers;
+            if (duplicatesEarlier(ver, pool, keypoints, viewKps[v], detections, v, leftovers))
+            {
+                // Its inliers that the earlier pose explains are that detection's: out of the
+                // pool, or seed after seed finds them again (strecha-dev fountain-P11 1-2:
+                // ten clusters in a row re-found the same 243 leftovers).
+                st.consume(v, leftovers);
+                st.poolChanged(v);
+                continue;
+            }
+            det.decision = ver.decision;
+            det.transform = ver.transform;
+            det.numInliers = ver.numInliers;
+            det.inlierFraction = ver.inlierFraction;
+            det.score = method == RECOG3D_COMBINED ? combinedScore(out.lenientScore, out.support & DETECTION_STRICT)
+                                                    : ver.score;
+            for (int i : ver.inliers)
+                det.inliers.push_back(pool[i]);
+            st.consume(v, ver.inliers);
+            if (det.has3D)
+            {
+                for (int& i : det.geometry.inliers2)
+                {
+                    i = st.liveGlobal[v][i];
+                    st.consumed[i] = 1;
+                }
+                if (det.geometry.decision == TWO_PLANE_CONSISTENT)
+                {
+                    if (method == RECOG3D_HOMOGRAPHY_3D)
+                        det.score += (double)det.geometry.inliers2.size();
+                    addPose(det, keypoints, matches);
+                }
+            }
+            st.poolChanged(v);
+            detections.push_back(det);
+        }
+        std::stable_sort(detections.begin(), detections.end(),
+                         [](const Detection& a, const Detection& b) { return a.score > b.score; });
+        if (method == RECOG3D_COMBINED)
+            detections.erase(std::find_if(detections.begin(), detections.end(),
+                                          [&](const Detection& d) { return d.score < operatingThreshold; }),
+                             detections.end());
+    }
+
+    //! Matches query descriptors against the database (the strongest keypoints only, past getMaxKeypoints()).
+    void matchQuery(const std::vector<KeyPoint>& keypoints, InputArray descriptors, std::vector<DMatch>& matches) const
+    {
+        Mat desc = descriptors.getMat();
+        CV_CheckEQ((int)keypoints.size(), desc.empty() ? 0 : desc.rows, "one descriptor row per keypoint is required");
+        const int cap = db_->getMaxKeypoints();
+        if (cap > 0 && (int)keypoints.size() > cap)
+        {
+            // Match only the strongest; the matches keep indexing the caller's keypoints.
+            const std::vector<int> keep = strongestKeypoints(keypoints, cap);
+            CV_LOG_WARNING(NULL, "recog3d: recognizeFeatures: " << keypoints.size() << " query keypoints, matching the "
+                                 << keep.size() << " strongest (ViewDatabase::setMaxKeypoints)");
+            db_->match(selectRows(desc, keep), matches);
+            for (DMatch& m : matches)
+                m.queryIdx = keep[m.queryIdx];
+        }
+        else
+            db_->match(desc, matches);
+    }
+
+    //! Verifies cluster c against its view's live pool (`seed` indexes that pool) with the current method.
+    ClusterOutcome verifyCluster(int method, const std::vector<HoughCluster>& clusters, int c, const QueryState& st,
+                                 const std::vector<KeyPoint>& keypoints, const std::vector<int>& seed,
+                                 Size imageSize, double share, const Ptr<HomographyHoughVerifier>& secondVerifier) const
+    {
+        const int v = clusters[c].view;
+        const std::vector<KeyPoint>& viewKps = db_->viewKeypoints()[v];
+        const Size viewSize = db_->viewSizes()[v];
+        const std::vector<DMatch>& pool = st.live[v];
+        ClusterOutcome out;
+        if (method == RECOG3D_LOWE)
+        {
+            out.ver = affine_->verify(keypoints, viewKps, pool, seed, viewSize, imageSize, share);
+            out.detected = out.ver.decision == VERIFY_ACCEPT;
+            out.lenientScore = out.ver.score;
+            return out;
+        }
+        out.ver = homography_->verify(keypoints, viewKps, pool, seed, Matx33d::zeros(), viewSize, imageSize);
+        const int h1 = out.ver.decision;
+        if (method == RECOG3D_HOMOGRAPHY)
+        {
+            out.detected = h1 != VERIFY_REJECT;
+            return out;
+        }
+        bool strict = h1 == VERIFY_ACCEPT;
+        if (h1 == VERIFY_UNDECIDED || (strict && hasIntrinsics(v)))
+        {
+            std::vector<std::vector<int> > candidates;
+            const int maxCandidates = kCandidatesPerSecondCluster * twoPlane_->getMaxSecondClusters();
+            for (int c2 = c + 1; c2 < (int)clusters.size() && (int)candidates.size() < maxCandidates; c2++)
+                if (clusters[c2].view == v)
+                    candidates.push_back(toLive(st, clusters[c2].matches));
+            out.geometry = twoPlane_->verify(keypoints, viewKps, pool, out.ver, candidates, secondVerifier, viewSize,
+                                             imageSize);
+            out.has3D = out.geometry.decision != TWO_PLANE_NO_3D_EVIDENCE;
+            out.searchedSecondPlane = true;
+            strict = strict || out.geometry.decision == TWO_PLANE_CONSISTENT;
+        }
+        if (method == RECOG3D_HOMOGRAPHY_3D)
+        {
+            out.detected = strict;
+            return out;
+        }
+        // RECOG3D_COMBINED: Lowe's model on the affinity and on H1, the better one counts.
+        const Verification affine = affine_->verify(keypoints, viewKps, pool, seed, viewSize, imageSize, share);
+        out.alsoExplained = affine.inliers;
+        out.lenientScore = affine.score;
+        bool lenient = affine.decision == VERIFY_ACCEPT;
+        if (h1 != VERIFY_REJECT)
+        {
+            const Verification onH1 =
+                affine_->evaluate(keypoints, viewKps, out.ver.transform, out.ver.numInliers, viewSize, imageSize, share);
+            out.lenientScore = std::max(out.lenientScore, onH1.score);
+            lenient = lenient || onH1.decision == VERIFY_ACCEPT;
+        }
+        else if (lenient)
+        {
+            out.alsoExplained.swap(out.ver.inliers);
+            out.ver = affine;
+        }
+        out.support = (lenient ? DETECTION_LENIENT : 0) | (strict ? DETECTION_STRICT : 0);
+        out.detected = out.support != 0;
+        return out;
+    }
+
+    //! The hull vertex of calibrateDetections(); see the header.
+    static RocOperatingPoint chooseOperatingPoint(const std::vector<Detection>& best, const std::vector<String>& labels,
+                                                  double costRatio)
+    {
+        CV_CheckEQ(best.size(), labels.size(), "one label per calibration image is required");
+        CV_Check(costRatio, costRatio > 0 && std::isfinite(costRatio), "costRatio must be positive and finite");
+        const int n = (int)labels.size();
+        int positives = 0;
+        for (const String& l : labels)
+            positives += !l.empty();
+        CV_Check(positives, positives > 0, "calibration needs at least one positive image (a non-empty label)");
+        // (score, true positive?) of each image's candidate, most confident first.
+        std::vector<std::pair<double, bool> > scored;
+        for (int i = 0; i < n; i++)
+            if (best[i].view >= 0)
+            {
+                CV_Check(best[i].score, !cvIsNaN(best[i].score), "a detection's score is NaN");
+                scored.push_back(std::make_pair(best[i].score, !labels[i].empty() && best[i].label == labels[i]));
+            }
+        std::sort(scored.begin(), scored.end(),
+                  [](const std::pair<double, bool>& a, const std::pair<double, bool>& b) { return a.first > b.first; });
+        std::vector<double> fpr, tpr, thresholds;
+        int tp = 0, fr = 0;
+        for (size_t k = 0; k < scored.size(); k++)
+        {
+            (scored[k].second ? tp : fr)++;
+            if (k + 1 < scored.size() && scored[k + 1].first == scored[k].first)
+                continue;
+            thresholds.push_back(scored[k].first);
+            fpr.push_back((double)fr / n);
+            tpr.push_back((double)tp / positives);
+        }
+        const Ptr<RocConvexHull> hull = RocConvexHull::create();
+        hull->addCurve("combined", fpr, tpr, thresholds);
+        RocOperatingPoint op = hull->optimalPoint(RocConvexHull::isoPerformanceSlope(costRatio, 1., n, positives));
+        if (op.weightFirst < 1. && op.second.fpr < op.first.fpr)
+            op.first = op.second;
+        op.second = op.first;
+        op.weightFirst = 1.;
+        op.fpr = op.first.fpr;
+        op.tpr = op.first.tpr;
+        return op;
+    }
+
     void checkTrained() const
     {
         if (!db_->isTrained())
@@ -423,6 +598,7 @@ private:
     Ptr<TwoPlaneEpipolarConsistency> twoPlane_;
     int method_;
     int maxClusters_;
+    double operatingThreshold_;
     Matx33d K_;
     bool hasK_;
     std::map<int, Matx33d> viewK_;

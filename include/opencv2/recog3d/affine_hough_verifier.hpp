@@ -60,6 +60,24 @@ public:
                                         const std::vector<DMatch>& matches, const std::vector<int>& seed,
                                         Size trainSize, Size querySize, double databaseShare = 1.) const = 0;
 
+    /** @brief Lowe's probability model alone, for a transform fitted elsewhere (for example H1 of
+    HomographyHoughVerifier): the decision verify() would take for `transform` with `numInliers`
+    inliers. The location tolerance uses the transform's local scale (the square root of its
+    Jacobian's determinant) at the centre of the view; for an affinity this is what verify() uses.
+    @param queryKeypoints query keypoints (bounds of the query when `querySize` is empty).
+    @param trainKeypoints keypoints of the view (n: those the transform maps into the query).
+    @param transform query = transform * train.
+    @param numInliers k, the transform's inlier count (>= 0).
+    @param trainSize size of the view image.
+    @param querySize size of the query image.
+    @param databaseShare share of all database features that belong to this view.
+    @return transform, numInliers, inlierFraction, score, probability and decision filled; `inliers`
+    empty. A non-finite or singular transform, or no inliers, gives VERIFY_REJECT with score 0. */
+    CV_WRAP virtual Verification evaluate(const std::vector<KeyPoint>& queryKeypoints,
+                                          const std::vector<KeyPoint>& trainKeypoints, const Matx33d& transform,
+                                          int numInliers, Size trainSize, Size querySize,
+                                          double databaseShare = 1.) const = 0;
+
     //! Fewest inliers to accept; see create().
     CV_WRAP virtual int getMinInliers() const = 0;
     //! Sets the fewest inliers to accept (>= 3; throws otherwise).

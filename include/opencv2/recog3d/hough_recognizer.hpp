@@ -10,6 +10,7 @@
 #include "opencv2/recog3d/affine_hough_verifier.hpp"
 #include "opencv2/recog3d/homography_hough_verifier.hpp"
 #include "opencv2/recog3d/two_plane_epipolar_consistency.hpp"
+#include "opencv2/recog3d/roc_convex_hull.hpp"
 
 namespace cv {
 
@@ -21,19 +22,33 @@ enum RecognitionMethod
 {
     RECOG3D_LOWE = 0,          //!< Hough + iterative affine least squares (Lowe 2004; the paper's "SIFT")
     RECOG3D_HOMOGRAPHY = 1,    //!< Hough + HomographyHoughVerifier; accepted and undecided both detect
-    RECOG3D_HOMOGRAPHY_3D = 2  //!< the paper's "SIFT + extension": accept on inlier fraction or on the 3D check
+    RECOG3D_HOMOGRAPHY_3D = 2, //!< the paper's "SIFT + extension": accept on inlier fraction or on the 3D check
+    RECOG3D_COMBINED = 3       //!< both verdicts from one pass, combined on the ROC convex hull (paper 3.3); the default
+};
+
+//! Which verdicts support a Detection (bits of Detection::support).
+enum DetectionSupport
+{
+    DETECTION_LENIENT = 1, //!< Lowe's probability model accepts the cluster (P(m|f) >= AffineHoughVerifier's minProbability)
+    DETECTION_STRICT = 2   //!< the homography explains a large share of the view, or a second plane is 3D-consistent
 };
 
 /** @brief One recognized object instance. */
 struct CV_EXPORTS_W_SIMPLE Detection
 {
-    CV_WRAP Detection() : view(-1), score(0.), numInliers(0), inlierFraction(0.), method(RECOG3D_LOWE),
-        decision(VERIFY_REJECT), transform(Matx33d::eye()), has3D(false) {}
-    CV_PROP_RW int view;          //!< training view index
+    CV_WRAP Detection() : view(-1), score(0.), lenientScore(0.), support(0), numInliers(0), inlierFraction(0.),
+        method(RECOG3D_LOWE), decision(VERIFY_REJECT), transform(Matx33d::eye()), has3D(false) {}
+    CV_PROP_RW int view;          //!< training view index (-1: no detection, as calibrateDetections() takes it)
     CV_PROP_RW String label;      //!< label of the view
     /** Confidence, higher is better: Lowe's log-odds (RECOG3D_LOWE), or the inlier count of H1
-    (RECOG3D_HOMOGRAPHY; RECOG3D_HOMOGRAPHY_3D adds the H2 inliers when the 3D check passed). */
+    (RECOG3D_HOMOGRAPHY; RECOG3D_HOMOGRAPHY_3D adds the H2 inliers when the 3D check passed).
+    RECOG3D_COMBINED: L / (1 + L) with L = max(lenientScore, 0), plus 1 when the strict verdict
+    supports it; so in [0, 1) for lenient-only detections and in [1, 2) for strict ones. */
     CV_PROP_RW double score;
+    /** Lowe's log10 odds of P(m|f) (AffineHoughVerifier): RECOG3D_LOWE, of the affinity;
+    RECOG3D_COMBINED, of the better of the affinity and H1 (AffineHoughVerifier::evaluate()). */
+    CV_PROP_RW double lenientScore;
+    CV_PROP_RW int support;       //!< DetectionSupport bits (RECOG3D_COMBINED; 0 for the other methods)
     CV_PROP_RW int numInliers;    //!< inliers of the first transform (the size of `inliers`)
     CV_PROP_RW double inlierFraction; //!< Verification::inlierFraction of the first transform
     CV_PROP_RW int method;        //!< the RecognitionMethod that produced it
@@ -55,6 +70,14 @@ cluster, in vote order:
   same view and the pair is consistent. When intrinsics are set for the view,
   accepted clusters get the same second-plane search, for their pose only: its
   outcome does not change their acceptance.
+- RECOG3D_COMBINED (default): every cluster gets both verdicts in one pass. The lenient
+  one is Lowe's probability model on the better of the affinity and H1; the strict one is
+  RECOG3D_HOMOGRAPHY_3D's. A cluster that either supports is a candidate, scored so that
+  strict candidates rank above lenient-only ones (Detection::score); candidates whose
+  score reaches the operating threshold are returned. calibrate() chooses that threshold
+  on labelled validation images by the ROC convex hull and Eq. 8 of @cite Recog3D;
+  without calibration it is 0: every candidate, that is Lowe's acceptance plus the
+  strict detections.
 
 Clusters whose matches are mostly explained by an earlier detection of the same
 view are skipped, and a detection's inliers leave the pool, so several instances
@@ -105,10 +128,38 @@ public:
     CV_WRAP virtual void recognizeMatches(const std::vector<KeyPoint>& keypoints, const std::vector<DMatch>& matches,
                                           Size imageSize, CV_OUT std::vector<Detection>& detections) const = 0;
 
-    //! The RecognitionMethod in use (default RECOG3D_HOMOGRAPHY_3D).
+    //! The RecognitionMethod in use (default RECOG3D_COMBINED).
     CV_WRAP virtual int getMethod() const = 0;
     //! Selects the RecognitionMethod; throws for another value.
     CV_WRAP virtual void setMethod(int method) = 0;
+    /** @brief RECOG3D_COMBINED: detections whose score is below this are not returned.
+    Default 0 (every candidate: lenient or strict); values in [1, 2) keep strict detections only;
+    -DBL_MAX returns every candidate whatever the calibration (for ROC sweeps). */
+    CV_WRAP virtual double getOperatingThreshold() const = 0;
+    //! Sets the RECOG3D_COMBINED operating threshold (not NaN).
+    CV_WRAP virtual void setOperatingThreshold(double threshold) = 0;
+
+    /** @brief Chooses the RECOG3D_COMBINED operating threshold from each validation image's best
+    candidate (the first of its detections at threshold -DBL_MAX), by @cite Provost01.
+    A candidate with the image's label is a true positive; one on a negative image (empty
+    label), or with another label, is a false report. With TPR = true positives / positives and
+    FPR = false reports / images, the hull of the (FPR, TPR) points of every score threshold is
+    built (RocConvexHull) and its optimal vertex for the slope m = costRatio * images / positives
+    (Eq. 8) is taken. When m equals an edge's slope the vertex of lower FPR is taken: one
+    threshold, no coin toss. The threshold is stored with the model (save()).
+    @param best per validation image, its best candidate, or a Detection with view = -1 for none.
+    @param labels per image, its true label (empty: shows none of the trained objects).
+    @param costRatio C_fp / C_fn, > 0.
+    @return the chosen hull point (`first`; `first.threshold` is the new operating threshold).
+    Throws when the lengths differ, no label is non-empty, or costRatio is not positive. */
+    CV_WRAP virtual RocOperatingPoint calibrateDetections(const std::vector<Detection>& best,
+                                                          const std::vector<String>& labels,
+                                                          double costRatio = 1.) = 0;
+    /** @brief calibrateDetections() on images: each one is recognized with RECOG3D_COMBINED
+    (the method in use does not matter, and is kept). Images must be non-empty 8-bit images. */
+    CV_WRAP virtual RocOperatingPoint calibrate(InputArrayOfArrays images, const std::vector<String>& labels,
+                                                double costRatio = 1.) = 0;
+
     //! Cap on the Hough clusters verified per query, in vote order.
     CV_WRAP virtual int getMaxClusters() const = 0;
     //! Sets the cap on the clusters verified per query (>= 1).
@@ -127,7 +178,7 @@ public:
     CV_WRAP virtual Ptr<AffineHoughVerifier> getAffineVerifier() const = 0;
     //! The verifier of H1 and H2 in the homography modes (shared, not a copy).
     CV_WRAP virtual Ptr<HomographyHoughVerifier> getHomographyVerifier() const = 0;
-    //! The 3D check of RECOG3D_HOMOGRAPHY_3D (shared, not a copy).
+    //! The 3D check of RECOG3D_HOMOGRAPHY_3D and RECOG3D_COMBINED (shared, not a copy).
     CV_WRAP virtual Ptr<TwoPlaneEpipolarConsistency> getTwoPlane() const = 0;
 
     //! The node name of this algorithm in files written by Algorithm::save().
