@@ -27,6 +27,26 @@ const double kRefineScalePx = 1.;
 // computePose() picks E's decomposition by the cheirality vote of at most this many of
 // the points (evenly spaced).
 const size_t kPoseVotePoints = 256;
+// 2: maxRelativeError (a format-1 node loads with its default).
+const int kFormatVersion = 2;
+
+/** Stand-ins for missing points: a 3 x 3 grid over the view, once mapped by H1 and once by
+H2, so that the normalisation (and so Eq. 7) does not depend on whether points were given. */
+void viewGridPoints(const Matx33d& H1, const Matx33d& H2, Size trainSize, std::vector<Point2d>& p1,
+                    std::vector<Point2d>& p2)
+{
+    for (int k = 0; k < 2; k++)
+        for (int y = 0; y < 3; y++)
+            for (int x = 0; x < 3; x++)
+            {
+                const Point2d a(x * (trainSize.width - 1) * 0.5, y * (trainSize.height - 1) * 0.5);
+                Point2d b;
+                if (!project(k == 0 ? H1 : H2, a, b))
+                    continue;
+                p1.push_back(a);
+                p2.push_back(b);
+            }
+}
 
 //! Scales H to determinant 1 (sign kept positive); false when H is nearly singular.
 bool unitDeterminant(Matx33d& H)
@@ -118,21 +138,25 @@ void toPoints(InputArray in, std::vector<Point2d>& out)
 class TwoPlaneEpipolarConsistencyImpl CV_FINAL : public TwoPlaneEpipolarConsistency
 {
 public:
-    TwoPlaneEpipolarConsistencyImpl(double maxError, double minEigenGap, int maxSecondClusters, double maskRadius)
+    TwoPlaneEpipolarConsistencyImpl(double maxError, double minEigenGap, int maxSecondClusters, double maskRadius,
+                                    double maxRelativeError)
     {
         setMaxError(maxError);
+        setMaxRelativeError(maxRelativeError);
         setMinEigenGap(minEigenGap);
         setMaxSecondClusters(maxSecondClusters);
         setMaskRadius(maskRadius);
     }
 
-    TwoPlaneResult evaluate(const Matx33d& H1, const Matx33d& H2, InputArray points1,
-                            InputArray points2) const CV_OVERRIDE
+    TwoPlaneResult evaluate(const Matx33d& H1, const Matx33d& H2, InputArray points1, InputArray points2,
+                            Size trainSize) const CV_OVERRIDE
     {
         std::vector<Point2d> p1, p2;
         toPoints(points1, p1);
         toPoints(points2, p2);
         CV_CheckEQ(p1.size(), p2.size(), "points1 and points2 must have the same length");
+        if (p1.empty() && trainSize.area() > 0)
+            viewGridPoints(H1, H2, trainSize, p1, p2);
         return evaluatePoints(H1, H2, p1, p2);
     }
 
@@ -311,6 +335,12 @@ public:
         CV_Check(e, e > 0, "maxError must be positive");
         maxError_ = e;
     }
+    double getMaxRelativeError() const CV_OVERRIDE { return maxRelativeError_; }
+    void setMaxRelativeError(double e) CV_OVERRIDE
+    {
+        CV_Check(e, e > 0, "maxRelativeError must be positive");
+        maxRelativeError_ = e;
+    }
     double getMinEigenGap() const CV_OVERRIDE { return minEigenGap_; }
     void setMinEigenGap(double g) CV_OVERRIDE
     {
@@ -332,23 +362,25 @@ public:
 
     void write(FileStorage& fs) const CV_OVERRIDE
     {
-        writeFormatHeader(fs, getDefaultName(), 1);
-        fs << "maxError" << maxError_ << "minEigenGap" << minEigenGap_ << "maxSecondClusters" << maxSecondClusters_
+        writeFormatHeader(fs, getDefaultName(), kFormatVersion);
+        fs << "maxError" << maxError_ << "maxRelativeError" << maxRelativeError_ << "minEigenGap" << minEigenGap_ << "maxSecondClusters" << maxSecondClusters_
            << "maskRadius" << maskRadius_ << "poseRefinement" << poseRefinement_;
     }
 
     void read(const FileNode& fn) CV_OVERRIDE
     {
-        checkFormatHeader(fn, getDefaultName(), 1);
-        double e = maxError_, g = minEigenGap_, r = maskRadius_;
+        checkFormatHeader(fn, getDefaultName(), kFormatVersion);
+        double e = maxError_, re = maxRelativeError_, g = minEigenGap_, r = maskRadius_;
         int n = maxSecondClusters_;
         readOptional(fn, "maxError", e);
+        readOptional(fn, "maxRelativeError", re);
         readOptional(fn, "minEigenGap", g);
         readOptional(fn, "maxSecondClusters", n);
         readOptional(fn, "maskRadius", r);
         int refinement = POSE_REFINE_NONE;
         readOptional(fn, "poseRefinement", refinement);
         setMaxError(e);
+        setMaxRelativeError(re);
         setMinEigenGap(g);
         setMaxSecondClusters(n);
         setMaskRadius(r);
@@ -422,7 +454,8 @@ private:
         const Matx33d G = A2.inv() * A1;
         // A re-discovered plane: G close to a multiple of the identity.
         const double tg = trace(G) / 3.;
-        if (norm(G - tg * Matx33d::eye()) < minEigenGap_ * std::abs(tg))
+        res.parallax = std::abs(tg) > 0 ? norm(G - tg * Matx33d::eye()) / std::abs(tg) : 0.;
+        if (!(res.parallax >= minEigenGap_))
         {
             res.flags |= TWO_PLANE_SAME_PLANE;
             return res;
@@ -462,6 +495,7 @@ private:
         const Matx33d F1 = unitFrobenius(skew(A2 * e) * A2);
         const Matx33d F2 = unitFrobenius(skew(A1 * e) * A1);
         res.consistencyError = std::max(symmetricPartNorm(A1, F1), symmetricPartNorm(A2, F2));
+        res.relativeError = res.consistencyError / res.parallax;
 
         const Matx33d Fn = unitFrobenius(F1 + (F1.dot(F2) >= 0 ? F2 : -F2));
         res.F = canonicalSign(unitFrobenius(T2.t() * Fn * T1));
@@ -475,12 +509,20 @@ private:
                 s[i] = sampson(res.F, p1[i], p2[i]);
             std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
             res.sampsonError = s[s.size() / 2];
+            for (size_t i = 0; i < p1.size(); i++)
+            {
+                Point2d a, b;
+                s[i] = project(H1, p1[i], a) && project(H2, p1[i], b) ? norm(a - b) : 0.;
+            }
+            std::nth_element(s.begin(), s.begin() + s.size() / 2, s.end());
+            res.parallaxPx = s[s.size() / 2];
         }
-        res.decision = res.consistencyError <= maxError_ ? TWO_PLANE_CONSISTENT : TWO_PLANE_INCONSISTENT;
+        res.decision = res.consistencyError <= maxError_ && res.relativeError <= maxRelativeError_ ? TWO_PLANE_CONSISTENT
+                                                                                                  : TWO_PLANE_INCONSISTENT;
         return res;
     }
 
-    double maxError_ = 0.03, minEigenGap_ = 0.02;
+    double maxError_ = 0.03, maxRelativeError_ = 0.2, minEigenGap_ = 0.02;
     int maxSecondClusters_ = 10;
     double maskRadius_ = 4.;
     int poseRefinement_ = POSE_REFINE_NONE;
@@ -508,9 +550,11 @@ bool TwoPlaneEpipolarConsistency::isPoseRefinementAvailable(int method)
 }
 
 Ptr<TwoPlaneEpipolarConsistency> TwoPlaneEpipolarConsistency::create(double maxError, double minEigenGap,
-                                                                     int maxSecondClusters, double maskRadius)
+                                                                     int maxSecondClusters, double maskRadius,
+                                                                     double maxRelativeError)
 {
-    return makePtr<TwoPlaneEpipolarConsistencyImpl>(maxError, minEigenGap, maxSecondClusters, maskRadius);
+    return makePtr<TwoPlaneEpipolarConsistencyImpl>(maxError, minEigenGap, maxSecondClusters, maskRadius,
+                                                    maxRelativeError);
 }
 
 } // namespace cv

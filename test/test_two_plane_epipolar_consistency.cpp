@@ -385,6 +385,115 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, separates_consistent_from_inconsistent
     EXPECT_GE(acceptedPos, 400);
 }
 
+/** Eq. 7 of any two homographies shrinks with their parallax: near the identity (A2 = I,
+A1 = I + d D, D random with unit norm) it passes maxError for most pairs whatever their
+geometry (measured on these pairs: 437 of 542 evaluated at d = 0.03, 285 of 801 at d = 0.05,
+58 of 938 at d = 0.1). The relative error rejects them; true two-plane pairs at small parallax
+(a second plane a few degrees from the first) stay consistent. */
+TEST(Recog3D_TwoPlaneEpipolarConsistency, near_identity_pairs_do_not_pass_for_free)
+{
+    Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
+    for (double d : { 0.03, 0.05, 0.1 })
+    {
+        RNG rng(7);
+        int evaluated = 0, underMaxError = 0, consistent = 0;
+        for (int trial = 0; trial < 1000; trial++)
+        {
+            Matx33d D;
+            for (int i = 0; i < 9; i++)
+                D.val[i] = rng.gaussian(1);
+            D *= 1. / cv::norm(D);
+            const Matx33d A1 = Matx33d::eye() + d * D, A2 = Matx33d::eye();
+            std::vector<Point2d> p1, p2;
+            for (int i = 0; i < 40; i++)
+            {
+                const Point2d a(rng.uniform(-1., 1.), rng.uniform(-1., 1.));
+                p1.push_back(a);
+                p2.push_back(mapPoint(i < 20 ? A1 : A2, a));
+            }
+            const TwoPlaneResult r = tp->evaluate(A1, A2, p1, p2);
+            if (r.consistencyError < 0)
+                continue;
+            evaluated++;
+            underMaxError += r.consistencyError <= tp->getMaxError();
+            consistent += r.decision == TWO_PLANE_CONSISTENT;
+            EXPECT_NEAR(r.relativeError, r.consistencyError / r.parallax, 1e-12);
+        }
+        std::cout << "d = " << d << ": " << evaluated << " evaluated, " << underMaxError << " under maxError, "
+                  << consistent << " consistent" << std::endl;
+        ASSERT_GE(evaluated, 500);
+        // Measured: 19 of 542, 26 of 801, 25 of 938.
+        EXPECT_LE(consistent, evaluated / 25) << "d = " << d;
+    }
+    RNG rng(5);
+    int evaluated = 0, consistent = 0;
+    for (int trial = 0; trial < 500; trial++)
+    {
+        const Matx33d K = intrinsics(700, Size(640, 480));
+        Matx33d R;
+        Vec3d t;
+        orbitCamera(rng.uniform(-30., 30.), 4., R, t, 5.);
+        const Vec3d n1(0, 0, 1);
+        Vec3d tilt(rng.uniform(-1., 1.), rng.uniform(-1., 1.), 0);
+        Vec3d n2 = n1 + 0.1 * tilt * (1. / cv::norm(tilt));
+        n2 *= 1. / cv::norm(n2);
+        const Matx33d H1 = planeHomography(K, K, R, t, n1, 4.);
+        const Matx33d H2 = planeHomography(K, K, R, t, n2, 4. * (1. + rng.uniform(-0.1, 0.1)));
+        std::vector<Point2d> p1, p2;
+        for (int i = 0; i < 40; i++)
+        {
+            const Point2d a(rng.uniform(0., 639.), rng.uniform(0., 479.));
+            p1.push_back(a);
+            p2.push_back(mapPoint(i < 20 ? H1 : H2, a));
+        }
+        const TwoPlaneResult r = tp->evaluate(noisyHomography(H1, rng, 0.3), noisyHomography(H2, rng, 0.3), p1, p2);
+        if (r.consistencyError < 0)
+            continue;  // too close to one plane: no 3D evidence, neither way
+        evaluated++;
+        consistent += r.decision == TWO_PLANE_CONSISTENT;
+        EXPECT_LT(r.parallax, 0.35);
+    }
+    std::cout << "small parallax: " << consistent << " of " << evaluated << " consistent" << std::endl;
+    ASSERT_GE(evaluated, 150);  // measured 211
+    EXPECT_EQ(evaluated, consistent);
+}
+
+/** Without points, a grid over the view stands in for them: the errors are normalised as with
+points, not measured in raw pixel coordinates (where the relative error of these pairs was 20
+times smaller at the median). */
+TEST(Recog3D_TwoPlaneEpipolarConsistency, evaluate_without_points_normalises_over_the_view)
+{
+    Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
+    RNG rng(31337);
+    std::vector<double> ratio;
+    int sameDecision = 0, n = 0;
+    for (int trial = 0; trial < 200; trial++)
+    {
+        const TwoPlaneGeometry g = randomGeometry(rng);
+        const Matx33d H1 = noisyHomography(g.H1, rng, 0.5), H2 = noisyHomography(g.H2, rng, 0.5);
+        const TwoPlaneResult withPoints = tp->evaluate(H1, H2, g.p1, g.p2);
+        const TwoPlaneResult grid = tp->evaluate(H1, H2, noArray(), noArray(), Size(640, 480));
+        if (withPoints.relativeError < 0 || grid.relativeError < 0)
+            continue;
+        n++;
+        ratio.push_back(grid.relativeError / withPoints.relativeError);
+        sameDecision += grid.decision == withPoints.decision;
+        EXPECT_GE(grid.sampsonError, 0.);
+        EXPECT_GE(grid.parallaxPx, 0.);
+    }
+    ASSERT_GE(n, 150);
+    std::sort(ratio.begin(), ratio.end());
+    std::cout << "grid / points relative error: median " << ratio[n / 2] << ", 10% " << ratio[n / 10] << ", 90% "
+              << ratio[n * 9 / 10] << "; same decision " << sameDecision << " of " << n << std::endl;
+    EXPECT_GT(ratio[n / 2], 0.5);
+    EXPECT_LT(ratio[n / 2], 2.);
+    EXPECT_GE(sameDecision, n * 95 / 100);
+    // No points and no size: the coordinates as given, and no point statistics.
+    const TwoPlaneResult raw = tp->evaluate(orbitPlaneHomography(20.), orbitPlaneHomography(30.));
+    EXPECT_EQ(-1., raw.sampsonError);
+    EXPECT_EQ(-1., raw.parallaxPx);
+}
+
 TEST(Recog3D_TwoPlaneEpipolarConsistency, bad_input_is_flagged)
 {
     Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
@@ -484,6 +593,9 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, pose_refinement_settings)
         }
         tp->setPoseRefinement(m);
         EXPECT_EQ(m, throughFileStorage(tp, TwoPlaneEpipolarConsistency::create())->getPoseRefinement());
+        tp->setMaxRelativeError(0.125);
+        EXPECT_EQ(0.125, throughFileStorage(tp, TwoPlaneEpipolarConsistency::create())->getMaxRelativeError());
+        EXPECT_THROW(tp->setMaxRelativeError(0.), cv::Exception);
     }
 }
 

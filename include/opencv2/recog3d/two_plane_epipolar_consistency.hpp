@@ -56,14 +56,19 @@ distance in pixels of the point pairs given to evaluate() against F.
 */
 struct CV_EXPORTS_W_SIMPLE TwoPlaneResult
 {
-    CV_WRAP TwoPlaneResult() : decision(TWO_PLANE_NO_3D_EVIDENCE), flags(0), consistencyError(-1.), sampsonError(-1.),
-        eigenGap(0.), H1(Matx33d::eye()), H2(Matx33d::eye()), F(Matx33d::zeros()), hasPose(false),
+    CV_WRAP TwoPlaneResult() : decision(TWO_PLANE_NO_3D_EVIDENCE), flags(0), consistencyError(-1.), parallax(0.),
+        relativeError(-1.), parallaxPx(-1.), sampsonError(-1.), eigenGap(0.), H1(Matx33d::eye()), H2(Matx33d::eye()), F(Matx33d::zeros()), hasPose(false),
         E(Matx33d::zeros()), R(Matx33d::eye()), inverseDistance1(0.), inverseDistance2(0.) {}
 
     CV_PROP_RW int decision;            //!< a TwoPlaneDecision
     CV_PROP_RW int flags;               //!< TwoPlaneFlags bits
     CV_PROP_RW double consistencyError; //!< Eq. 7, dimensionless; -1 when not computed
-    CV_PROP_RW double sampsonError;     //!< median Sampson error (px) of the given points; -1 without points
+    /** How far the planes are apart: ||G / (tr G / 3) - I||_F for G = H2^-1 H1 (normalised, det 1).
+    0 for one plane; Eq. 7 of any pair of homographies shrinks with it. */
+    CV_PROP_RW double parallax;
+    CV_PROP_RW double relativeError;    //!< consistencyError / parallax, the scale-free error the decision uses; -1 when not computed
+    CV_PROP_RW double parallaxPx;       //!< median over the given points of |H1 x - H2 x| (query px); -1 without points (or trainSize)
+    CV_PROP_RW double sampsonError;     //!< median Sampson error (px) of the given points; -1 without points (or trainSize)
     CV_PROP_RW double eigenGap;         //!< distance of the chosen eigenvalue from the other two, relative
     CV_PROP_RW Matx33d H1;              //!< first homography (query = H1 * train)
     CV_PROP_RW Matx33d H2;              //!< second homography, from another Hough bin
@@ -93,39 +98,44 @@ F1 = [H2 e]x H2 and F2 = [H1 e]x H1 (Eq. 4-5; F = [e']x H for any plane homograp
 Each homography is tested against the F built from the *other* one: H^T [v]x H is
 skew-symmetric for any H and v, so testing H against its own F would always give 0.
 
-The decision uses `consistencyError` (dimensionless) against `maxError`. The default 0.03
-is calibrated on 1000 seeded synthetic pairs (homographies fitted to 40 points with 0.5 px
-noise; see test_two_plane_epipolar_consistency.cpp): consistent pairs have a median error of
-0.003 (90th percentile 0.0095), pairs from two different motions a minimum of 0.021 and a
-10th percentile of 0.16. On real pairs (the recognizer's H1 and H2, ground-truth cameras) it
-keeps every true pair: strecha-dev's 30 evaluated pairs range from 0.0006 to 0.023 (median
-0.009). A small error does not guarantee an accurate F away from the two planes: on 4 of 18
-kusvod2 pairs the error was 0.010-0.026 while the ground-truth matches lay 49-143 px (median
-Sampson) from F, with the planes' own inliers under 1.1 px;
-`sampsonError` is reported, not used. Pairs that are nearly the same plane, with
-singular matrices or with an eigen-gap below `minEigenGap` give
-TWO_PLANE_NO_3D_EVIDENCE: they neither accept nor reject.
+A pair is TWO_PLANE_CONSISTENT when both `consistencyError` <= `maxError` and
+`relativeError` <= `maxRelativeError`. Eq. 7 of *any* two homographies shrinks with their
+parallax (the distance of G = H2^-1 H1 from a multiple of the identity), so near-identity pairs
+would pass `maxError` whatever their geometry; `relativeError`, Eq. 7 over that parallax, is
+scale-free and rejects them. Both are computed in Hartley-normalised coordinates of the given
+points (or of a grid over the view, see evaluate()). Pairs that are nearly the same plane, with
+singular matrices or with an eigen-gap below `minEigenGap` give TWO_PLANE_NO_3D_EVIDENCE: they
+neither accept nor reject. `sampsonError` and `parallaxPx` are reported, not used: a small Eq. 7
+error does not guarantee an accurate F away from the two planes.
 */
 class CV_EXPORTS_W TwoPlaneEpipolarConsistency : public Algorithm
 {
 public:
-    /** @param maxError accept when Eq. 7 (normalised coordinates) is below this.
-    @param minEigenGap relative eigen-gap below which the pair is ill-conditioned.
-    @param maxSecondClusters how many further clusters verify() tries for H2. An object votes into
-           up to 16 bins, and many of the next ones re-find H1; 10 tries (measured) find the
-           second plane of strecha-dev in 30 of 32 pairs, 5 tries in 28.
-    @param maskRadius radius (px) masked around every H1 inlier, in both images, before fitting H2. */
+    /** @param maxError largest Eq. 7 error (dimensionless, normalised coordinates) of a consistent pair, > 0.
+    @param minEigenGap relative eigen-gap of G (and its distance from a multiple of the identity)
+           below which the pair gives no 3D evidence, >= 0.
+    @param maxSecondClusters how many further clusters verify() tries for H2, >= 1. An object votes
+           into up to 16 bins, and many of the next ones re-find H1.
+    @param maskRadius radius (px) masked around every H1 inlier, in both images, before fitting H2, >= 0.
+    @param maxRelativeError largest Eq. 7 error over the parallax (`relativeError`) of a consistent pair, > 0.
+    Every setter throws (cv::Exception) on a value out of its range. */
     CV_WRAP static Ptr<TwoPlaneEpipolarConsistency> create(double maxError = 0.03, double minEigenGap = 0.02,
-                                                           int maxSecondClusters = 10, double maskRadius = 4.);
+                                                           int maxSecondClusters = 10, double maskRadius = 4.,
+                                                           double maxRelativeError = 0.2);
 
     /** @brief Evaluates Eq. 4-7 for a homography pair.
     @param H1 first homography (query = H1 * train).
     @param H2 second homography.
     @param points1 optional training-view points (Nx2, CV_32F/CV_64F or vector<Point2f>), used for
            Hartley normalisation and the Sampson error.
-    @param points2 the matching query points. */
+    @param points2 the matching query points.
+    @param trainSize without points: the size of the training view, whose 3 x 3 grid of points
+           (mapped by H1 and by H2 for the query) stands in for them, so that the errors are
+           normalised as with points. Without points and size the coordinates are used as given.
+    @return the result; bad matrices give TWO_PLANE_NO_3D_EVIDENCE with their flags. Throws
+    when the point arrays differ in length or are not Nx2 floating point. */
     CV_WRAP virtual TwoPlaneResult evaluate(const Matx33d& H1, const Matx33d& H2, InputArray points1 = noArray(),
-                                            InputArray points2 = noArray()) const = 0;
+                                            InputArray points2 = noArray(), Size trainSize = Size()) const = 0;
 
     /** @brief The strict check of the recognizer: finds H2 among further clusters and evaluates the pair.
     @param queryKeypoints query keypoints.
@@ -156,6 +166,10 @@ public:
     CV_WRAP virtual double getMaxError() const = 0;
     //! Sets the Eq. 7 acceptance threshold (> 0).
     CV_WRAP virtual void setMaxError(double maxError) = 0;
+    //! The largest `relativeError` (Eq. 7 over the parallax) of a consistent pair.
+    CV_WRAP virtual double getMaxRelativeError() const = 0;
+    //! Sets the relative-error acceptance threshold (> 0).
+    CV_WRAP virtual void setMaxRelativeError(double maxRelativeError) = 0;
     //! Relative eigen-gap of H2^-1 H1 below which the pair gives no 3D evidence.
     CV_WRAP virtual double getMinEigenGap() const = 0;
     //! Sets the smallest relative eigen-gap (>= 0).
