@@ -334,12 +334,14 @@ private:
             st.consume(v, ver.inliers);
             if (det.has3D)
             {
+                // An inconsistent H2 is not part of this object: its matches stay for later clusters.
+                const bool consistent = det.geometry.decision == TWO_PLANE_CONSISTENT;
                 for (int& i : det.geometry.inliers2)
                 {
                     i = st.liveGlobal[v][i];
-                    st.consumed[i] = 1;
+                    st.consumed[i] = st.consumed[i] || consistent;
                 }
-                if (det.geometry.decision == TWO_PLANE_CONSISTENT)
+                if (consistent)
                 {
                     if (method == RECOG3D_HOMOGRAPHY_3D)
                         det.score += (double)det.geometry.inliers2.size();
@@ -479,6 +481,11 @@ private:
         RocOperatingPoint op = hull->optimalPoint(RocConvexHull::isoPerformanceSlope(costRatio, 1., n, positives));
         if (op.weightFirst < 1. && op.second.fpr < op.first.fpr)
             op.first = op.second;
+        // Halfway to the next lower candidate: the vertex's own score would sit on a validation image.
+        const std::vector<double>::const_iterator next =
+            std::upper_bound(thresholds.begin(), thresholds.end(), op.first.threshold, std::greater<double>());
+        if (op.first.threshold < DBL_MAX && op.first.threshold > -DBL_MAX && next != thresholds.end())
+            op.first.threshold = 0.5 * (op.first.threshold + *next);
         op.second = op.first;
         op.weightFirst = 1.;
         op.fpr = op.first.fpr;

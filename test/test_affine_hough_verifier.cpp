@@ -44,6 +44,53 @@ TEST(Recog3D_AffineHoughVerifier, probability_grows_with_support)
     }
 }
 
+/** evaluate() is verify()'s decision for a transform fitted elsewhere: on verify()'s own
+affinity it gives the same bits; on a homography its score grows with the inliers and falls
+with the view's other keypoints that the homography maps into the query. */
+TEST(Recog3D_AffineHoughVerifier, evaluate_is_lowes_model_of_any_transform)
+{
+    const Matx33d S(0.8 * std::cos(0.5), -0.8 * std::sin(0.5), 150, 0.8 * std::sin(0.5), 0.8 * std::cos(0.5), 90, 0, 0, 1);
+    const PlaneScene s = makePlaneScene(S, 60, 120, 11, 1.0, Size(400, 300), Size(640, 480));
+    std::vector<HoughCluster> clusters;
+    SimilarityHough::create()->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+    ASSERT_FALSE(clusters.empty());
+    Ptr<AffineHoughVerifier> ver = AffineHoughVerifier::create();
+    const Verification v = ver->verify(s.query, s.train, s.matches, clusters[0].matches, s.trainSize, s.querySize, 0.3);
+    ASSERT_EQ(VERIFY_ACCEPT, v.decision);
+    const Verification e = ver->evaluate(s.query, s.train, v.transform, v.numInliers, s.trainSize, s.querySize, 0.3);
+    EXPECT_EQ(v.decision, e.decision);
+    EXPECT_EQ(v.score, e.score);
+    EXPECT_EQ(v.probability, e.probability);
+    EXPECT_EQ(v.inlierFraction, e.inlierFraction);
+    EXPECT_TRUE(e.inliers.empty());
+
+    const Matx33d H = orbitPlaneHomography(30.);
+    const PlaneScene p = makePlaneScene(H, 80, 40, 12);
+    double last = -DBL_MAX;
+    for (int k : { 5, 10, 20, 40, 80 })
+    {
+        const Verification h = ver->evaluate(p.query, p.train, H, k, p.trainSize, p.querySize, 0.5);
+        EXPECT_GT(h.score, last) << k;
+        EXPECT_EQ(k, h.numInliers);
+        last = h.score;
+    }
+    EXPECT_EQ(VERIFY_ACCEPT, ver->evaluate(p.query, p.train, H, 80, p.trainSize, p.querySize, 0.5).decision);
+    // A view with more keypoints mapped into the query explains the same inliers less well.
+    std::vector<KeyPoint> moreTrain = p.train;
+    for (int i = 0; i < 400; i++)
+        moreTrain.push_back(KeyPoint(Point2f((float)(i % 20) * 30.f + 10.f, (float)(i / 20) * 22.f + 10.f), 5.f));
+    EXPECT_LT(ver->evaluate(p.query, moreTrain, H, 40, p.trainSize, p.querySize, 0.5).score,
+              ver->evaluate(p.query, p.train, H, 40, p.trainSize, p.querySize, 0.5).score);
+    // Non-finite, singular or unsupported transforms are rejected, not scored.
+    Matx33d bad = H;
+    bad(0, 0) = std::nan("");
+    EXPECT_EQ(VERIFY_REJECT, ver->evaluate(p.query, p.train, bad, 40, p.trainSize, p.querySize).decision);
+    EXPECT_EQ(0., ver->evaluate(p.query, p.train, bad, 40, p.trainSize, p.querySize).score);
+    EXPECT_EQ(VERIFY_REJECT, ver->evaluate(p.query, p.train, Matx33d::zeros(), 40, p.trainSize, p.querySize).decision);
+    EXPECT_EQ(VERIFY_REJECT, ver->evaluate(p.query, p.train, H, 0, p.trainSize, p.querySize).decision);
+    EXPECT_THROW(ver->evaluate(p.query, p.train, H, -1, p.trainSize, p.querySize), cv::Exception);
+}
+
 TEST(Recog3D_AffineHoughVerifier, bad_input)
 {
     Ptr<AffineHoughVerifier> ver = AffineHoughVerifier::create();

@@ -205,6 +205,11 @@ void expectSameDetections(const std::vector<Detection>& a, const std::vector<Det
         EXPECT_EQ(a[k].label, b[k].label) << where;
         EXPECT_EQ(a[k].score, b[k].score) << where;
         EXPECT_EQ(a[k].numInliers, b[k].numInliers) << where;
+        EXPECT_EQ(a[k].support, b[k].support) << where;
+        EXPECT_EQ(a[k].lenientScore, b[k].lenientScore) << where;
+        EXPECT_EQ(a[k].has3D, b[k].has3D) << where;
+        EXPECT_EQ(a[k].geometry.decision, b[k].geometry.decision) << where;
+        EXPECT_EQ(a[k].geometry.inliers2, b[k].geometry.inliers2) << where;
         EXPECT_EQ(0, std::memcmp(a[k].transform.val, b[k].transform.val, sizeof(a[k].transform.val))) << where;
         ASSERT_EQ(a[k].inliers.size(), b[k].inliers.size()) << where;
         for (size_t i = 0; i < a[k].inliers.size(); i++)
@@ -483,6 +488,174 @@ TEST(Recog3D_HoughRecognizer, rendered_box_is_3d_verified_with_pose)
             }
         }
     }
+}
+
+//! One face of the box printed flat and pasted into clutter: the same texture, no second plane.
+Mat renderFlatDecoy(const Mat& face, double angleDeg, uint64 backgroundSeed)
+{
+    Mat img = texturedImage(Size(640, 480), backgroundSeed);
+    const double a = angleDeg * CV_PI / 180., c = 0.8 * std::cos(a), s = 0.8 * std::sin(a);
+    const Matx33d H = Matx33d(1, 0, 320, 0, 1, 240, 0, 0, 1) * Matx33d(c, -s, 0, s, c, 0, 0, 0, 1) *
+                      Matx33d(1, 0, -(face.cols - 1) * 0.5, 0, 1, -(face.rows - 1) * 0.5, 0, 0, 1);
+    Mat warped, mask;
+    warpPerspective(face, warped, Mat(H), img.size());
+    warpPerspective(Mat(face.size(), CV_8U, Scalar(255)), mask, Mat(H), img.size(), INTER_NEAREST);
+    warped.copyTo(img, mask);
+    return img;
+}
+
+//! The best candidate of the combined method on an image (view = -1: none).
+Detection bestCandidate(const Ptr<HoughRecognizer>& rec, const Mat& image)
+{
+    const double threshold = rec->getOperatingThreshold();
+    rec->setOperatingThreshold(-DBL_MAX);
+    std::vector<Detection> dets;
+    rec->recognize(image, dets);
+    rec->setOperatingThreshold(threshold);
+    return dets.empty() ? Detection() : dets[0];
+}
+
+/** The paper's 3.3 at run time: a calibrated operating point keeps only the strict verdict when
+lenient false positives cost more than they gain. The box (two faces, a 3D-consistent pair of
+planes) is then accepted through the strict path although its lenient score is below the
+threshold, and a flat print of one face, which Lowe's model accepts, is rejected. The threshold
+is calibrated on other renders (other viewpoint, other clutter) than the ones scored. */
+TEST(Recog3D_HoughRecognizer, combined_accepts_the_box_through_the_strict_path_and_rejects_a_flat_decoy)
+{
+    const BoxPair box;
+    const std::vector<Mat> faces = { texturedImage(Size(400, 400), 21), texturedImage(Size(400, 400), 22) };
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    EXPECT_EQ(RECOG3D_COMBINED, rec->getMethod());  // the default
+    EXPECT_EQ(0., rec->getOperatingThreshold());
+    // One face alone must not be enough for the strict verdict: make the 3D check decide.
+    rec->getHomographyVerifier()->setAcceptFraction(0.95);
+    rec->addView(box.view.image, "box");
+    rec->train();
+
+    // Validation: another viewpoint of the box, and flat decoys (negatives: not the box).
+    const Detection valBox = bestCandidate(rec, renderBox(box.K, -35, faces, 41).image);
+    const Detection valDecoy1 = bestCandidate(rec, renderFlatDecoy(faces[0], 10, 42));
+    const Detection valDecoy2 = bestCandidate(rec, renderFlatDecoy(faces[1], -15, 43));
+    for (const Detection* d : { &valBox, &valDecoy1, &valDecoy2 })
+        std::cout << "support " << d->support << " score " << d->score << " H1 " << d->numInliers << " fraction "
+                  << d->inlierFraction << " decision " << d->decision << "; two-plane " << d->geometry.decision
+                  << " flags " << d->geometry.flags << " H2 " << d->geometry.inliers2.size() << " Eq.7 "
+                  << d->geometry.consistencyError << " relative " << d->geometry.relativeError << " parallax "
+                  << d->geometry.parallax << " (" << d->geometry.parallaxPx << " px), Sampson "
+                  << d->geometry.sampsonError << std::endl;
+    ASSERT_EQ(DETECTION_LENIENT | DETECTION_STRICT, valBox.support);
+    ASSERT_EQ(DETECTION_LENIENT, valDecoy1.support);
+    ASSERT_EQ(DETECTION_LENIENT, valDecoy2.support);
+    const RocOperatingPoint op = rec->calibrateDetections({ valBox, valDecoy1, valDecoy2 }, { "box", "", "" }, 1.);
+    // The hull: the strict box alone is (0, 1); a decoy costs FPR 1/3 for no TPR. The threshold
+    // lies halfway between the box's score and the better decoy's.
+    EXPECT_EQ(0., op.fpr);
+    EXPECT_EQ(1., op.tpr);
+    EXPECT_DOUBLE_EQ(0.5 * (valBox.score + std::max(valDecoy1.score, valDecoy2.score)), rec->getOperatingThreshold());
+    EXPECT_GE(rec->getOperatingThreshold(), 1.);
+
+    // Scored images: the query render and a new decoy.
+    std::vector<Detection> dets;
+    rec->recognize(box.query.image, dets);
+    ASSERT_FALSE(dets.empty());
+    const Detection& d = dets[0];
+    EXPECT_EQ("box", d.label);
+    EXPECT_TRUE(d.support & DETECTION_STRICT);
+    EXPECT_EQ(TWO_PLANE_CONSISTENT, d.geometry.decision);
+    EXPECT_LT(d.lenientScore / (1. + d.lenientScore), rec->getOperatingThreshold());  // its lenient tier alone would not pass
+    const Mat decoy = renderFlatDecoy(faces[0], -5, 44);
+    const Detection decoyCandidate = bestCandidate(rec, decoy);
+    ASSERT_EQ(DETECTION_LENIENT, decoyCandidate.support);  // Lowe's model would report it
+    rec->recognize(decoy, dets);
+    EXPECT_TRUE(dets.empty());
+}
+
+TEST(Recog3D_HoughRecognizer, calibration_picks_the_hull_vertex_of_the_cost_ratio)
+{
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    // Scores 1.5 (right), 0.9 (right), 0.8 (a negative), 0.7 (right), 0.6 (wrong label); one image without a detection.
+    std::vector<Detection> best(6);
+    const double scores[] = { 1.5, 0.9, 0.8, 0.7, 0.6 };
+    const char* found[] = { "a", "a", "b", "a", "b" };
+    for (int i = 0; i < 5; i++)
+    {
+        best[i].view = 0;
+        best[i].label = found[i];
+        best[i].score = scores[i];
+    }
+    const std::vector<String> labels = { "a", "a", "", "a", "a", "a" };
+    // (FPR = false reports / 6 images, TPR = hits / 5 positives.) Hull: (0, 0), (0, 0.4) at 0.9,
+    // (1/6, 0.6) at 0.7, (1, 1). Equal costs give m = 6 / 5, exactly the slope of the edge from
+    // 0.9 to 0.7: the vertex of lower FPR is taken, and the threshold lies halfway to the next
+    // candidate's score (0.8).
+    RocOperatingPoint op = rec->calibrateDetections(best, labels, 1.);
+    EXPECT_DOUBLE_EQ(0.85, rec->getOperatingThreshold());
+    EXPECT_EQ(0., op.fpr);
+    EXPECT_DOUBLE_EQ(2. / 5., op.tpr);
+    // False reports nearly free: the corner (1, 1), every candidate.
+    rec->calibrateDetections(best, labels, 1e-3);
+    EXPECT_EQ(-DBL_MAX, rec->getOperatingThreshold());
+    // Cheaper misses than in the equal-cost case: down to 0.7, halfway to 0.6.
+    rec->calibrateDetections(best, labels, 0.5);
+    EXPECT_DOUBLE_EQ(0.65, rec->getOperatingThreshold());
+    // False reports very costly: still no false report accepted.
+    rec->calibrateDetections(best, labels, 1e3);
+    EXPECT_DOUBLE_EQ(0.85, rec->getOperatingThreshold());
+    // Bad input is a cv::Exception, and leaves the threshold as it was.
+    EXPECT_THROW(rec->calibrateDetections(best, std::vector<String>(5, "a"), 1.), cv::Exception);
+    EXPECT_THROW(rec->calibrateDetections(best, std::vector<String>(6), 1.), cv::Exception);
+    EXPECT_THROW(rec->calibrateDetections(best, labels, 0.), cv::Exception);
+    EXPECT_THROW(rec->calibrateDetections(best, labels, std::nan("")), cv::Exception);
+    EXPECT_DOUBLE_EQ(0.85, rec->getOperatingThreshold());
+    EXPECT_THROW(rec->setOperatingThreshold(std::nan("")), cv::Exception);
+}
+
+TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
+    rec->train();
+    const Mat scene = imread(scenePath, IMREAD_GRAYSCALE);
+    const RocOperatingPoint op = rec->calibrate(std::vector<Mat>{ scene, Mat(scene.size(), CV_8U, Scalar(128)) },
+                                                { "box", "" }, 1.);
+    EXPECT_EQ(1., op.tpr);
+    const double threshold = rec->getOperatingThreshold();
+    EXPECT_GT(threshold, 0.);
+    EXPECT_EQ(RECOG3D_COMBINED, rec->getMethod());
+    std::vector<Detection> expected;
+    rec->recognize(scene, expected);
+    ASSERT_FALSE(expected.empty());
+    EXPECT_EQ(threshold, expected.back().score);  // the calibrated threshold is the scene's own best score
+
+    const std::string path = cv::tempfile(".yml");
+    rec->save(path);
+    std::ifstream in(path);
+    const std::string model((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::remove(path.c_str());
+    Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(model);
+    EXPECT_EQ(threshold, back->getOperatingThreshold());
+    EXPECT_EQ(RECOG3D_COMBINED, back->getMethod());
+    std::vector<Detection> got;
+    back->recognize(scene, got);
+    expectSameDetections(expected, got, "combined, calibrated");
+
+    // A format-1 model (before RECOG3D_COMBINED) still loads, with the default threshold.
+    std::string v1 = model;
+    const size_t at = v1.find("format_version: 2");
+    ASSERT_NE(std::string::npos, at);
+    v1.replace(at, 17, "format_version: 1");
+    const size_t key = v1.find("operatingThreshold:");
+    ASSERT_NE(std::string::npos, key);
+    const size_t line = v1.rfind('\n', key) + 1;
+    v1.erase(line, v1.find('\n', key) - line + 1);
+    Ptr<HoughRecognizer> old = HoughRecognizer::loadFromString(v1);
+    EXPECT_EQ(0., old->getOperatingThreshold());
+    // A file from a newer build is refused, not misread.
+    std::string v9 = model;
+    v9.replace(at, 17, "format_version: 9");
+    EXPECT_THROW(HoughRecognizer::loadFromString(v9), cv::Exception);
 }
 
 // With intrinsics, a detection accepted on its inlier fraction alone still gets the

@@ -146,11 +146,14 @@ public:
     FPR = false reports / images, the hull of the (FPR, TPR) points of every score threshold is
     built (RocConvexHull) and its optimal vertex for the slope m = costRatio * images / positives
     (Eq. 8) is taken. When m equals an edge's slope the vertex of lower FPR is taken: one
-    threshold, no coin toss. The threshold is stored with the model (save()).
+    threshold, no coin toss. The threshold is placed halfway between the vertex's score and the
+    next lower candidate's; the hull's corner (0, 0) gives DBL_MAX (nothing is returned), (1, 1)
+    -DBL_MAX (every candidate). The threshold is stored with the model (save()).
     @param best per validation image, its best candidate, or a Detection with view = -1 for none.
     @param labels per image, its true label (empty: shows none of the trained objects).
     @param costRatio C_fp / C_fn, > 0.
-    @return the chosen hull point (`first`; `first.threshold` is the new operating threshold).
+    @return the chosen hull point (`first`, with weightFirst = 1; `first.threshold` is the new
+    operating threshold).
     Throws when the lengths differ, no label is non-empty, or costRatio is not positive. */
     CV_WRAP virtual RocOperatingPoint calibrateDetections(const std::vector<Detection>& best,
                                                           const std::vector<String>& labels,
