@@ -28,6 +28,7 @@ const char* kKeys =
     "{methods        | lowe,homography,homography3d,combined,opencv_ransac,opencv_magsac | methods to run }"
     "{threads        | -1   | worker threads (-1: OpenCV's default) }"
     "{cost-ratio     | 1    | C_fp / C_fn for the combined operating point (Eq. 8) }"
+    "{folds          | 5    | combined: its operating threshold for each fold is calibrated on the other folds }"
     "{peer-min-inliers | 10 | default acceptance of the opencv_* peers: at least this many inliers }"
     "{accept-fraction | -1  | HomographyHoughVerifier acceptFraction (-1: the library default) }"
     "{limit          | 0    | use only the first N test images (0: all) }";
@@ -36,9 +37,10 @@ const char* kDefinitions =
     "Every method gives each test image its best detection (label, view, score; higher = more\n"
     "confident) or none. lowe: Hough + affine (score: Lowe's log-odds); homography: Hough +\n"
     "HomographyHoughVerifier (score: inliers); homography3d: accepted homographies or undecided\n"
-    "ones confirmed by the two-plane check (score: inliers of H1 + H2); combined: the ROC-hull\n"
-    "combination of lowe and homography3d at the slope m = cost-ratio * NEG / POS (Eq. 8), a\n"
-    "seeded coin toss per image; opencv_ransac / opencv_magsac: findHomography (RANSAC /\n"
+    "ones confirmed by the two-plane check (score: inliers of H1 + H2); combined: RECOG3D_COMBINED,\n"
+    "both verdicts from one pass (score: strict candidates in [1, 2), lenient-only in [0, 1));\n"
+    "its default acceptance is HoughRecognizer::calibrateDetections() at cost-ratio, fitted for\n"
+    "each of `folds` seeded folds on the other folds' images only; opencv_ransac / opencv_magsac: findHomography (RANSAC /\n"
     "USAC_MAGSAC, 3 px) on each training view's matches, score = inliers, best view wins.\n"
     "TPR(t): positives whose best detection has the right label and score >= t, over positives.\n"
     "FPR(t): negatives with a detection of score >= t, over negatives.\n"
@@ -47,7 +49,9 @@ const char* kDefinitions =
     "auc: area under (FPR, TPR) from (0,0) over all thresholds, then flat to FPR = 1.\n"
     "product_accuracy: positives whose best detection at the method's default acceptance\n"
     "has the right label (ours: what the recognizer returns; peers: >= peer-min-inliers).\n"
-    "view_accuracy: the same for the training view, where test.csv has a view column.\n";
+    "view_accuracy: the same for the training view, where test.csv has a view column.\n"
+    "added_over_lowe: positives that a method labels right at its tpr_at_fpr0 threshold and lowe\n"
+    "does not at its own (for combined: how many of them only the strict verdict supports).\n";
 
 struct Features
 {
@@ -66,6 +70,12 @@ struct Best
     double inlierFraction = -1;  // ours only
     bool verified3d = false;
     bool accepted = false; // at the method's default acceptance
+    // Ours: the verdicts behind the detection (why the strict check did or did not pass).
+    int support = 0;
+    double lenientScore = 0;
+    int h1Decision = -1;
+    int twoPlaneDecision = -1, twoPlaneFlags = 0, inliers2 = 0;
+    double eq7 = -1, sampson = -1, parallax = -1, relativeError = -1, parallaxPx = -1;
 };
 
 struct Curve
@@ -213,25 +223,72 @@ double auc(const Curve& c)
     return area + (1. - x) * y;
 }
 
-//! The combined classifier: per image, a seeded coin toss between the two hull vertices.
-std::vector<Best> combine(const cv::RocOperatingPoint& op, const std::map<std::string, const MethodResult*>& byName,
-                          size_t n)
+//! The score at which a curve reaches tpr_at_fpr0 (DBL_MAX when it never does).
+double thresholdAtFpr0(const Curve& c)
 {
-    std::vector<Best> out(n);
-    for (size_t i = 0; i < n; i++)
-    {
-        cv::RNG rng(0x5eed + (uint64)i);
-        const cv::RocPoint p = cv::RocConvexHull::draw(op, rng);
-        if (p.classifier == "never")
-            continue;
-        // "always" is the hull's corner (1,1): accept every image's best homography3d detection.
-        const MethodResult* m = byName.at(p.classifier == "always" ? std::string("homography3d") : p.classifier);
-        const Best& b = m->best[i];
-        if (b.found && (p.classifier == "always" || b.score >= p.threshold))
+    double best = 0, threshold = DBL_MAX;
+    for (size_t k = 0; k < c.tpr.size(); k++)
+        if (c.fpr[k] == 0 && c.mir[k] == 0 && c.tpr[k] > best)
         {
-            out[i] = b;
-            out[i].accepted = true;
+            best = c.tpr[k];
+            threshold = c.threshold[k];
         }
+    return threshold;
+}
+
+//! Positives labelled right at score >= threshold.
+std::vector<char> correctAbove(const std::vector<Best>& best, const std::vector<std::string>& truth, double threshold)
+{
+    std::vector<char> out(best.size(), 0);
+    for (size_t i = 0; i < best.size(); i++)
+        out[i] = best[i].found && !truth[i].empty() && best[i].label == truth[i] && best[i].score >= threshold;
+    return out;
+}
+
+struct Fold
+{
+    int images = 0;
+    cv::RocOperatingPoint op;
+};
+
+/** The combined method's default acceptance: each image is accepted at the threshold that
+calibrateDetections() fits on the images of the other folds (a seeded split), never on its own. */
+std::vector<Fold> crossCalibrate(const cv::Ptr<cv::HoughRecognizer>& rec, std::vector<Best>& best,
+                                 const std::vector<std::string>& truth, int folds, double costRatio)
+{
+    const int n = (int)best.size();
+    std::vector<int> fold(n);
+    for (int i = 0; i < n; i++)
+        fold[i] = i % folds;
+    cv::RNG rng(0x5eed);
+    for (int i = n - 1; i > 0; i--)
+        std::swap(fold[i], fold[rng.uniform(0, i + 1)]);
+    std::vector<Fold> out(folds);
+    for (int f = 0; f < folds; f++)
+    {
+        std::vector<cv::Detection> others;
+        std::vector<cv::String> labels;
+        for (int i = 0; i < n; i++)
+        {
+            if (fold[i] == f)
+            {
+                out[f].images++;
+                continue;
+            }
+            cv::Detection d;
+            if (best[i].found)
+            {
+                d.view = best[i].view;
+                d.label = best[i].label;
+                d.score = best[i].score;
+            }
+            others.push_back(d);
+            labels.push_back(truth[i]);
+        }
+        out[f].op = rec->calibrateDetections(others, labels, costRatio);
+        for (int i = 0; i < n; i++)
+            if (fold[i] == f)
+                best[i].accepted = best[i].found && best[i].score >= out[f].op.first.threshold;
     }
     return out;
 }
@@ -273,10 +330,7 @@ void drawRoc(const std::vector<MethodResult>& methods, const std::vector<cv::Roc
         std::vector<cv::Point> poly = { toPx(0, 0) };
         for (size_t j = 0; j < c.fpr.size(); j++)
             poly.push_back(toPx(c.fpr[j], c.tpr[j]));
-        if (c.fpr.size() == 1 && methods[k].name == "combined")
-            cv::circle(img, poly.back(), 6, col, 2, cv::LINE_AA);
-        else
-            cv::polylines(img, poly, false, col, 2, cv::LINE_AA);
+        cv::polylines(img, poly, false, col, 2, cv::LINE_AA);
         cv::line(img, cv::Point(W - right + 15, top + 20 + 22 * legend), cv::Point(W - right + 40, top + 20 + 22 * legend),
                  col, 2, cv::LINE_AA);
         cv::putText(img, methods[k].name, cv::Point(W - right + 45, top + 25 + 22 * legend), cv::FONT_HERSHEY_SIMPLEX,
@@ -330,11 +384,12 @@ int main(int argc, char** argv)
     if (helpRc >= 0)
         return helpRc;
     const std::string dataset = parser.get<std::string>("dataset"), outDir = parser.get<std::string>("out");
-    const int threads = parser.get<int>("threads"), limit = parser.get<int>("limit");
+    const int threads = parser.get<int>("threads"), limit = parser.get<int>("limit"), folds = parser.get<int>("folds");
     const double costRatio = parser.get<double>("cost-ratio");
     const int peerMinInliers = parser.get<int>("peer-min-inliers");
     std::vector<std::string> methodNames;
-    if (!parser.check() || !parseMethods(parser.get<std::string>("methods"), methodNames) || !(costRatio > 0))
+    if (!parser.check() || !parseMethods(parser.get<std::string>("methods"), methodNames) || !(costRatio > 0) ||
+        folds < 2)
     {
         parser.printErrors();
         std::cerr << "bad arguments (see --help)" << std::endl;
@@ -344,10 +399,9 @@ int main(int argc, char** argv)
         cv::setNumThreads(threads);
     cv::utils::fs::createDirectories(outDir);
     const bool wantCombined = std::count(methodNames.begin(), methodNames.end(), "combined") > 0;
-    if (wantCombined)
-        for (const char* need : { "lowe", "homography3d" })
-            if (!std::count(methodNames.begin(), methodNames.end(), need))
-                methodNames.insert(methodNames.begin(), need);
+    // added_over_lowe compares with lowe.
+    if (!std::count(methodNames.begin(), methodNames.end(), "lowe"))
+        methodNames.insert(methodNames.begin(), "lowe");
 
     try
     {
@@ -403,10 +457,9 @@ int main(int argc, char** argv)
         });
 
         std::vector<MethodResult> results;
+        std::vector<Fold> combinedFolds;
         for (const std::string& name : methodNames)
         {
-            if (name == "combined")
-                continue;
             MethodResult r;
             r.name = name;
             r.best.resize(nTest);
@@ -426,8 +479,11 @@ int main(int argc, char** argv)
             }
             else
             {
-                rec->setMethod(name == "lowe" ? cv::RECOG3D_LOWE
-                                              : name == "homography" ? cv::RECOG3D_HOMOGRAPHY : cv::RECOG3D_HOMOGRAPHY_3D);
+                rec->setMethod(name == "lowe"           ? cv::RECOG3D_LOWE
+                               : name == "homography"   ? cv::RECOG3D_HOMOGRAPHY
+                               : name == "homography3d" ? cv::RECOG3D_HOMOGRAPHY_3D
+                                                        : cv::RECOG3D_COMBINED);
+                rec->setOperatingThreshold(-DBL_MAX);  // combined: every candidate; accepted by the folds below
                 runParallel(name, nTest, [&](int i) {
                     const double t0 = nowMs();
                     std::vector<cv::Detection> dets;
@@ -443,7 +499,23 @@ int main(int argc, char** argv)
                     b.inliers = dets[0].numInliers;
                     b.inlierFraction = dets[0].inlierFraction;
                     b.verified3d = dets[0].has3D && dets[0].geometry.decision == cv::TWO_PLANE_CONSISTENT;
+                    b.support = dets[0].support;
+                    b.lenientScore = dets[0].lenientScore;
+                    b.h1Decision = dets[0].decision;
+                    if (dets[0].has3D)
+                    {
+                        b.twoPlaneDecision = dets[0].geometry.decision;
+                        b.eq7 = dets[0].geometry.consistencyError;
+                        b.sampson = dets[0].geometry.sampsonError;
+                        b.parallax = dets[0].geometry.parallax;
+                        b.relativeError = dets[0].geometry.relativeError;
+                        b.parallaxPx = dets[0].geometry.parallaxPx;
+                        b.inliers2 = (int)dets[0].geometry.inliers2.size();
+                    }
+                    b.twoPlaneFlags = dets[0].geometry.flags;
                 });
+                if (name == "combined")
+                    combinedFolds = crossCalibrate(rec, r.best, truth, folds, costRatio);
             }
             double sum = 0;
             for (double v : ms)
@@ -453,26 +525,15 @@ int main(int argc, char** argv)
             results.push_back(r);
         }
 
+        // The ROC convex hull of every method's curve: what mixing them could reach.
         cv::Ptr<cv::RocConvexHull> hull = cv::RocConvexHull::create();
         for (const MethodResult& r : results)
-            if (r.name == "lowe" || r.name == "homography3d")
-                hull->addCurve(r.name, r.curve.fpr, r.curve.tpr, r.curve.threshold);
-        cv::RocOperatingPoint op;
-        const double slope = cv::RocConvexHull::isoPerformanceSlope(costRatio, 1., std::max(nNeg, 1), std::max(nPos, 1));
-        if (wantCombined)
-        {
-            std::map<std::string, const MethodResult*> byName;
-            for (const MethodResult& r : results)
-                byName[r.name] = &r;
-            op = hull->optimalPoint(slope);
-            MethodResult c;
-            c.name = "combined";
-            c.best = combine(op, byName, nTest);
-            // The combined classifier is one operating point; its "curve" is that point.
-            addPoint(c.curve, 0, countAt(c.best, truth, -DBL_MAX, false), nPos, nNeg);
-            c.verifyMs = byName["lowe"]->verifyMs + byName["homography3d"]->verifyMs;
-            results.push_back(c);
-        }
+            hull->addCurve(r.name, r.curve.fpr, r.curve.tpr, r.curve.threshold);
+        const MethodResult* lowe = nullptr;
+        for (const MethodResult& r : results)
+            if (r.name == "lowe")
+                lowe = &r;
+        const std::vector<char> loweAtFpr0 = correctAbove(lowe->best, truth, thresholdAtFpr0(lowe->curve));
 
         // Outputs.
         double extractSum = 0, matchSum = 0;
@@ -483,7 +544,8 @@ int main(int argc, char** argv)
         std::ofstream roc(outDir + "/roc.csv");
         roc << "method,threshold,fpr,tpr,mir\n";
         std::ofstream det(outDir + "/detections.csv");
-        det << "image,label,method,detected_label,view,score,inliers,inlier_fraction,verified_3d,accepted,correct\n";
+        det << "image,label,method,detected_label,view,score,inliers,inlier_fraction,verified_3d,accepted,correct,"
+               "support,lenient_score,h1_decision,two_plane_decision,two_plane_flags,inliers2,eq7_error,sampson_px,parallax,relative_error,parallax_px\n";
         std::ostringstream js;
         js << "{\n  \"dataset\": " << jsonString(dataset) << ",\n  \"n_train\": " << train.size()
            << ",\n  \"n_test\": " << nTest << ",\n  \"n_positive\": " << nPos << ",\n  \"n_negative\": " << nNeg
@@ -491,16 +553,27 @@ int main(int argc, char** argv)
            << jsonNumber(extractSum / extractMs.size()) << ", \"match_ms_per_query\": " << jsonNumber(matchSum / nTest)
            << "},\n";
         if (wantCombined)
-            js << "  \"combined_operating_point\": {\"cost_ratio\": " << jsonNumber(costRatio)
-               << ", \"slope\": " << jsonNumber(slope) << ", \"first\": " << jsonString(op.first.classifier)
-               << ", \"first_threshold\": " << jsonNumber(op.first.threshold) << ", \"second\": "
-               << jsonString(op.second.classifier) << ", \"second_threshold\": " << jsonNumber(op.second.threshold)
-               << ", \"weight_first\": " << jsonNumber(op.weightFirst) << ", \"expected_fpr\": " << jsonNumber(op.fpr)
-               << ", \"expected_tpr\": " << jsonNumber(op.tpr) << "},\n";
+        {
+            js << "  \"combined_calibration\": {\"cost_ratio\": " << jsonNumber(costRatio) << ", \"folds\": [";
+            std::cout << "combined: operating threshold per fold, calibrated on the other folds (cost ratio "
+                      << costRatio << "):" << std::endl;
+            for (size_t f = 0; f < combinedFolds.size(); f++)
+            {
+                const cv::RocOperatingPoint& op = combinedFolds[f].op;
+                js << (f ? ", " : "") << "{\"images\": " << combinedFolds[f].images
+                   << ", \"threshold\": " << jsonNumber(op.first.threshold)
+                   << ", \"expected_fpr\": " << jsonNumber(op.fpr) << ", \"expected_tpr\": " << jsonNumber(op.tpr)
+                   << "}";
+                std::cout << "  fold " << f << ": " << combinedFolds[f].images << " images, threshold "
+                          << op.first.threshold << " (on the others: FPR " << op.fpr << ", TPR " << op.tpr << ")"
+                          << std::endl;
+            }
+            js << "]},\n";
+        }
         js << "  \"methods\": {";
         std::cout << std::left << std::setw(15) << "method" << std::setw(13) << "tpr@fpr0" << std::setw(8) << "auc"
                   << std::setw(11) << "product" << std::setw(10) << "fpr_def" << std::setw(10) << "tpr_def"
-                  << "verify_ms" << std::endl;
+                  << std::setw(11) << "verify_ms" << "added_over_lowe" << std::endl;
         for (size_t k = 0; k < results.size(); k++)
         {
             const MethodResult& r = results[k];
@@ -516,14 +589,32 @@ int main(int argc, char** argv)
                     << csvField(b.found ? b.label : "") << "," << (b.found ? std::to_string(b.view) : "") << ","
                     << (b.found ? jsonNumber(b.score) : "") << "," << (b.found ? std::to_string(b.inliers) : "") << ","
                     << (b.found && b.inlierFraction >= 0 ? jsonNumber(b.inlierFraction) : "") << ","
-                    << (b.verified3d ? 1 : 0) << "," << (acc ? 1 : 0) << "," << (truth[i].empty() ? (acc ? 0 : 1) : (acc && b.label == truth[i] ? 1 : 0))
-                    << "\n";
+                    << (b.verified3d ? 1 : 0) << "," << (acc ? 1 : 0) << ","
+                    << (truth[i].empty() ? (acc ? 0 : 1) : (acc && b.label == truth[i] ? 1 : 0)) << ","
+                    << (b.found ? std::to_string(b.support) : "") << "," << (b.found ? jsonNumber(b.lenientScore) : "")
+                    << "," << (b.h1Decision >= 0 ? std::to_string(b.h1Decision) : "") << ","
+                    << (b.twoPlaneDecision >= 0 ? std::to_string(b.twoPlaneDecision) : "") << ","
+                    << (b.found ? std::to_string(b.twoPlaneFlags) : "") << ","
+                    << (b.twoPlaneDecision >= 0 ? std::to_string(b.inliers2) : "") << ","
+                    << (b.eq7 >= 0 ? jsonNumber(b.eq7) : "") << "," << (b.sampson >= 0 ? jsonNumber(b.sampson) : "") << ","
+                    << (b.parallax >= 0 ? jsonNumber(b.parallax) : "") << ","
+                    << (b.relativeError >= 0 ? jsonNumber(b.relativeError) : "") << ","
+                    << (b.parallaxPx >= 0 ? jsonNumber(b.parallaxPx) : "") << "\n";
             }
             for (size_t j = 0; j < r.curve.fpr.size(); j++)
                 roc << r.name << "," << r.curve.threshold[j] << "," << r.curve.fpr[j] << "," << r.curve.tpr[j] << ","
                     << r.curve.mir[j] << "\n";
             const double t0 = tprAtFpr0(r.curve);
-            const double area = r.name == "combined" ? std::nan("") : auc(r.curve);
+            const double area = auc(r.curve);
+            // What the method adds over lowe at FPR = 0, and how much of it the strict verdict alone carries.
+            const std::vector<char> atFpr0 = correctAbove(r.best, truth, thresholdAtFpr0(r.curve));
+            int added = 0, addedStrictOnly = 0;
+            for (int i = 0; i < nTest; i++)
+                if (atFpr0[i] && !loweAtFpr0[i])
+                {
+                    added++;
+                    addedStrictOnly += r.best[i].support == cv::DETECTION_STRICT;
+                }
             // Product accuracy is the TPR at the default acceptance.
             const double pa = nPos ? (double)atDefault.tp / nPos : std::nan("");
             const double va = hasView && nPos ? (double)viewCorrect / nPos : std::nan("");
@@ -532,10 +623,10 @@ int main(int argc, char** argv)
                << ", \"auc\": " << jsonNumber(area) << ", \"product_accuracy\": " << jsonNumber(pa)
                << ", \"view_accuracy\": " << jsonNumber(va) << ", \"fpr_at_default\": " << jsonNumber(fd)
                << ", \"tpr_at_default\": " << jsonNumber(td) << ", \"verify_ms_per_query\": " << jsonNumber(r.verifyMs)
-               << "}";
+               << ", \"added_over_lowe\": " << added << ", \"added_strict_only\": " << addedStrictOnly << "}";
             std::cout << std::left << std::setw(15) << r.name << std::setw(13) << t0 << std::setw(8)
                       << (std::isfinite(area) ? cv::format("%.3f", area) : std::string("-")) << std::setw(11) << pa
-                      << std::setw(10) << fd << std::setw(10) << td << r.verifyMs << std::endl;
+                      << std::setw(10) << fd << std::setw(10) << td << std::setw(11) << r.verifyMs << added << std::endl;
         }
         js << "\n  }\n}\n";
         std::ofstream(outDir + "/summary.json") << js.str();
