@@ -40,7 +40,8 @@ const char* kDefinitions =
     "ground-truth-consistent matches to the method's F. precision: the method's inliers that\n"
     "are ground-truth-consistent, over its inliers; correct: their number (summed over pairs\n"
     "in the summary). eq7_error (pairs.csv): the two-plane self-consistency error of the best detection\n"
-    "whenever a second homography was evaluated (consistent or not), own_sampson the median Sampson error\n"
+    "whenever a second homography was evaluated (consistent or not), relative_error the same over the\n"
+    "planes' parallax (TwoPlaneResult::relativeError), own_sampson the median Sampson error\n"
     "(px) of its own H1 and H2 inliers against its F. consistent (pairs.csv): the pair's matches that are consistent\n"
     "with the ground-truth model, the most correct inliers a method can have. rot_err, t_err: degrees, relative pose\n"
     "against the cameras/ files (t: angle between translation directions).\n";
@@ -59,7 +60,8 @@ struct Row
     std::string method;
     bool success = false;
     double hError = std::nan(""), sampson = std::nan(""), precision = std::nan(""), rotErr = std::nan(""),
-           tErr = std::nan(""), ms = 0, consistency = std::nan(""), ownSampson = std::nan("");
+           tErr = std::nan(""), ms = 0, consistency = std::nan(""), relativeError = std::nan(""),
+           ownSampson = std::nan("");
     int inliers = 0, correct = 0;
     bool has3D = false;
 };
@@ -341,6 +343,7 @@ Row runRecognizer(const cv::Ptr<cv::HoughRecognizer>& rec, const std::string& na
     if (det.has3D)
     {
         r.consistency = det.geometry.consistencyError;
+        r.relativeError = det.geometry.relativeError;
         r.ownSampson = det.geometry.sampsonError;
     }
     const std::vector<int> idx2 = r.has3D ? det.geometry.inliers2 : std::vector<int>(); // indices into matches
@@ -407,7 +410,7 @@ int main(int argc, char** argv)
             rows.resize(limit);
         std::ofstream out(outDir + "/pairs.csv");
         out << "image1,image2,kind,method,success,inliers,correct,has_3d,h_error,sampson,precision,rot_err,t_err,ms,"
-               "eq7_error,own_sampson,consistent\n";
+               "eq7_error,relative_error,own_sampson,consistent\n";
         std::map<std::string, std::vector<Row> > all;
         double prepMs = 0;
         for (size_t k = 0; k < rows.size(); k++)
@@ -435,7 +438,8 @@ int main(int argc, char** argv)
                     << r.method << "," << (r.success ? 1 : 0) << "," << r.inliers << "," << r.correct << "," << (r.has3D ? 1 : 0) << ","
                     << jsonNumber(r.hError) << "," << jsonNumber(r.sampson) << "," << jsonNumber(r.precision) << ","
                     << jsonNumber(r.rotErr) << "," << jsonNumber(r.tErr) << "," << jsonNumber(r.ms) << ","
-                    << jsonNumber(r.consistency) << "," << jsonNumber(r.ownSampson) << ","
+                    << jsonNumber(r.consistency) << "," << jsonNumber(r.relativeError) << ","
+                    << jsonNumber(r.ownSampson) << ","
                     << (p.hasModel ? std::to_string(d.consistentMatches) : std::string("null")) << "\n";
                 all[r.method].push_back(r);
             }

@@ -18,7 +18,7 @@ const char* kKeys =
     "{help h usage ? |      | print this help }"
     "{json           |      | write the detections as JSON to this file }"
     "{out            |      | folder for annotated PNG images }"
-    "{method         | homography3d | lowe, homography or homography3d }"
+    "{method         | combined | combined (default), lowe, homography or homography3d }"
     "{@train         |      | train.csv (image,label) or one image (label = file stem) }"
     "{@queries       |      | query images (one or more) }";
 

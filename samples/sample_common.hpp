@@ -150,7 +150,10 @@ inline double nowMs()
 
 inline const char* methodName(int m)
 {
-    return m == cv::RECOG3D_LOWE ? "lowe" : m == cv::RECOG3D_HOMOGRAPHY ? "homography" : "homography3d";
+    return m == cv::RECOG3D_LOWE             ? "lowe"
+           : m == cv::RECOG3D_HOMOGRAPHY     ? "homography"
+           : m == cv::RECOG3D_HOMOGRAPHY_3D ? "homography3d"
+                                             : "combined";
 }
 
 /** Reads a 3x3 matrix: nine numbers (row-major) in a text file, or the first top-level
@@ -210,7 +213,7 @@ inline std::vector<View> readTrain(const std::string& train)
 //! The RecognitionMethod named lowe, homography or homography3d; -1 for another name.
 inline int methodFromName(const std::string& name)
 {
-    for (int m : { cv::RECOG3D_LOWE, cv::RECOG3D_HOMOGRAPHY, cv::RECOG3D_HOMOGRAPHY_3D })
+    for (int m : { cv::RECOG3D_LOWE, cv::RECOG3D_HOMOGRAPHY, cv::RECOG3D_HOMOGRAPHY_3D, cv::RECOG3D_COMBINED })
         if (name == methodName(m))
             return m;
     return -1;

@@ -23,7 +23,7 @@ const char* kKeys =
     "{video          | 0    | video file, or a camera index }"
     "{roi            |      | train on this region x,y,w,h of frame --train-frame instead of images }"
     "{train-frame    | 0    | frame of the video that --roi is taken from }"
-    "{method         | homography3d | lowe, homography or homography3d }"
+    "{method         | combined | combined (default), lowe, homography or homography3d }"
     "{out            |      | write the annotated frames to this video file (MJPG) }"
     "{start          | 0    | first frame to recognize in (earlier frames are read and skipped) }"
     "{max-frames     | 0    | stop after this many frames (0: to the end) }"
