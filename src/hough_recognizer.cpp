@@ -481,11 +481,14 @@ private:
         RocOperatingPoint op = hull->optimalPoint(RocConvexHull::isoPerformanceSlope(costRatio, 1., n, positives));
         if (op.weightFirst < 1. && op.second.fpr < op.first.fpr)
             op.first = op.second;
-        // Halfway to the next lower candidate: the vertex's own score would sit on a validation image.
+        // Halfway to the next lower candidate, or down to the bottom of the vertex's tier when none
+        // is lower: every such threshold gives the vertex on the validation images, and the vertex's
+        // own score would sit on one of them.
         const std::vector<double>::const_iterator next =
             std::upper_bound(thresholds.begin(), thresholds.end(), op.first.threshold, std::greater<double>());
-        if (op.first.threshold < DBL_MAX && op.first.threshold > -DBL_MAX && next != thresholds.end())
-            op.first.threshold = 0.5 * (op.first.threshold + *next);
+        if (op.first.threshold < DBL_MAX && op.first.threshold > -DBL_MAX)
+            op.first.threshold = next != thresholds.end() ? 0.5 * (op.first.threshold + *next)
+                                                          : std::min(op.first.threshold, std::floor(op.first.threshold));
         op.second = op.first;
         op.weightFirst = 1.;
         op.fpr = op.first.fpr;

@@ -522,7 +522,9 @@ private:
         return res;
     }
 
-    double maxError_ = 0.03, maxRelativeError_ = 0.2, minEigenGap_ = 0.02;
+    // maxRelativeError 0.3: the 10th percentile of structureless near-identity pairs (0.29-0.35
+    // at every parallax); the true pairs of real scenes reach 0.24 (doc/notes.md).
+    double maxError_ = 0.03, maxRelativeError_ = 0.3, minEigenGap_ = 0.02;
     int maxSecondClusters_ = 10;
     double maskRadius_ = 4.;
     int poseRefinement_ = POSE_REFINE_NONE;

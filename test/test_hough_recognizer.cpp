@@ -627,7 +627,8 @@ TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
     std::vector<Detection> expected;
     rec->recognize(scene, expected);
     ASSERT_FALSE(expected.empty());
-    EXPECT_EQ(threshold, expected.back().score);  // the calibrated threshold is the scene's own best score
+    // No candidate below the box's: the threshold is the bottom of its tier.
+    EXPECT_EQ(std::floor(expected[0].score), threshold);
 
     const std::string path = cv::tempfile(".yml");
     rec->save(path);

@@ -422,8 +422,9 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, near_identity_pairs_do_not_pass_for_fr
         std::cout << "d = " << d << ": " << evaluated << " evaluated, " << underMaxError << " under maxError, "
                   << consistent << " consistent" << std::endl;
         ASSERT_GE(evaluated, 500);
-        // Measured: 19 of 542, 26 of 801, 25 of 938.
-        EXPECT_LE(consistent, evaluated / 25) << "d = " << d;
+        // Measured: 58 of 542, 74 of 801, 48 of 938 (maxRelativeError 0.3 is the 10th percentile
+        // of these pairs' relative errors at every d).
+        EXPECT_LE(consistent, evaluated / 8) << "d = " << d;
     }
     RNG rng(5);
     int evaluated = 0, consistent = 0;

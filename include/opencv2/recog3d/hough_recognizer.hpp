@@ -147,7 +147,8 @@ public:
     built (RocConvexHull) and its optimal vertex for the slope m = costRatio * images / positives
     (Eq. 8) is taken. When m equals an edge's slope the vertex of lower FPR is taken: one
     threshold, no coin toss. The threshold is placed halfway between the vertex's score and the
-    next lower candidate's; the hull's corner (0, 0) gives DBL_MAX (nothing is returned), (1, 1)
+    next lower candidate's, or, when no candidate is lower, at the bottom of the vertex's tier
+    (1 for a strict detection, 0 for a lenient-only one); the hull's corner (0, 0) gives DBL_MAX (nothing is returned), (1, 1)
     -DBL_MAX (every candidate). The threshold is stored with the model (save()).
     @param best per validation image, its best candidate, or a Detection with view = -1 for none.
     @param labels per image, its true label (empty: shows none of the trained objects).

@@ -121,7 +121,7 @@ public:
     Every setter throws (cv::Exception) on a value out of its range. */
     CV_WRAP static Ptr<TwoPlaneEpipolarConsistency> create(double maxError = 0.03, double minEigenGap = 0.02,
                                                            int maxSecondClusters = 10, double maskRadius = 4.,
-                                                           double maxRelativeError = 0.2);
+                                                           double maxRelativeError = 0.3);
 
     /** @brief Evaluates Eq. 4-7 for a homography pair.
     @param H1 first homography (query = H1 * train).
