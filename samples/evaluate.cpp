@@ -293,28 +293,56 @@ std::vector<Fold> crossCalibrate(const cv::Ptr<cv::HoughRecognizer>& rec, std::v
     return out;
 }
 
+/** The ROC curves where they differ: FPR from 0 to kRocMaxFpr (curves are cut there), a
+marker where a curve is a single point, and each method's TPR at FPR 0 on the axis and in
+the legend. The dashed line is the convex hull of all the curves. */
+const double kRocMaxFpr = 0.3;
+
 void drawRoc(const std::vector<MethodResult>& methods, const std::vector<cv::RocPoint>& hull,
              const std::string& path)
 {
-    const int W = 720, H = 640, left = 70, right = 200, top = 30, bottom = 60;
+    const int W = 820, H = 640, left = 70, right = 300, top = 30, bottom = 60;
     const int pw = W - left - right, ph = H - top - bottom;
     cv::Mat img(H, W, CV_8UC3, cv::Scalar::all(255));
     auto toPx = [&](double fpr, double tpr) {
-        return cv::Point(left + cvRound(fpr * pw), top + cvRound((1 - tpr) * ph));
+        return cv::Point(left + cvRound(std::min(fpr, kRocMaxFpr) / kRocMaxFpr * pw), top + cvRound((1 - tpr) * ph));
     };
+    // A polyline of (fpr, tpr) points, cut where it leaves the plotted FPR range.
+    auto clipped = [&](const std::vector<cv::Point2d>& pts) {
+        std::vector<cv::Point> out;
+        for (size_t j = 0; j < pts.size(); j++)
+        {
+            if (pts[j].x <= kRocMaxFpr)
+            {
+                out.push_back(toPx(pts[j].x, pts[j].y));
+                continue;
+            }
+            if (j > 0 && pts[j - 1].x < kRocMaxFpr)
+            {
+                const double u = (kRocMaxFpr - pts[j - 1].x) / (pts[j].x - pts[j - 1].x);
+                out.push_back(toPx(kRocMaxFpr, pts[j - 1].y + u * (pts[j].y - pts[j - 1].y)));
+            }
+            break;
+        }
+        return out;
+    };
+    for (int k = 0; k <= 6; k++)
+    {
+        const double v = k * kRocMaxFpr / 6;
+        cv::line(img, toPx(v, 0), toPx(v, 1), cv::Scalar::all(230), 1);
+        cv::putText(img, cv::format("%.2f", v), toPx(v, 0) + cv::Point(-14, 18), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                    cv::Scalar::all(0), 1, cv::LINE_AA);
+    }
     for (int k = 0; k <= 10; k++)
     {
         const double v = k / 10.;
-        cv::line(img, toPx(v, 0), toPx(v, 1), cv::Scalar::all(230), 1);
-        cv::line(img, toPx(0, v), toPx(1, v), cv::Scalar::all(230), 1);
-        cv::putText(img, cv::format("%.1f", v), toPx(v, 0) + cv::Point(-10, 18), cv::FONT_HERSHEY_SIMPLEX, 0.4,
-                    cv::Scalar::all(0), 1, cv::LINE_AA);
+        cv::line(img, toPx(0, v), toPx(kRocMaxFpr, v), cv::Scalar::all(230), 1);
         cv::putText(img, cv::format("%.1f", v), toPx(0, v) + cv::Point(-32, 4), cv::FONT_HERSHEY_SIMPLEX, 0.4,
                     cv::Scalar::all(0), 1, cv::LINE_AA);
     }
-    cv::rectangle(img, toPx(0, 1), toPx(1, 0), cv::Scalar::all(0), 1);
-    cv::putText(img, "false positive rate", cv::Point(left + pw / 2 - 70, H - 15), cv::FONT_HERSHEY_SIMPLEX, 0.55,
-                cv::Scalar::all(0), 1, cv::LINE_AA);
+    cv::rectangle(img, toPx(0, 1), toPx(kRocMaxFpr, 0), cv::Scalar::all(0), 1);
+    cv::putText(img, cv::format("false positive rate (0 to %.1f)", kRocMaxFpr), cv::Point(left + pw / 2 - 120, H - 15),
+                cv::FONT_HERSHEY_SIMPLEX, 0.55, cv::Scalar::all(0), 1, cv::LINE_AA);
     cv::Mat label(20, ph, CV_8UC3, cv::Scalar::all(255));
     cv::putText(label, "true positive rate", cv::Point(ph / 2 - 75, 15), cv::FONT_HERSHEY_SIMPLEX, 0.55,
                 cv::Scalar::all(0), 1, cv::LINE_AA);
@@ -322,38 +350,47 @@ void drawRoc(const std::vector<MethodResult>& methods, const std::vector<cv::Roc
     label.copyTo(img(cv::Rect(5, top, 20, ph)));
     const cv::Scalar colors[] = { cv::Scalar(200, 80, 0), cv::Scalar(0, 140, 0), cv::Scalar(0, 0, 220),
                                   cv::Scalar(160, 0, 160), cv::Scalar(0, 140, 200), cv::Scalar(120, 120, 0) };
-    int legend = 0;
     for (size_t k = 0; k < methods.size(); k++)
     {
         const Curve& c = methods[k].curve;
         const cv::Scalar col = colors[k % 6];
-        std::vector<cv::Point> poly = { toPx(0, 0) };
+        std::vector<cv::Point2d> pts = { cv::Point2d(0, 0) };
         for (size_t j = 0; j < c.fpr.size(); j++)
-            poly.push_back(toPx(c.fpr[j], c.tpr[j]));
-        cv::polylines(img, poly, false, col, 2, cv::LINE_AA);
-        cv::line(img, cv::Point(W - right + 15, top + 20 + 22 * legend), cv::Point(W - right + 40, top + 20 + 22 * legend),
-                 col, 2, cv::LINE_AA);
-        cv::putText(img, methods[k].name, cv::Point(W - right + 45, top + 25 + 22 * legend), cv::FONT_HERSHEY_SIMPLEX,
-                    0.45, cv::Scalar::all(0), 1, cv::LINE_AA);
-        legend++;
+            pts.push_back(cv::Point2d(c.fpr[j], c.tpr[j]));
+        if (c.fpr.size() == 1)
+            cv::circle(img, toPx(c.fpr[0], c.tpr[0]), 6, col, 2, cv::LINE_AA);
+        cv::polylines(img, clipped(pts), false, col, 2, cv::LINE_AA);
+        const double t0 = tprAtFpr0(c);
+        // TPR at FPR 0: a tick on the axis, offset per method so that equal values stay visible.
+        const cv::Point at = toPx(0, t0) + cv::Point(-4 - 5 * (int)k, 0);
+        cv::line(img, at - cv::Point(4, 0), at + cv::Point(4, 0), col, 3, cv::LINE_AA);
+        const int y = top + 20 + 22 * (int)k;
+        cv::line(img, cv::Point(W - right + 15, y), cv::Point(W - right + 40, y), col, 2, cv::LINE_AA);
+        cv::putText(img, cv::format("%s (%.3f at FPR 0)", methods[k].name.c_str(), t0),
+                    cv::Point(W - right + 45, y + 5), cv::FONT_HERSHEY_SIMPLEX, 0.42, cv::Scalar::all(0), 1,
+                    cv::LINE_AA);
     }
-    for (size_t j = 0; j + 1 < hull.size(); j++)
+    std::vector<cv::Point2d> hullPts;
+    for (const cv::RocPoint& p : hull)
+        hullPts.push_back(cv::Point2d(p.fpr, p.tpr));
+    const std::vector<cv::Point> h = clipped(hullPts);
+    for (size_t j = 0; j + 1 < h.size(); j++)
     {
-        // dashed hull
-        const cv::Point a = toPx(hull[j].fpr, hull[j].tpr), b = toPx(hull[j + 1].fpr, hull[j + 1].tpr);
+        const cv::Point a = h[j], b = h[j + 1];
         const double len = cv::norm(b - a);
-        for (double s = 0; s < len; s += 10)
-            cv::line(img, a + (b - a) * (s / len), a + (b - a) * (std::min(s + 5, len) / len), cv::Scalar::all(0), 1,
+        for (double d = 0; d < len; d += 10)
+            cv::line(img, a + (b - a) * (d / len), a + (b - a) * (std::min(d + 5, len) / len), cv::Scalar::all(0), 1,
                      cv::LINE_AA);
     }
     if (!hull.empty())
     {
-        cv::line(img, cv::Point(W - right + 15, top + 20 + 22 * legend), cv::Point(W - right + 40, top + 20 + 22 * legend),
-                 cv::Scalar::all(0), 1);
-        cv::putText(img, "ROC convex hull", cv::Point(W - right + 45, top + 25 + 22 * legend), cv::FONT_HERSHEY_SIMPLEX,
-                    0.45, cv::Scalar::all(0), 1, cv::LINE_AA);
+        const int y = top + 20 + 22 * (int)methods.size();
+        cv::line(img, cv::Point(W - right + 15, y), cv::Point(W - right + 40, y), cv::Scalar::all(0), 1);
+        cv::putText(img, "ROC convex hull", cv::Point(W - right + 45, y + 5), cv::FONT_HERSHEY_SIMPLEX, 0.42,
+                    cv::Scalar::all(0), 1, cv::LINE_AA);
     }
-    cv::imwrite(path, img);
+    if (!cv::imwrite(path, img))
+        CV_Error(cv::Error::StsError, "cannot write " + path);
 }
 
 bool parseMethods(const std::string& list, std::vector<std::string>& out)

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Runs both evaluation tools on every set in ../shared/data (or $RECOG3D_DATA) and
-# writes doc/results.md from their summaries. Outputs of the runs go to out/results/.
+# writes doc/results.md (and the README's results table) from their summaries, and
+# doc/images/roc_<set>.png. Outputs of the runs go to out/results/.
 #   bash scripts/results.sh            # all sets
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -14,6 +15,7 @@ for set in "$data"/recognition/*/; do
   name="$(basename "$set")"
   echo "== recognition/$name" >&2
   "$bin/example_recog3d_evaluate" --dataset="$set" --out="$out/recognition/$name"
+  cp "$out/recognition/$name/roc.png" "$root/doc/images/roc_$name.png"
 done
 for set in "$data"/geometry/*/; do
   name="$(basename "$set")"

@@ -9,6 +9,8 @@
 from __future__ import print_function
 
 import os
+import sys
+import tempfile
 
 import numpy as np
 import cv2 as cv
@@ -216,6 +218,35 @@ class recog3d_test(NewOpenCVTests):
         self.assertEqual('lowe', cv.RocConvexHull.choose(op, 0.8).classifier)
         with self.assertRaises(cv.error):
             cv.RocConvexHull.choose(op, 1.5)
+
+    def test_combined_calibration(self):
+        # RECOG3D_COMBINED is the default; its operating threshold is calibrated from labelled
+        # candidates (one per image, cv.Detection() for none) and stored with the model.
+        box = self.load_gray('box.png')
+        scene = self.load_gray('box_in_scene.png')
+        rec = cv.HoughRecognizer.create()
+        self.assertEqual(cv.RECOG3D_COMBINED, rec.getMethod())
+        rec.addView(box, 'box')
+        rec.train()
+        rec.setOperatingThreshold(-sys.float_info.max)
+        d = rec.recognize(scene)[0]
+        self.assertEqual('box', d.label)
+        self.assertTrue(d.support & cv.DETECTION_LENIENT)
+        self.assertGreater(d.lenientScore, 2.0)
+        none = cv.Detection()
+        self.assertEqual(-1, none.view)
+        op = rec.calibrateDetections([d, none], ['box', ''], 1.0)
+        self.assertEqual(1.0, op.tpr)
+        self.assertEqual(0.0, op.fpr)
+        threshold = rec.getOperatingThreshold()
+        self.assertEqual(np.floor(d.score), threshold)
+        path = os.path.join(tempfile.mkdtemp(), 'model.yml')
+        rec.save(path)
+        back = cv.HoughRecognizer.load(path)
+        self.assertEqual(threshold, back.getOperatingThreshold())
+        self.assertEqual(d.score, back.recognize(scene)[0].score)
+        with self.assertRaises(cv.error):
+            rec.calibrateDetections([d], ['box', ''], 1.0)
 
     def test_corrupt_model_raises(self):
         with self.assertRaises(cv.error):
