@@ -27,8 +27,13 @@ const double kRefineScalePx = 1.;
 // computePose() picks E's decomposition by the cheirality vote of at most this many of
 // the points (evenly spaced).
 const size_t kPoseVotePoints = 256;
-// 2: maxRelativeError (a format-1 node loads with its default).
+// 2: maxRelativeError, robustSecondSeed (a format-1 node loads with their defaults).
 const int kFormatVersion = 2;
+// The robust second seed: USAC_MAGSAC's inlier threshold (px), the fewest matches left after
+// masking to try it on, and the fewest inliers that make a seed (the verifier's own minimum).
+const double kRobustSeedThresholdPx = 3.;
+const int kRobustSeedMinMatches = 12;
+const int kRobustSeedMinInliers = 6;
 
 /** Stand-ins for missing points: a 3 x 3 grid over the view, once mapped by H1 and once by
 H2, so that the normalisation (and so Eq. 7) does not depend on whether points were given. */
@@ -218,27 +223,17 @@ public:
             if (std::find(verifiedSeeds.begin(), verifiedSeeds.end(), seed) != verifiedSeeds.end())
                 continue;
             verifiedSeeds.push_back(seed);
-            const Verification second = verifier->verify(queryKeypoints, trainKeypoints, pool, seed, Matx33d::zeros(),
-                                                         trainSize, querySize);
-            if (second.decision == VERIFY_REJECT)
-                continue;
-            std::vector<Point2d> a(in1), b(in2);
-            std::vector<int> inliers2;
-            for (int i : second.inliers)
-            {
-                const DMatch& m = pool[i];
-                a.push_back(Point2d(trainKeypoints[m.trainIdx].pt));
-                b.push_back(Point2d(queryKeypoints[m.queryIdx].pt));
-                inliers2.push_back(toGlobal[i]);
-            }
-            TwoPlaneResult r = evaluatePoints(first.transform, second.transform, a, b);
-            r.inliers2 = inliers2;
-            if (r.decision == TWO_PLANE_CONSISTENT)
-                return r;
-            // Keep the most informative answer: an inconsistent pair beats "no evidence".
-            if (best.decision == TWO_PLANE_NO_3D_EVIDENCE)
-                best = r;
+            if (trySecond(queryKeypoints, trainKeypoints, pool, toGlobal, seed, Matx33d::zeros(), first, in1, in2,
+                          verifier, trainSize, querySize, best))
+                return best;
         }
+        // Beyond the Hough bins: the dominant plane of what is left of the view's matches.
+        std::vector<int> seed;
+        Matx33d seedH;
+        if (robustSecondSeed_ && robustSeed(queryKeypoints, trainKeypoints, pool, seed, seedH) &&
+            std::find(verifiedSeeds.begin(), verifiedSeeds.end(), seed) == verifiedSeeds.end())
+            trySecond(queryKeypoints, trainKeypoints, pool, toGlobal, seed, seedH, first, in1, in2, verifier,
+                      trainSize, querySize, best);
         return best;
     }
 
@@ -335,6 +330,8 @@ public:
         CV_Check(e, e > 0, "maxError must be positive");
         maxError_ = e;
     }
+    bool getRobustSecondSeed() const CV_OVERRIDE { return robustSecondSeed_; }
+    void setRobustSecondSeed(bool on) CV_OVERRIDE { robustSecondSeed_ = on; }
     double getMaxRelativeError() const CV_OVERRIDE { return maxRelativeError_; }
     void setMaxRelativeError(double e) CV_OVERRIDE
     {
@@ -363,7 +360,8 @@ public:
     void write(FileStorage& fs) const CV_OVERRIDE
     {
         writeFormatHeader(fs, getDefaultName(), kFormatVersion);
-        fs << "maxError" << maxError_ << "maxRelativeError" << maxRelativeError_ << "minEigenGap" << minEigenGap_ << "maxSecondClusters" << maxSecondClusters_
+        fs << "maxError" << maxError_ << "maxRelativeError" << maxRelativeError_ << "robustSecondSeed"
+           << (int)robustSecondSeed_ << "minEigenGap" << minEigenGap_ << "maxSecondClusters" << maxSecondClusters_
            << "maskRadius" << maskRadius_ << "poseRefinement" << poseRefinement_;
     }
 
@@ -374,6 +372,8 @@ public:
         int n = maxSecondClusters_;
         readOptional(fn, "maxError", e);
         readOptional(fn, "maxRelativeError", re);
+        bool robust = robustSecondSeed_;
+        readOptional(fn, "robustSecondSeed", robust);
         readOptional(fn, "minEigenGap", g);
         readOptional(fn, "maxSecondClusters", n);
         readOptional(fn, "maskRadius", r);
@@ -381,6 +381,7 @@ public:
         readOptional(fn, "poseRefinement", refinement);
         setMaxError(e);
         setMaxRelativeError(re);
+        setRobustSecondSeed(robust);
         setMinEigenGap(g);
         setMaxSecondClusters(n);
         setMaskRadius(r);
@@ -395,6 +396,67 @@ public:
     }
 
 private:
+    /** Fits H2 from `seed` (indices into the masked pool) and evaluates it with H1. Keeps the
+    most informative answer in `best` (consistent, else inconsistent, else no evidence);
+    true when the pair is consistent. */
+    bool trySecond(const std::vector<KeyPoint>& queryKeypoints, const std::vector<KeyPoint>& trainKeypoints,
+                   const std::vector<DMatch>& pool, const std::vector<int>& toGlobal, const std::vector<int>& seed,
+                   const Matx33d& seedTransform, const Verification& first, const std::vector<Point2d>& in1,
+                   const std::vector<Point2d>& in2, const Ptr<HomographyHoughVerifier>& verifier, Size trainSize,
+                   Size querySize, TwoPlaneResult& best) const
+    {
+        const Verification second =
+            verifier->verify(queryKeypoints, trainKeypoints, pool, seed, seedTransform, trainSize, querySize);
+        if (second.decision == VERIFY_REJECT)
+            return false;
+        std::vector<Point2d> a(in1), b(in2);
+        std::vector<int> inliers2;
+        for (int i : second.inliers)
+        {
+            const DMatch& m = pool[i];
+            a.push_back(Point2d(trainKeypoints[m.trainIdx].pt));
+            b.push_back(Point2d(queryKeypoints[m.queryIdx].pt));
+            inliers2.push_back(toGlobal[i]);
+        }
+        TwoPlaneResult r = evaluatePoints(first.transform, second.transform, a, b);
+        r.inliers2 = inliers2;
+        const bool consistent = r.decision == TWO_PLANE_CONSISTENT;
+        // An inconsistent pair beats "no evidence"; a consistent one beats both.
+        if (consistent || best.decision == TWO_PLANE_NO_3D_EVIDENCE)
+            best = r;
+        return consistent;
+    }
+
+    /** USAC_MAGSAC on the masked pool's finite matches: the inliers of the dominant remaining
+    plane as a seed (indices into the pool) and its homography; false when too few are left. */
+    static bool robustSeed(const std::vector<KeyPoint>& queryKeypoints, const std::vector<KeyPoint>& trainKeypoints,
+                           const std::vector<DMatch>& pool, std::vector<int>& seed, Matx33d& H)
+    {
+        std::vector<Point2f> a, b;
+        std::vector<int> index;
+        for (size_t i = 0; i < pool.size(); i++)
+        {
+            const Point2f p = trainKeypoints[pool[i].trainIdx].pt, q = queryKeypoints[pool[i].queryIdx].pt;
+            if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(q.x) || !std::isfinite(q.y))
+                continue;
+            a.push_back(p);
+            b.push_back(q);
+            index.push_back((int)i);
+        }
+        if ((int)a.size() < kRobustSeedMinMatches)
+            return false;
+        std::vector<uchar> mask;
+        const Mat Hm = findHomography(a, b, USAC_MAGSAC, kRobustSeedThresholdPx, mask);
+        if (Hm.empty() || mask.size() != a.size())
+            return false;
+        seed.clear();
+        for (size_t i = 0; i < mask.size(); i++)
+            if (mask[i])
+                seed.push_back(index[i]);
+        H = Matx33d(Hm);
+        return (int)seed.size() >= kRobustSeedMinInliers && isFinite(H);
+    }
+
     bool refinePose(const std::vector<Point2d>& p1, const std::vector<Point2d>& p2, const Matx33d& K1,
                     const Matx33d& K2, Matx33d& R, Vec3d& t) const
     {
@@ -528,6 +590,7 @@ private:
     int maxSecondClusters_ = 10;
     double maskRadius_ = 4.;
     int poseRefinement_ = POSE_REFINE_NONE;
+    bool robustSecondSeed_ = true;
 };
 
 } // namespace

@@ -257,6 +257,45 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, second_search_masks_the_first_inliers_
     }
 }
 
+/** When no further Hough bin holds the second plane, the robust second seed (USAC_MAGSAC on
+the matches left after masking H1) finds it: a box corner whose only candidate list is empty. */
+TEST(Recog3D_TwoPlaneEpipolarConsistency, robust_second_seed_finds_the_plane_no_bin_holds)
+{
+    const TwoPlaneScene s = makeBoxCornerScene(800, 60, 91);
+    std::vector<int> planeA;
+    for (size_t i = 0; i < s.matches.size(); i++)
+        if (s.isInlier[i] && s.train[s.matches[i].trainIdx].pt.x < 320.f)
+            planeA.push_back((int)i);
+    Ptr<HomographyHoughVerifier> ver = HomographyHoughVerifier::create();
+    const Verification first =
+        ver->verify(s.query, s.train, s.matches, planeA, s.H, s.trainSize, s.querySize);
+    ASSERT_NE(VERIFY_REJECT, first.decision);
+    Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
+    EXPECT_TRUE(tp->getRobustSecondSeed());
+    const TwoPlaneResult found = tp->verify(s.query, s.train, s.matches, first, {}, ver, s.trainSize, s.querySize);
+    ASSERT_EQ(TWO_PLANE_CONSISTENT, found.decision);
+    int onB = 0;
+    for (int i : found.inliers2)
+        onB += s.isInlier[i] && s.train[s.matches[i].trainIdx].pt.x >= 320.f;
+    std::cout << "robust second seed: H2 with " << found.inliers2.size() << " inliers, " << onB
+              << " on plane B; Eq. 7 " << found.consistencyError << std::endl;
+    EXPECT_GE(onB, 200);  // of 240 plane-B inliers
+    EXPECT_GE(onB, (int)found.inliers2.size() - 2);
+    // H2 is plane B's homography where plane B is.
+    double err = 0;
+    for (int i : found.inliers2)
+    {
+        const Point2d p(s.train[s.matches[i].trainIdx].pt);
+        err += cv::norm(mapPoint(found.H2, p) - mapPoint(s.H2, p));
+    }
+    EXPECT_LT(err / found.inliers2.size(), 0.5);
+    tp->setRobustSecondSeed(false);
+    const TwoPlaneResult none = tp->verify(s.query, s.train, s.matches, first, {}, ver, s.trainSize, s.querySize);
+    EXPECT_EQ(TWO_PLANE_NO_3D_EVIDENCE, none.decision);
+    EXPECT_EQ(TWO_PLANE_NO_SECOND, none.flags);
+    EXPECT_FALSE(throughFileStorage(tp, TwoPlaneEpipolarConsistency::create())->getRobustSecondSeed());
+}
+
 TEST(Recog3D_TwoPlaneEpipolarConsistency, exact_geometry_recovers_F)
 {
     RNG rng(2024);

@@ -138,6 +138,12 @@ public:
                                             InputArray points2 = noArray(), Size trainSize = Size()) const = 0;
 
     /** @brief The strict check of the recognizer: finds H2 among further clusters and evaluates the pair.
+    The matches near H1's inliers are masked (getMaskRadius()); then up to getMaxSecondClusters()
+    candidates seed H2 in turn, and the first consistent pair is returned. When none is, and
+    getRobustSecondSeed() is on, the dominant plane of the remaining matches (cv::findHomography
+    with USAC_MAGSAC, 3 px, on at least 12 of them) seeds one more H2. Without a consistent pair
+    the result is the first inconsistent one, else TWO_PLANE_NO_3D_EVIDENCE with
+    TWO_PLANE_NO_SECOND.
     @param queryKeypoints query keypoints.
     @param trainKeypoints keypoints of the view.
     @param matches the match pool of this view.
@@ -166,6 +172,10 @@ public:
     CV_WRAP virtual double getMaxError() const = 0;
     //! Sets the Eq. 7 acceptance threshold (> 0).
     CV_WRAP virtual void setMaxError(double maxError) = 0;
+    //! Whether verify() seeds a last H2 from a robust fit of the matches left after masking (default true).
+    CV_WRAP virtual bool getRobustSecondSeed() const = 0;
+    //! Turns the robust second seed of verify() on or off.
+    CV_WRAP virtual void setRobustSecondSeed(bool on) = 0;
     //! The largest `relativeError` (Eq. 7 over the parallax) of a consistent pair.
     CV_WRAP virtual double getMaxRelativeError() const = 0;
     //! Sets the relative-error acceptance threshold (> 0).
