@@ -7,12 +7,20 @@ namespace opencv_test { namespace {
 
 using namespace recog3d_test;
 
+//! A similarity (scale 0.8, 0.5 rad), 60 true matches among 120 wrong ones, and its Hough clusters.
+const Matx33d kSimilarity(0.8 * std::cos(0.5), -0.8 * std::sin(0.5), 150, 0.8 * std::sin(0.5), 0.8 * std::cos(0.5), 90, 0, 0, 1);
+
+PlaneScene similarityScene(std::vector<HoughCluster>& clusters)
+{
+    const PlaneScene s = makePlaneScene(kSimilarity, 60, 120, 11, 1.0, Size(400, 300), Size(640, 480));
+    SimilarityHough::create()->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+    return s;
+}
+
 TEST(Recog3D_AffineHoughVerifier, recovers_similarity_among_outliers)
 {
-    const Matx33d S(0.8 * std::cos(0.5), -0.8 * std::sin(0.5), 150, 0.8 * std::sin(0.5), 0.8 * std::cos(0.5), 90, 0, 0, 1);
-    const PlaneScene s = makePlaneScene(S, 60, 120, 11, 1.0, Size(400, 300), Size(640, 480));
     std::vector<HoughCluster> clusters;
-    SimilarityHough::create()->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+    const PlaneScene s = similarityScene(clusters);
     ASSERT_FALSE(clusters.empty());
     const Verification v = AffineHoughVerifier::create()->verify(s.query, s.train, s.matches, clusters[0].matches,
                                                                  s.trainSize, s.querySize);
@@ -23,7 +31,7 @@ TEST(Recog3D_AffineHoughVerifier, recovers_similarity_among_outliers)
         tp += s.isInlier[i];
     EXPECT_GE(tp, 57);
     // Lowe's half-bin tolerance (about 40 px here) lets the odd outlier in: sub-pixel, not exact.
-    EXPECT_LT(meanTransferError(v.transform, S, s.trainSize), 1.0);
+    EXPECT_LT(meanTransferError(v.transform, kSimilarity, s.trainSize), 1.0);
 }
 
 TEST(Recog3D_AffineHoughVerifier, probability_grows_with_support)
@@ -49,10 +57,8 @@ affinity it gives the same bits; on a homography its score grows with the inlier
 with the view's other keypoints that the homography maps into the query. */
 TEST(Recog3D_AffineHoughVerifier, evaluate_is_lowes_model_of_any_transform)
 {
-    const Matx33d S(0.8 * std::cos(0.5), -0.8 * std::sin(0.5), 150, 0.8 * std::sin(0.5), 0.8 * std::cos(0.5), 90, 0, 0, 1);
-    const PlaneScene s = makePlaneScene(S, 60, 120, 11, 1.0, Size(400, 300), Size(640, 480));
     std::vector<HoughCluster> clusters;
-    SimilarityHough::create()->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+    const PlaneScene s = similarityScene(clusters);
     ASSERT_FALSE(clusters.empty());
     Ptr<AffineHoughVerifier> ver = AffineHoughVerifier::create();
     const Verification v = ver->verify(s.query, s.train, s.matches, clusters[0].matches, s.trainSize, s.querySize, 0.3);
