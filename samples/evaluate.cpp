@@ -74,7 +74,7 @@ struct Best
     int support = 0;
     double lenientScore = 0;
     int h1Decision = -1;
-    int twoPlaneDecision = -1, twoPlaneFlags = 0, inliers2 = 0;
+    int twoPlaneDecision = -1, twoPlaneFlags = 0, inliers2 = 0, secondSeeds = 0;
     double eq7 = -1, sampson = -1, parallax = -1, relativeError = -1, parallaxPx = -1;
 };
 
@@ -550,6 +550,7 @@ int main(int argc, char** argv)
                         b.inliers2 = (int)dets[0].geometry.inliers2.size();
                     }
                     b.twoPlaneFlags = dets[0].geometry.flags;
+                    b.secondSeeds = dets[0].geometry.secondSeeds;
                 });
                 if (name == "combined")
                     combinedFolds = crossCalibrate(rec, r.best, truth, folds, costRatio);
@@ -582,7 +583,8 @@ int main(int argc, char** argv)
         roc << "method,threshold,fpr,tpr,mir\n";
         std::ofstream det(outDir + "/detections.csv");
         det << "image,label,method,detected_label,view,score,inliers,inlier_fraction,verified_3d,accepted,correct,"
-               "support,lenient_score,h1_decision,two_plane_decision,two_plane_flags,inliers2,eq7_error,sampson_px,parallax,relative_error,parallax_px\n";
+               "support,lenient_score,h1_decision,visible,second_seeds,two_plane_decision,two_plane_flags,inliers2,"
+               "eq7_error,sampson_px,parallax,relative_error,parallax_px\n";
         std::ostringstream js;
         js << "{\n  \"dataset\": " << jsonString(dataset) << ",\n  \"n_train\": " << train.size()
            << ",\n  \"n_test\": " << nTest << ",\n  \"n_positive\": " << nPos << ",\n  \"n_negative\": " << nNeg
@@ -630,6 +632,8 @@ int main(int argc, char** argv)
                     << (truth[i].empty() ? (acc ? 0 : 1) : (acc && b.label == truth[i] ? 1 : 0)) << ","
                     << (b.found ? std::to_string(b.support) : "") << "," << (b.found ? jsonNumber(b.lenientScore) : "")
                     << "," << (b.h1Decision >= 0 ? std::to_string(b.h1Decision) : "") << ","
+                    << (b.found && b.inlierFraction > 0 ? std::to_string(cvRound(b.inliers / b.inlierFraction)) : "")
+                    << "," << (b.found ? std::to_string(b.secondSeeds) : "") << ","
                     << (b.twoPlaneDecision >= 0 ? std::to_string(b.twoPlaneDecision) : "") << ","
                     << (b.found ? std::to_string(b.twoPlaneFlags) : "") << ","
                     << (b.twoPlaneDecision >= 0 ? std::to_string(b.inliers2) : "") << ","

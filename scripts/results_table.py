@@ -80,6 +80,16 @@ def hard_negatives(path, methods, n_positive):
     return lines + [""]
 
 
+def best_tpr_within(path, methods, fpr_limit):
+    """Per method, the largest TPR (right labels) that any threshold gives at FPR <= fpr_limit (roc.csv)."""
+    rows = list(csv.DictReader(open(path))) if os.path.exists(path) else []
+    best = {}
+    for r in rows:
+        if float(r["fpr"]) <= fpr_limit + 1e-12:
+            best[r["method"]] = max(best.get(r["method"], 0.0), float(r["tpr"]))
+    return [f"{m} {best.get(m, 0.0):.3f}" for m in methods]
+
+
 def quantiles(values):
     """'n: min / median / max' of a list of floats, or '-'."""
     if not values:
@@ -185,6 +195,12 @@ def main(out, md):
                           f"(cost ratio {fmt(c['cost_ratio'], 2)}): {folds}."]
         lines.append("")
         lines += hard_negatives(os.path.join(rec, name, "detections.csv"), list(s["methods"]), s["n_positive"])
+        if "lowe" in s["methods"] and s["methods"]["lowe"]["fpr_at_default"]:
+            half = 0.5 * s["methods"]["lowe"]["fpr_at_default"]
+            lines += [f"The most any threshold gives at half of lowe's default FPR (FPR <= {half:.3f}; lowe's product "
+                      f"accuracy at its default is {fmt(s['methods']['lowe']['product_accuracy'])}): " +
+                      ", ".join(best_tpr_within(os.path.join(rec, name, "roc.csv"), list(s["methods"]), half)) + ".",
+                      ""]
         lines += eq7_recognition(os.path.join(rec, name, "detections.csv"))
     geo = os.path.join(out, "geometry")
     for name in sorted(os.listdir(geo)) if os.path.isdir(geo) else []:

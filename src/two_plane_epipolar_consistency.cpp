@@ -223,8 +223,10 @@ public:
             if (std::find(verifiedSeeds.begin(), verifiedSeeds.end(), seed) != verifiedSeeds.end())
                 continue;
             verifiedSeeds.push_back(seed);
-            if (trySecond(queryKeypoints, trainKeypoints, pool, toGlobal, seed, Matx33d::zeros(), first, in1, in2,
-                          verifier, trainSize, querySize, best))
+            const bool consistent = trySecond(queryKeypoints, trainKeypoints, pool, toGlobal, seed, Matx33d::zeros(),
+                                              first, in1, in2, verifier, trainSize, querySize, best);
+            best.secondSeeds = (int)verifiedSeeds.size();
+            if (consistent)
                 return best;
         }
         // Beyond the Hough bins: the dominant plane of what is left of the view's matches.
@@ -232,8 +234,11 @@ public:
         Matx33d seedH;
         if (robustSecondSeed_ && robustSeed(queryKeypoints, trainKeypoints, pool, seed, seedH) &&
             std::find(verifiedSeeds.begin(), verifiedSeeds.end(), seed) == verifiedSeeds.end())
+        {
             trySecond(queryKeypoints, trainKeypoints, pool, toGlobal, seed, seedH, first, in1, in2, verifier,
                       trainSize, querySize, best);
+            best.secondSeeds = (int)verifiedSeeds.size() + 1;
+        }
         return best;
     }
 

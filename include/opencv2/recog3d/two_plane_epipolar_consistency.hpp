@@ -57,8 +57,8 @@ distance in pixels of the point pairs given to evaluate() against F.
 struct CV_EXPORTS_W_SIMPLE TwoPlaneResult
 {
     CV_WRAP TwoPlaneResult() : decision(TWO_PLANE_NO_3D_EVIDENCE), flags(0), consistencyError(-1.), parallax(0.),
-        relativeError(-1.), parallaxPx(-1.), sampsonError(-1.), eigenGap(0.), H1(Matx33d::eye()), H2(Matx33d::eye()), F(Matx33d::zeros()), hasPose(false),
-        E(Matx33d::zeros()), R(Matx33d::eye()), inverseDistance1(0.), inverseDistance2(0.) {}
+        relativeError(-1.), parallaxPx(-1.), sampsonError(-1.), eigenGap(0.), H1(Matx33d::eye()), H2(Matx33d::eye()),
+        F(Matx33d::zeros()), secondSeeds(0), hasPose(false), E(Matx33d::zeros()), R(Matx33d::eye()), inverseDistance1(0.), inverseDistance2(0.) {}
 
     CV_PROP_RW int decision;            //!< a TwoPlaneDecision
     CV_PROP_RW int flags;               //!< TwoPlaneFlags bits
@@ -76,6 +76,7 @@ struct CV_EXPORTS_W_SIMPLE TwoPlaneResult
     CV_PROP_RW Vec3d epipole1;          //!< epipole in the training view (F e1 = 0), unit norm
     CV_PROP_RW Vec3d epipole2;          //!< epipole in the query (F^T e2 = 0), unit norm
     CV_PROP_RW std::vector<int> inliers2; //!< verify(): inliers of H2, indices into the match pool
+    CV_PROP_RW int secondSeeds;         //!< verify(): H2 seeds fitted (candidate clusters, robust seed)
 
     CV_PROP_RW bool hasPose;            //!< true after a successful computePose()
     CV_PROP_RW Matx33d E;               //!< essential matrix K2^T F K1
