@@ -40,7 +40,8 @@ const char* kDefinitions =
     "ones confirmed by the two-plane check (score: inliers of H1 + H2); combined: RECOG3D_COMBINED,\n"
     "both verdicts from one pass (score: strict candidates in [1, 2), lenient-only in [0, 1));\n"
     "its default acceptance is HoughRecognizer::calibrateDetections() at cost-ratio, fitted for\n"
-    "each of `folds` seeded folds on the other folds' images only; opencv_ransac / opencv_magsac: findHomography (RANSAC /\n"
+    "each of `folds` seeded folds on the other folds' images only; opencv_ransac / opencv_magsac:\n"
+    "findHomography (RANSAC /\n"
     "USAC_MAGSAC, 3 px) on each training view's matches, score = inliers, best view wins.\n"
     "TPR(t): positives whose best detection has the right label and score >= t, over positives.\n"
     "FPR(t): negatives with a detection of score >= t, over negatives.\n"
@@ -637,7 +638,8 @@ int main(int argc, char** argv)
                     << (b.twoPlaneDecision >= 0 ? std::to_string(b.twoPlaneDecision) : "") << ","
                     << (b.found ? std::to_string(b.twoPlaneFlags) : "") << ","
                     << (b.twoPlaneDecision >= 0 ? std::to_string(b.inliers2) : "") << ","
-                    << (b.eq7 >= 0 ? jsonNumber(b.eq7) : "") << "," << (b.sampson >= 0 ? jsonNumber(b.sampson) : "") << ","
+                    << (b.eq7 >= 0 ? jsonNumber(b.eq7) : "") << ","
+                    << (b.sampson >= 0 ? jsonNumber(b.sampson) : "") << ","
                     << (b.parallax >= 0 ? jsonNumber(b.parallax) : "") << ","
                     << (b.relativeError >= 0 ? jsonNumber(b.relativeError) : "") << ","
                     << (b.parallaxPx >= 0 ? jsonNumber(b.parallaxPx) : "") << "\n";
@@ -667,7 +669,8 @@ int main(int argc, char** argv)
                << ", \"added_over_lowe\": " << added << ", \"added_strict_only\": " << addedStrictOnly << "}";
             std::cout << std::left << std::setw(15) << r.name << std::setw(13) << t0 << std::setw(8)
                       << (std::isfinite(area) ? cv::format("%.3f", area) : std::string("-")) << std::setw(11) << pa
-                      << std::setw(10) << fd << std::setw(10) << td << std::setw(11) << r.verifyMs << added << std::endl;
+                      << std::setw(10) << fd << std::setw(10) << td << std::setw(11) << r.verifyMs << added
+                      << std::endl;
         }
         js << "\n  }\n}\n";
         std::ofstream(outDir + "/summary.json") << js.str();

@@ -429,8 +429,8 @@ private:
         bool lenient = affine.decision == VERIFY_ACCEPT;
         if (h1 != VERIFY_REJECT)
         {
-            const Verification onH1 =
-                affine_->evaluate(keypoints, viewKps, out.ver.transform, out.ver.numInliers, viewSize, imageSize, share);
+            const Verification onH1 = affine_->evaluate(keypoints, viewKps, out.ver.transform, out.ver.numInliers,
+                                                        viewSize, imageSize, share);
             out.lenientScore = std::max(out.lenientScore, onH1.score);
             lenient = lenient || onH1.decision == VERIFY_ACCEPT;
         }
@@ -488,7 +488,7 @@ private:
             std::upper_bound(thresholds.begin(), thresholds.end(), op.first.threshold, std::greater<double>());
         if (op.first.threshold < DBL_MAX && op.first.threshold > -DBL_MAX)
             op.first.threshold = next != thresholds.end() ? 0.5 * (op.first.threshold + *next)
-                                                          : std::min(op.first.threshold, std::floor(op.first.threshold));
+                                                          : std::floor(op.first.threshold);
         op.second = op.first;
         op.weightFirst = 1.;
         op.fpr = op.first.fpr;

@@ -8,7 +8,8 @@ namespace opencv_test { namespace {
 using namespace recog3d_test;
 
 //! A similarity (scale 0.8, 0.5 rad), 60 true matches among 120 wrong ones, and its Hough clusters.
-const Matx33d kSimilarity(0.8 * std::cos(0.5), -0.8 * std::sin(0.5), 150, 0.8 * std::sin(0.5), 0.8 * std::cos(0.5), 90, 0, 0, 1);
+const Matx33d kSimilarity(0.8 * std::cos(0.5), -0.8 * std::sin(0.5), 150, 0.8 * std::sin(0.5), 0.8 * std::cos(0.5), 90,
+                          0, 0, 1);
 
 PlaneScene similarityScene(std::vector<HoughCluster>& clusters)
 {

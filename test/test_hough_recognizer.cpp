@@ -562,7 +562,8 @@ TEST(Recog3D_HoughRecognizer, combined_accepts_the_box_through_the_strict_path_a
     EXPECT_EQ("box", d.label);
     EXPECT_TRUE(d.support & DETECTION_STRICT);
     EXPECT_EQ(TWO_PLANE_CONSISTENT, d.geometry.decision);
-    EXPECT_LT(d.lenientScore / (1. + d.lenientScore), rec->getOperatingThreshold());  // its lenient tier alone would not pass
+    // Its lenient tier alone would not pass.
+    EXPECT_LT(d.lenientScore / (1. + d.lenientScore), rec->getOperatingThreshold());
     const Mat decoy = renderFlatDecoy(faces[0], -5, 44);
     const Detection decoyCandidate = bestCandidate(rec, decoy);
     ASSERT_EQ(DETECTION_LENIENT, decoyCandidate.support);  // Lowe's model would report it

@@ -23,14 +23,14 @@ enum RecognitionMethod
     RECOG3D_LOWE = 0,          //!< Hough + iterative affine least squares (Lowe 2004; the paper's "SIFT")
     RECOG3D_HOMOGRAPHY = 1,    //!< Hough + HomographyHoughVerifier; accepted and undecided both detect
     RECOG3D_HOMOGRAPHY_3D = 2, //!< the paper's "SIFT + extension": accept on inlier fraction or on the 3D check
-    RECOG3D_COMBINED = 3       //!< both verdicts from one pass, combined on the ROC convex hull (paper 3.3); the default
+    RECOG3D_COMBINED = 3       //!< both verdicts from one pass, combined by the ROC hull (paper 3.3); the default
 };
 
 //! Which verdicts support a Detection (bits of Detection::support).
 enum DetectionSupport
 {
-    DETECTION_LENIENT = 1, //!< Lowe's probability model accepts the cluster (P(m|f) >= AffineHoughVerifier's minProbability)
-    DETECTION_STRICT = 2   //!< the homography explains a large share of the view, or a second plane is 3D-consistent
+    DETECTION_LENIENT = 1, //!< Lowe's model accepts: P(m|f) >= AffineHoughVerifier's minProbability
+    DETECTION_STRICT = 2   //!< H1 explains a large share of the view, or a second plane is 3D-consistent
 };
 
 /** @brief One recognized object instance. */
@@ -148,8 +148,8 @@ public:
     (Eq. 8) is taken. When m equals an edge's slope the vertex of lower FPR is taken: one
     threshold, no coin toss. The threshold is placed halfway between the vertex's score and the
     next lower candidate's, or, when no candidate is lower, at the bottom of the vertex's tier
-    (1 for a strict detection, 0 for a lenient-only one); the hull's corner (0, 0) gives DBL_MAX (nothing is returned), (1, 1)
-    -DBL_MAX (every candidate). The threshold is stored with the model (save()).
+    (1 for a strict detection, 0 for a lenient-only one); the hull's corner (0, 0) gives DBL_MAX
+    (nothing is returned), (1, 1) -DBL_MAX (every candidate). The threshold is stored with the model (save()).
     @param best per validation image, its best candidate, or a Detection with view = -1 for none.
     @param labels per image, its true label (empty: shows none of the trained objects).
     @param costRatio C_fp / C_fn, > 0.

@@ -58,7 +58,8 @@ struct CV_EXPORTS_W_SIMPLE TwoPlaneResult
 {
     CV_WRAP TwoPlaneResult() : decision(TWO_PLANE_NO_3D_EVIDENCE), flags(0), consistencyError(-1.), parallax(0.),
         relativeError(-1.), parallaxPx(-1.), sampsonError(-1.), eigenGap(0.), H1(Matx33d::eye()), H2(Matx33d::eye()),
-        F(Matx33d::zeros()), secondSeeds(0), hasPose(false), E(Matx33d::zeros()), R(Matx33d::eye()), inverseDistance1(0.), inverseDistance2(0.) {}
+        F(Matx33d::zeros()), secondSeeds(0), hasPose(false), E(Matx33d::zeros()), R(Matx33d::eye()),
+        inverseDistance1(0.), inverseDistance2(0.) {}
 
     CV_PROP_RW int decision;            //!< a TwoPlaneDecision
     CV_PROP_RW int flags;               //!< TwoPlaneFlags bits
@@ -66,9 +67,12 @@ struct CV_EXPORTS_W_SIMPLE TwoPlaneResult
     /** How far the planes are apart: ||G / (tr G / 3) - I||_F for G = H2^-1 H1 (normalised, det 1).
     0 for one plane; Eq. 7 of any pair of homographies shrinks with it. */
     CV_PROP_RW double parallax;
-    CV_PROP_RW double relativeError;    //!< consistencyError / parallax, the scale-free error the decision uses; -1 when not computed
-    CV_PROP_RW double parallaxPx;       //!< median over the given points of |H1 x - H2 x| (query px); -1 without points (or trainSize)
-    CV_PROP_RW double sampsonError;     //!< median Sampson error (px) of the given points; -1 without points (or trainSize)
+    //! consistencyError / parallax: the scale-free error the decision uses; -1 when not computed
+    CV_PROP_RW double relativeError;
+    //! median over the points of |H1 x - H2 x| (query px); -1 without points or trainSize
+    CV_PROP_RW double parallaxPx;
+    //! median Sampson error (px) of the points against F; -1 without points or trainSize
+    CV_PROP_RW double sampsonError;
     CV_PROP_RW double eigenGap;         //!< distance of the chosen eigenvalue from the other two, relative
     CV_PROP_RW Matx33d H1;              //!< first homography (query = H1 * train)
     CV_PROP_RW Matx33d H2;              //!< second homography, from another Hough bin
