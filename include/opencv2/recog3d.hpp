@@ -33,7 +33,7 @@ behind any cv::Feature2D and cv::DescriptorMatcher:
 | homography verification (paper 3.2.1) | cv::HomographyHoughVerifier |
 | two-plane 3D consistency and pose (paper 3.2.2) | cv::TwoPlaneEpipolarConsistency |
 | classifier combination (paper 3.3) | cv::RocConvexHull |
-| the composed recognizer | cv::HoughRecognizer |
+| the composed recognizer (default RECOG3D_COMBINED: both classifiers, one decision, paper 3.3) | cv::HoughRecognizer |
 
 Conventions: keypoint coordinates follow OpenCV (pixel centre at integer
 coordinates); every transform maps training-view coordinates to query
