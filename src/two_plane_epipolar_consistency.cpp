@@ -29,8 +29,10 @@ const double kRefineScalePx = 1.;
 const size_t kPoseVotePoints = 256;
 // 2: maxRelativeError, robustSecondSeed (a format-1 node loads with their defaults).
 const int kFormatVersion = 2;
-// The robust second seed: USAC_MAGSAC's inlier threshold (px), the fewest matches left after
-// masking to try it on, and the fewest inliers that make a seed (the verifier's own minimum).
+// The robust second seed: USAC_FAST (the same kusvod2 3D detections as USAC_MAGSAC, median
+// time per pair 9.2 ms against 18.3 ms; 8.0 ms without the seed), its inlier threshold (px), the
+// fewest matches left after masking to try it on, and the fewest inliers that make a seed.
+const int kRobustSeedMethod = USAC_FAST;
 const double kRobustSeedThresholdPx = 3.;
 const int kRobustSeedMinMatches = 12;
 const int kRobustSeedMinInliers = 6;
@@ -432,7 +434,7 @@ private:
         return consistent;
     }
 
-    /** USAC_MAGSAC on the masked pool's finite matches: the inliers of the dominant remaining
+    /** USAC on the masked pool's finite matches: the inliers of the dominant remaining
     plane as a seed (indices into the pool) and its homography; false when too few are left. */
     static bool robustSeed(const std::vector<KeyPoint>& queryKeypoints, const std::vector<KeyPoint>& trainKeypoints,
                            const std::vector<DMatch>& pool, std::vector<int>& seed, Matx33d& H)
@@ -451,7 +453,7 @@ private:
         if ((int)a.size() < kRobustSeedMinMatches)
             return false;
         std::vector<uchar> mask;
-        const Mat Hm = findHomography(a, b, USAC_MAGSAC, kRobustSeedThresholdPx, mask);
+        const Mat Hm = findHomography(a, b, kRobustSeedMethod, kRobustSeedThresholdPx, mask);
         if (Hm.empty() || mask.size() != a.size())
             return false;
         seed.clear();

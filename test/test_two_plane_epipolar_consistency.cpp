@@ -257,7 +257,7 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, second_search_masks_the_first_inliers_
     }
 }
 
-/** When no further Hough bin holds the second plane, the robust second seed (USAC_MAGSAC on
+/** When no further Hough bin holds the second plane, the robust second seed (USAC_FAST on
 the matches left after masking H1) finds it: a box corner whose only candidate list is empty. */
 TEST(Recog3D_TwoPlaneEpipolarConsistency, robust_second_seed_finds_the_plane_no_bin_holds)
 {

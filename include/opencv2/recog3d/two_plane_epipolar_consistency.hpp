@@ -146,7 +146,7 @@ public:
     The matches near H1's inliers are masked (getMaskRadius()); then up to getMaxSecondClusters()
     candidates seed H2 in turn, and the first consistent pair is returned. When none is, and
     getRobustSecondSeed() is on, the dominant plane of the remaining matches (cv::findHomography
-    with USAC_MAGSAC, 3 px, on at least 12 of them) seeds one more H2. Without a consistent pair
+    with USAC_FAST, 3 px, on at least 12 of them) seeds one more H2. Without a consistent pair
     the result is the first inconsistent one, else TWO_PLANE_NO_3D_EVIDENCE with
     TWO_PLANE_NO_SECOND.
     @param queryKeypoints query keypoints.
