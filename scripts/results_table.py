@@ -117,13 +117,15 @@ def eq7_recognition(path):
 
 
 def eq7_geometry(rows):
-    """Eq. 7 and relative error of homography3d's evaluated pairs (every pair of a geometry set is a true pair)."""
+    """Eq. 7 and relative error of homography3d's evaluated pairs: true pairs in an F set, spurious ones in an H set."""
     rows = [r for r in rows if r["method"] == "homography3d" and r.get("eq7_error") not in (None, "", "null", "nan")]
     if not rows:
         return []
     eq7 = [float(r["eq7_error"]) for r in rows]
     rel = [float(r["relative_error"]) for r in rows if r.get("relative_error") not in (None, "", "null", "nan")]
-    return [f"homography3d's evaluated second planes (true pairs; n: min / median / max): Eq. 7 error {quantiles(eq7)}; "
+    planar = all(r["kind"] == "H" for r in rows)
+    what = ("planar pairs: no second plane is real" if planar else "true pairs of one rigid scene")
+    return [f"homography3d's evaluated second planes ({what}; n: min / median / max): Eq. 7 error {quantiles(eq7)}; "
             f"relative error {quantiles(rel)}.", ""]
 
 
