@@ -50,6 +50,18 @@ bool fitAffine(const std::vector<PoolEntry>& pool, const std::vector<int>& set, 
     return isFinite(A);
 }
 
+/** ln Gamma(x). std::lgamma writes the global signgam (POSIX): a data race when queries run
+in parallel (ThreadSanitizer found it); lgamma_r, the same function, keeps the sign to itself. */
+double logGamma(double x)
+{
+#ifdef _WIN32
+    return std::lgamma(x);
+#else
+    int sign = 0;
+    return ::lgamma_r(x, &sign);
+#endif
+}
+
 //! log P(X >= k) for X ~ Binomial(n, p), summed in log space.
 double logBinomialTail(int n, int k, double p)
 {
@@ -59,7 +71,7 @@ double logBinomialTail(int n, int k, double p)
         return -std::numeric_limits<double>::infinity();
     p = std::min(std::max(p, 1e-300), 1. - 1e-12);
     const double lp = std::log(p), lq = std::log1p(-p);
-    double term = std::lgamma(n + 1.) - std::lgamma(k + 1.) - std::lgamma(n - k + 1.) + k * lp + (n - k) * lq;
+    double term = logGamma(n + 1.) - logGamma(k + 1.) - logGamma(n - k + 1.) + k * lp + (n - k) * lq;
     double maxTerm = term, sum = 1.;
     // Terms fall geometrically once j > n p; stop when they no longer matter.
     for (int j = k + 1; j <= n; j++)
