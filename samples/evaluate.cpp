@@ -415,6 +415,11 @@ bool parseMethods(const std::string& list, std::vector<std::string>& out)
 
 int main(int argc, char** argv)
 {
+    ArgvWithValues args;
+    if (!args.parse(argc, argv, kKeys))
+        return 1;
+    argc = args.argc();  // later code reads argv too: let it see the --key=value form
+    argv = args.argv();
     cv::CommandLineParser parser(argc, argv, kKeys);
     parser.about("Evaluate recognition methods on a dataset (train.csv, test.csv) in one run.\n\n" +
                  std::string(kDefinitions));

@@ -382,6 +382,11 @@ Row runRecognizer(const cv::Ptr<cv::HoughRecognizer>& rec, const std::string& na
 
 int main(int argc, char** argv)
 {
+    ArgvWithValues args;
+    if (!args.parse(argc, argv, kKeys))
+        return 1;
+    argc = args.argc();  // later code reads argv too: let it see the --key=value form
+    argv = args.argv();
     cv::CommandLineParser parser(argc, argv, kKeys);
     parser.about("Two-view geometry of recog3d against ground truth and USAC_MAGSAC.\n\n" + std::string(kDefinitions));
     const int helpRc = helpExitCode(parser, { "dataset", "out" });

@@ -40,11 +40,16 @@ cv::Mat annotate(const cv::Mat& query, const cv::Mat& view, const std::vector<cv
 
 int main(int argc, char** argv)
 {
+    ArgvWithValues args;
+    if (!args.parse(argc, argv, kKeys))
+        return 1;
+    argc = args.argc();  // later code reads argv too: let it see the --key=value form
+    argv = args.argv();
     cv::CommandLineParser parser(argc, argv, kKeys);
     parser.about("Recognize trained objects in query images (Lowe's Hough recognition with 3D constraints).");
     if (parser.has("help") || argc < 3)
     {
-        parser.printMessage();
+        printUsage(parser);
         return argc < 3 && !parser.has("help") ? 1 : 0;
     }
     const std::string method = parser.get<std::string>("method");

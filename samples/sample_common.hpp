@@ -8,10 +8,13 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <initializer_list>
 #include <fstream>
+#include <iostream>
 #include <map>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -20,8 +23,96 @@ namespace recog3d_samples {
 
 typedef std::map<std::string, std::string> CsvRow;
 
+/** OpenCV's CommandLineParser reads only `--key=value`; `--key value` would make the key a
+flag and `value` a positional argument. Rewrites argv so that both forms work: a named key of
+`keys` (a CommandLineParser key string) other than help takes the next argument as its value.
+An option that `keys` does not name, or a key without its value, is an error: parse() prints
+which, with a pointer to --help, and returns false. */
+class ArgvWithValues
+{
+public:
+    bool parse(int argc, char** argv, const char* keys)
+    {
+        std::string error;
+        if (rewrite(argc, argv, keys, error))
+            return true;
+        std::cerr << error << " (see --help)" << std::endl;
+        return false;
+    }
+    int argc() const { return (int)args_.size(); }
+    char** argv() { return ptrs_.data(); }
+
+private:
+    bool rewrite(int argc, char** argv, const char* keys, std::string& error)
+    {
+        std::set<std::string> valued, flags;
+        std::string all(keys);
+        for (size_t open = all.find('{'); open != std::string::npos; open = all.find('{', open + 1))
+        {
+            const size_t bar = all.find('|', open);
+            if (bar == std::string::npos)
+                break;
+            std::stringstream names(all.substr(open + 1, bar - open - 1));
+            std::vector<std::string> list;
+            for (std::string n; names >> n;)
+                list.push_back(n);
+            const bool isHelp = std::find(list.begin(), list.end(), "help") != list.end();
+            for (const std::string& n : list)
+                if (n[0] != '@')
+                    (isHelp ? flags : valued).insert(n);
+        }
+        args_.assign(argv, argv + (argc > 0 ? 1 : 0));
+        for (int i = 1; i < argc; i++)
+        {
+            const std::string a = argv[i];
+            if (a.size() < 2 || a[0] != '-' || (a[1] >= '0' && a[1] <= '9'))
+            {
+                args_.push_back(a);
+                continue;
+            }
+            const std::string body = a.substr(a[1] == '-' ? 2 : 1);
+            const size_t eq = body.find('=');
+            const std::string key = body.substr(0, eq);
+            if (flags.count(key))
+            {
+                args_.push_back(a);
+                continue;
+            }
+            if (!valued.count(key))
+            {
+                error = "unknown option " + a;
+                return false;
+            }
+            if (eq != std::string::npos)
+                args_.push_back("--" + body);
+            else if (i + 1 < argc)
+                args_.push_back("--" + key + "=" + argv[++i]);
+            else
+            {
+                error = "option --" + key + " needs a value";
+                return false;
+            }
+        }
+        ptrs_.clear();
+        for (std::string& s : args_)
+            ptrs_.push_back(&s[0]);
+        ptrs_.push_back(nullptr);
+        return true;
+    }
+
+    std::vector<std::string> args_;
+    std::vector<char*> ptrs_;
+};
+
 /** Prints the usage when --help is given or a required key is missing. Returns the exit
 code to leave with (0 after --help, 1 for a missing key), or -1 to go on. */
+//! The usage, and the two option forms that ArgvWithValues accepts.
+inline void printUsage(const cv::CommandLineParser& parser)
+{
+    parser.printMessage();
+    std::cout << "Options take their value as --key=value or as --key value." << std::endl;
+}
+
 inline int helpExitCode(const cv::CommandLineParser& parser, std::initializer_list<const char*> required)
 {
     bool missing = false;
@@ -29,7 +120,7 @@ inline int helpExitCode(const cv::CommandLineParser& parser, std::initializer_li
         missing = missing || !parser.has(key);
     if (!parser.has("help") && !missing)
         return -1;
-    parser.printMessage();
+    printUsage(parser);
     return parser.has("help") ? 0 : 1;
 }
 

@@ -50,6 +50,11 @@ const char* decisionName(int d)
 
 int main(int argc, char** argv)
 {
+    ArgvWithValues args;
+    if (!args.parse(argc, argv, kKeys))
+        return 1;
+    argc = args.argc();  // later code reads argv too: let it see the --key=value form
+    argv = args.argv();
     cv::CommandLineParser parser(argc, argv, kKeys);
     parser.about("Two-view geometry of the paper for one image pair: H1, H2, F, epipoles, pose.");
     const int code = helpExitCode(parser, { "@image1", "@image2" });
@@ -127,7 +132,9 @@ int main(int argc, char** argv)
             printMatrix("H2", g.H2);
             std::cout << "H2 inliers: " << g.inliers2.size() << "\n"
                       << "two-plane check: " << decisionName(g.decision) << ", Eq. 7 error " << g.consistencyError
-                      << " (max " << rec->getTwoPlane()->getMaxError() << ")\n";
+                      << " (max " << rec->getTwoPlane()->getMaxError() << "), relative error " << g.relativeError
+                      << " (max " << rec->getTwoPlane()->getMaxRelativeError() << ", parallax " << g.parallax
+                      << ")\n";
             if (g.decision == cv::TWO_PLANE_CONSISTENT)
             {
                 fig.hasF = true;

@@ -73,11 +73,16 @@ cv::Mat toGray(const cv::Mat& frame)
 
 int main(int argc, char** argv)
 {
+    ArgvWithValues args;
+    if (!args.parse(argc, argv, kKeys))
+        return 1;
+    argc = args.argc();  // later code reads argv too: let it see the --key=value form
+    argv = args.argv();
     cv::CommandLineParser parser(argc, argv, kKeys);
     parser.about("Recognize trained objects frame by frame in a video file or camera stream.");
     if (parser.has("help"))
     {
-        parser.printMessage();
+        printUsage(parser);
         return 0;
     }
     try

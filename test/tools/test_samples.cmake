@@ -42,6 +42,24 @@ if(NOT rc EQUAL 1 OR NOT err MATCHES "cannot read")
   message(FATAL_ERROR "verify_pair on a missing image: exit ${rc}, '${err}'")
 endif()
 
+# Options as --key value and as --key=value give the same run; an unknown option or a key
+# without its value is an error message and exit code 1.
+run(out "${BIN}/example_recog3d_recognize" --method lowe --json ${WORK}/forms.json ${DATA}/box.png ${DATA}/box_in_scene.png)
+expect("${out}" "box  view 0  score [0-9.]+  inliers [1-9][0-9]+")
+file(READ "${WORK}/forms.json" spaced)
+run(out2 "${BIN}/example_recog3d_recognize" --method=lowe --json=${WORK}/forms.json ${DATA}/box.png ${DATA}/box_in_scene.png)
+file(READ "${WORK}/forms.json" equals)
+if(NOT out STREQUAL out2 OR NOT spaced STREQUAL equals OR NOT spaced MATCHES "\"label\": \"box\"")
+  message(FATAL_ERROR "--key value and --key=value differ:\n${out}\n${out2}")
+endif()
+foreach(bad "--bogus;1" "--json")
+  execute_process(COMMAND "${BIN}/example_recog3d_recognize" ${DATA}/box.png ${DATA}/box_in_scene.png ${bad}
+                  RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+  if(NOT rc EQUAL 1 OR NOT err MATCHES "(unknown option --bogus|option --json needs a value) \\(see --help\\)")
+    message(FATAL_ERROR "recognize ${bad}: exit ${rc}, '${err}'")
+  endif()
+endforeach()
+
 # The tutorial's code (doc/tutorial.markdown quotes it), with the numbers the tutorial shows.
 run(out "${BIN}/example_recog3d_tutorial" ${DATA})
 expect("${out}" "box: 79 inliers, 35.426% of the view's keypoints, decision 1")
