@@ -3,6 +3,7 @@
 #include <opencv2/recog3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/core/utils/filesystem.hpp>
 
 #include "sample_common.hpp"
 
@@ -17,7 +18,7 @@ using namespace recog3d_samples;
 const char* kKeys =
     "{help h usage ? |      | print this help }"
     "{json           |      | write the detections as JSON to this file }"
-    "{out            |      | folder for annotated PNG images }"
+    "{out            |      | folder for annotated PNG images (created) }"
     "{method         | combined | combined (default), lowe, homography or homography3d }"
     "{@train         |      | train.csv (image,label) or one image (label = file stem) }"
     "{@queries       |      | query images (one or more) }";
@@ -56,6 +57,11 @@ int main(int argc, char** argv)
     const std::string train = parser.get<std::string>("@train");
     const std::string jsonPath = parser.get<std::string>("json");
     const std::string outDir = parser.get<std::string>("out");
+    if (!outDir.empty() && !cv::utils::fs::createDirectories(outDir))
+    {
+        std::cerr << "cannot create the folder " << outDir << std::endl;
+        return 1;
+    }
     std::vector<std::string> queries;
     for (int i = 1; i < argc; i++)
     {
@@ -128,8 +134,12 @@ int main(int argc, char** argv)
             if (!outDir.empty())
             {
                 const std::string path = outDir + "/" + stem(queries[qi]) + "_" + std::to_string(k) + ".png";
-                cv::imwrite(path, annotate(query, viewImages[d.view], rec->getDatabase()->viewKeypoints()[d.view],
-                                           kps, d));
+                if (!cv::imwrite(path, annotate(query, viewImages[d.view], rec->getDatabase()->viewKeypoints()[d.view],
+                                                kps, d)))
+                {
+                    std::cerr << "cannot write " << path << std::endl;
+                    return 1;
+                }
                 std::cout << "  wrote " << path << std::endl;
             }
         }
@@ -140,6 +150,11 @@ int main(int argc, char** argv)
     {
         std::ofstream out(jsonPath);
         out << json.str() << std::endl;
+        if (!out)
+        {
+            std::cerr << "cannot write " << jsonPath << std::endl;
+            return 1;
+        }
         std::cout << "wrote " << jsonPath << std::endl;
     }
     return 0;

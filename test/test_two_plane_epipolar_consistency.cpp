@@ -143,11 +143,13 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, repeated_candidate_seeds_are_verified_
     EXPECT_EQ(a.decision, b.decision);
     EXPECT_EQ(a.inliers2, b.inliers2);
     EXPECT_EQ(0, std::memcmp(a.F.val, b.F.val, sizeof(a.F.val)));
-    // The repeats count as tried: with a cap of 2, only the first candidate is verified.
+    // The repeats count as tried: with a cap of 2, only the first candidate is verified (and,
+    // without the robust seed, nothing else).
     tp->setMaxSecondClusters(2);
+    tp->setRobustSecondSeed(false);
     ver->calls = 0;
     tp->verify(s.query, s.train, s.matches, first, twice, ver, s.trainSize, s.querySize);
-    EXPECT_LE(ver->calls, 1);
+    EXPECT_EQ(1, ver->calls);
 }
 
 //! The masking test of a scan over every pair, which RadiusQuery answers from a grid.

@@ -60,6 +60,26 @@ foreach(bad "--bogus;1" "--json")
   endif()
 endforeach()
 
+# --out names a folder that does not exist yet: it is created, and every file reported is there.
+run(out "${BIN}/example_recog3d_recognize" --out=${WORK}/new/nested ${DATA}/box.png ${DATA}/box_in_scene.png)
+string(REGEX MATCHALL "wrote [^\n]+" written "${out}")
+if(NOT written)
+  message(FATAL_ERROR "recognize --out: nothing reported written")
+endif()
+foreach(w IN LISTS written)
+  string(REPLACE "wrote " "" path "${w}")
+  string(STRIP "${path}" path)
+  if(NOT EXISTS "${path}")
+    message(FATAL_ERROR "recognize reported ${path}, which does not exist")
+  endif()
+endforeach()
+# A JSON path in a folder that cannot be made is an error, not a report.
+execute_process(COMMAND "${BIN}/example_recog3d_recognize" --json=/proc/recog3d/d.json ${DATA}/box.png
+                ${DATA}/box_in_scene.png RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 1 OR NOT err MATCHES "cannot write /proc/recog3d/d.json" OR out MATCHES "wrote /proc")
+  message(FATAL_ERROR "recognize --json into /proc: exit ${rc}, '${err}'")
+endif()
+
 # The tutorial's code (doc/tutorial.markdown quotes it), with the numbers the tutorial shows.
 run(out "${BIN}/example_recog3d_tutorial" ${DATA})
 expect("${out}" "box: 79 inliers, 35.426% of the view's keypoints, decision 1")
