@@ -69,7 +69,6 @@ struct Best
     double score = 0;
     int inliers = 0;
     double inlierFraction = -1;  // ours only
-    bool verified3d = false;
     bool accepted = false; // at the method's default acceptance
     // Ours: the verdicts behind the detection (why the strict check did or did not pass).
     int support = 0;
@@ -203,13 +202,20 @@ Curve rocCurve(const std::vector<Best>& best, const std::vector<std::string>& tr
     return c;
 }
 
+//! The point of the curve with the largest TPR at FPR = 0 and MIR = 0 (the first of equals), or -1.
+int pointAtFpr0(const Curve& c)
+{
+    int best = -1;
+    for (size_t k = 0; k < c.tpr.size(); k++)
+        if (c.fpr[k] == 0 && c.mir[k] == 0 && (best < 0 || c.tpr[k] > c.tpr[best]))
+            best = (int)k;
+    return best;
+}
+
 double tprAtFpr0(const Curve& c)
 {
-    double best = 0;
-    for (size_t k = 0; k < c.tpr.size(); k++)
-        if (c.fpr[k] == 0 && c.mir[k] == 0)
-            best = std::max(best, c.tpr[k]);
-    return best;
+    const int k = pointAtFpr0(c);
+    return k < 0 ? 0. : c.tpr[k];
 }
 
 double auc(const Curve& c)
@@ -227,14 +233,8 @@ double auc(const Curve& c)
 //! The score at which a curve reaches tpr_at_fpr0 (DBL_MAX when it never does).
 double thresholdAtFpr0(const Curve& c)
 {
-    double best = 0, threshold = DBL_MAX;
-    for (size_t k = 0; k < c.tpr.size(); k++)
-        if (c.fpr[k] == 0 && c.mir[k] == 0 && c.tpr[k] > best)
-        {
-            best = c.tpr[k];
-            threshold = c.threshold[k];
-        }
-    return threshold;
+    const int k = pointAtFpr0(c);
+    return k < 0 || c.tpr[k] == 0 ? DBL_MAX : c.threshold[k];
 }
 
 //! Positives labelled right at score >= threshold.
@@ -541,7 +541,6 @@ int main(int argc, char** argv)
                     b.score = dets[0].score;
                     b.inliers = dets[0].numInliers;
                     b.inlierFraction = dets[0].inlierFraction;
-                    b.verified3d = dets[0].has3D && dets[0].geometry.decision == cv::TWO_PLANE_CONSISTENT;
                     b.support = dets[0].support;
                     b.lenientScore = dets[0].lenientScore;
                     b.h1Decision = dets[0].decision;
@@ -634,7 +633,7 @@ int main(int argc, char** argv)
                     << csvField(b.found ? b.label : "") << "," << (b.found ? std::to_string(b.view) : "") << ","
                     << (b.found ? jsonNumber(b.score) : "") << "," << (b.found ? std::to_string(b.inliers) : "") << ","
                     << (b.found && b.inlierFraction >= 0 ? jsonNumber(b.inlierFraction) : "") << ","
-                    << (b.verified3d ? 1 : 0) << "," << (acc ? 1 : 0) << ","
+                    << (b.twoPlaneDecision == cv::TWO_PLANE_CONSISTENT ? 1 : 0) << "," << (acc ? 1 : 0) << ","
                     << (truth[i].empty() ? (acc ? 0 : 1) : (acc && b.label == truth[i] ? 1 : 0)) << ","
                     << (b.found ? std::to_string(b.support) : "") << "," << (b.found ? jsonNumber(b.lenientScore) : "")
                     << "," << (b.h1Decision >= 0 ? std::to_string(b.h1Decision) : "") << ","

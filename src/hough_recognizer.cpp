@@ -64,7 +64,6 @@ struct ClusterOutcome
     std::vector<int> alsoExplained; // inliers of the other verification (RECOG3D_COMBINED's affinity)
     bool detected = false;
     bool searchedSecondPlane = false;
-    bool has3D = false;
     TwoPlaneResult geometry;
     double lenientScore = 0;
     int support = 0;
@@ -265,8 +264,9 @@ private:
 
         // The two-plane searches of this call verify their candidates through it.
         const Ptr<HomographyHoughVerifier> secondVerifier =
-            method >= RECOG3D_HOMOGRAPHY_3D ? Ptr<HomographyHoughVerifier>(makePtr<RememberingVerifier>(homography_))
-                                             : homography_;
+            method == RECOG3D_HOMOGRAPHY_3D || method == RECOG3D_COMBINED
+                ? Ptr<HomographyHoughVerifier>(makePtr<RememberingVerifier>(homography_))
+                : homography_;
         const int nClusters = std::min((int)clusters.size(), maxClusters_);
         for (int c = 0; c < nClusters; c++)
         {
@@ -308,7 +308,7 @@ private:
                     st.settled[v].push_back(c);
                 continue;
             }
-            det.has3D = out.has3D;
+            det.has3D = out.geometry.decision != TWO_PLANE_NO_3D_EVIDENCE;
             det.geometry = out.geometry;
             det.lenientScore = out.lenientScore;
             det.support = out.support;
@@ -413,7 +413,6 @@ private:
                     candidates.push_back(toLive(st, clusters[c2].matches));
             out.geometry = twoPlane_->verify(keypoints, viewKps, pool, out.ver, candidates, secondVerifier, viewSize,
                                              imageSize);
-            out.has3D = out.geometry.decision != TWO_PLANE_NO_3D_EVIDENCE;
             out.searchedSecondPlane = true;
             strict = strict || out.geometry.decision == TWO_PLANE_CONSISTENT;
         }
