@@ -213,7 +213,10 @@ public:
            << "locationBin" << locationBin_;
     }
 
-    void read(const FileNode& fn) CV_OVERRIDE
+    //! The strong guarantee: read into a copy, taken only when every value is valid.
+    void read(const FileNode& fn) CV_OVERRIDE { readAtomically(*this, fn); }
+    //! read() without the guarantee: assigns as it goes.
+    void readParameters(const FileNode& fn)
     {
         checkFormatHeader(fn, getDefaultName(), 1);
         int mi = minInliers_, it = maxIterations_;

@@ -22,8 +22,8 @@ namespace {
 
 using namespace recog3d;
 
-// 2: RECOG3D_COMBINED and its operating threshold.
-const int kRecognizerFormatVersion = 2;
+// 2: RECOG3D_COMBINED and its operating threshold. 3: per-view intrinsics.
+const int kRecognizerFormatVersion = 3;
 
 // Further clusters of the same view offered to the two-plane search, per H1.
 const int kCandidatesPerSecondCluster = 4;
@@ -199,6 +199,14 @@ public:
         fs << "method" << method_ << "maxClusters" << maxClusters_ << "operatingThreshold" << operatingThreshold_
            << "hasIntrinsics" << (int)hasK_;
         writeMatx(fs, "intrinsics", K_);
+        fs << "viewIntrinsics" << "[";
+        for (const std::pair<const int, Matx33d>& vk : viewK_)
+        {
+            fs << "{" << "view" << vk.first;
+            writeMatx(fs, "K", vk.second);
+            fs << "}";
+        }
+        fs << "]";
         writeChild(fs, "hough", hough_);
         writeChild(fs, "affine", affine_);
         writeChild(fs, "homography", homography_);
@@ -206,6 +214,8 @@ public:
         writeChild(fs, "database", db_);
     }
 
+    //! Validates the whole node (the children on fresh instances) before anything changes: on a
+    //! throw the recognizer is as it was, unless training the read database fails.
     void read(const FileNode& fn) CV_OVERRIDE
     {
         checkFormatHeader(fn, getDefaultName(), kRecognizerFormatVersion);
@@ -215,21 +225,35 @@ public:
         readOptional(fn, "operatingThreshold", threshold);
         readOptional(fn, "maxClusters", maxClusters);
         readOptional(fn, "hasIntrinsics", hasK);
-        Matx33d K = K_;
+        Matx33d K = Matx33d::eye();
         readOptional(fn, "intrinsics", K);
-        setMethod(method);
-        setMaxClusters(maxClusters);
-        setOperatingThreshold(threshold);
+        HoughRecognizerImpl check(Ptr<Feature2D>(SIFT::create()), Ptr<DescriptorMatcher>());
+        check.setMethod(method);
+        check.setMaxClusters(maxClusters);
+        check.setOperatingThreshold(threshold);
         if (hasK)
-            setIntrinsics(K);
+            checkIntrinsics(K);
+        const FileNode dbNode = fn["database"];
+        if (dbNode.empty())
+            CV_Error(Error::StsParseError, "HoughRecognizer::read: no 'database' node");
+        const std::map<int, Matx33d> viewK = readViewIntrinsics(fn, (int)dbNode["views"].size());
+        readChild(fn, "hough", check.hough_);
+        readChild(fn, "affine", check.affine_);
+        readChild(fn, "homography", check.homography_);
+        readChild(fn, "twoPlane", check.twoPlane_);
+        db_->read(dbNode);
+        db_->train();
+        // Validated above: these cannot throw.
         readChild(fn, "hough", hough_);
         readChild(fn, "affine", affine_);
         readChild(fn, "homography", homography_);
         readChild(fn, "twoPlane", twoPlane_);
-        if (fn["database"].empty())
-            CV_Error(Error::StsParseError, "HoughRecognizer::read: no 'database' node");
-        db_->read(fn["database"]);
-        db_->train();
+        method_ = method;
+        maxClusters_ = maxClusters;
+        operatingThreshold_ = threshold;
+        hasK_ = hasK != 0;
+        K_ = hasK_ ? K : Matx33d();
+        viewK_ = viewK;
     }
 
 private:
@@ -505,6 +529,30 @@ private:
     {
         if (!isFinite(K) || !(std::abs(determinant(K)) > 1e-12))
             CV_Error(Error::StsBadArg, "intrinsics must be finite and invertible");
+    }
+
+    //! The `viewIntrinsics` of a model of `numViews` views (none in formats 1 and 2).
+    static std::map<int, Matx33d> readViewIntrinsics(const FileNode& fn, int numViews)
+    {
+        std::map<int, Matx33d> viewK;
+        const FileNode seq = fn["viewIntrinsics"];
+        if (seq.empty() || seq.isNone())
+            return viewK;
+        if (!seq.isSeq())
+            CV_Error(Error::StsParseError, "HoughRecognizer::read: 'viewIntrinsics' must be a sequence");
+        for (FileNodeIterator it = seq.begin(); it != seq.end(); ++it)
+        {
+            int view = -1;
+            Matx33d K;
+            readRequired(*it, "view", view);
+            readRequired(*it, "K", K);
+            if (view < 0 || view >= numViews || viewK.count(view))
+                CV_Error_(Error::StsParseError, ("HoughRecognizer::read: intrinsics for view %d of %d, or twice",
+                                                 view, numViews));
+            checkIntrinsics(K);
+            viewK[view] = K;
+        }
+        return viewK;
     }
 
     static void writeChild(FileStorage& fs, const char* key, const Ptr<Algorithm>& a)

@@ -103,6 +103,15 @@ template <typename T> inline void readRequired(const FileNode& fn, const char* k
     readValue(n, value);
 }
 
+/** Algorithm::read() with the strong guarantee: `impl.readParameters(fn)` runs on a copy,
+which replaces `impl` only when it returns; a throw leaves `impl` as it was. */
+template <typename Impl> inline void readAtomically(Impl& impl, const FileNode& fn)
+{
+    Impl next(impl);
+    next.readParameters(fn);
+    impl = next;
+}
+
 inline void writeMatx(FileStorage& fs, const char* key, const Matx33d& M)
 {
     fs << key << "[:";

@@ -360,7 +360,10 @@ public:
            << "minVotes" << minVotes_ << "maxBinsPerView" << maxBinsPerView_;
     }
 
-    void read(const FileNode& fn) CV_OVERRIDE
+    //! The strong guarantee: read into a copy, taken only when every value is valid.
+    void read(const FileNode& fn) CV_OVERRIDE { readAtomically(*this, fn); }
+    //! read() without the guarantee: assigns as it goes.
+    void readParameters(const FileNode& fn)
     {
         checkFormatHeader(fn, getDefaultName(), 1);
         double o = orientationBin_, s = scaleBin_, l = locationBin_;

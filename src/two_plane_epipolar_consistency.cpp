@@ -372,7 +372,10 @@ public:
            << "maskRadius" << maskRadius_ << "poseRefinement" << poseRefinement_;
     }
 
-    void read(const FileNode& fn) CV_OVERRIDE
+    //! The strong guarantee: read into a copy, taken only when every value is valid.
+    void read(const FileNode& fn) CV_OVERRIDE { readAtomically(*this, fn); }
+    //! read() without the guarantee: assigns as it goes.
+    void readParameters(const FileNode& fn)
     {
         checkFormatHeader(fn, getDefaultName(), kFormatVersion);
         double e = maxError_, re = maxRelativeError_, g = minEigenGap_, r = maskRadius_;

@@ -20,13 +20,16 @@
 
 #include <map>
 #include <memory>
+#include <mutex>
+#include <typeinfo>
 
 namespace cv {
 namespace {
 
 using namespace recog3d;
 
-const int kDatabaseFormatVersion = 1;
+// 2: the detector's parameters, when Feature2D::write() stores any (featureParameters).
+const int kDatabaseFormatVersion = 2;
 
 Ptr<Feature2D> featuresByName(const String& name)
 {
@@ -45,7 +48,8 @@ class ViewDatabaseImpl CV_FINAL : public ViewDatabase
 {
 public:
     ViewDatabaseImpl(const Ptr<Feature2D>& features, const Ptr<DescriptorMatcher>& matcher, double ratio, int knn)
-        : features_(features ? features : Ptr<Feature2D>(SIFT::create())), userMatcher_(matcher), trained_(false)
+        : features_(features ? features : Ptr<Feature2D>(SIFT::create())), featuresGiven_(!features.empty()),
+          userMatcher_(matcher), trained_(false)
     {
         setRatio(ratio);
         setKnn(knn);
@@ -116,6 +120,7 @@ public:
             descCols_ = descriptors_[v].cols;
         }
         activeMatcher_.release();
+        lockMatcher_ = false;
         kdTree_.reset();
         merged_.release();
         viewStart_.clear();
@@ -132,9 +137,14 @@ public:
         {
             if (userMatcher_ || descType_ == CV_8U)
             {
-                activeMatcher_ = userMatcher_ ? userMatcher_->clone(true) : Ptr<DescriptorMatcher>(BFMatcher::create(NORM_HAMMING));
+                activeMatcher_ = userMatcher_ ? userMatcher_->clone(true)
+                                              : Ptr<DescriptorMatcher>(BFMatcher::create(binaryNorm()));
                 activeMatcher_->add(used);
                 activeMatcher_->train();
+                // OpenCV's two matchers only read their state in knnMatch() once trained; any
+                // other class is called under a lock (see the class description).
+                const std::type_info& type = typeid(*activeMatcher_);
+                lockMatcher_ = type != typeid(BFMatcher) && type != typeid(FlannBasedMatcher);
             }
             else
                 buildKdTree(used);
@@ -223,6 +233,11 @@ public:
         std::vector<std::vector<DMatch> > knn;
         if (kdTree_)
             kdTreeKnn(q, std::min(knn_, total), knn);
+        else if (lockMatcher_)
+        {
+            std::lock_guard<std::mutex> lock(*matcherMutex_);
+            activeMatcher_->knnMatch(q, knn, std::min(knn_, total));
+        }
         else
             activeMatcher_->knnMatch(q, knn, std::min(knn_, total));
         matches.reserve(knn.size());
@@ -270,6 +285,7 @@ public:
     {
         CV_Assert(features);
         features_ = features;
+        featuresGiven_ = true;
     }
     Ptr<DescriptorMatcher> getMatcher() const CV_OVERRIDE { return activeMatcher_ ? activeMatcher_ : userMatcher_; }
     void setMatcher(const Ptr<DescriptorMatcher>& matcher) CV_OVERRIDE
@@ -282,7 +298,10 @@ public:
     {
         writeFormatHeader(fs, getDefaultName(), kDatabaseFormatVersion);
         fs << "ratio" << ratio_ << "knn" << knn_ << "maxKeypoints" << maxKeypoints_;
-        fs << "features" << (features_ ? String(features_->getDefaultName()) : String());
+        fs << "features" << String(features_->getDefaultName());
+        fs << "featureParameters" << "{";
+        features_->write(fs);
+        fs << "}";
         fs << "views" << "[";
         for (size_t v = 0; v < labels_.size(); v++)
         {
@@ -292,21 +311,23 @@ public:
         fs << "]";
     }
 
+    /** Validates everything into a new database first and takes its contents only then, so a
+    throw leaves this one as it was. The detector is the caller's when one was given (create(),
+    setFeature2D()), and a model of another detector is refused; else it is the model's. */
     void read(const FileNode& fn) CV_OVERRIDE
     {
         checkFormatHeader(fn, getDefaultName(), kDatabaseFormatVersion);
-        readOptional(fn, "ratio", ratio_);
-        readOptional(fn, "knn", knn_);
+        ViewDatabaseImpl next(readFeatures(fn), userMatcher_, ratio_, knn_);
+        next.featuresGiven_ = featuresGiven_;
         int maxKeypoints = maxKeypoints_;
+        double ratio = ratio_;
+        int knn = knn_;
+        readOptional(fn, "ratio", ratio);
+        readOptional(fn, "knn", knn);
         readOptional(fn, "maxKeypoints", maxKeypoints);
-        setRatio(ratio_);
-        setKnn(knn_);
-        setMaxKeypoints(maxKeypoints);
-        String featureName;
-        readOptional(fn, "features", featureName);
-        if (Ptr<Feature2D> f = featuresByName(featureName))
-            features_ = f;
-        clear();
+        next.setRatio(ratio);
+        next.setKnn(knn);
+        next.setMaxKeypoints(maxKeypoints);
         FileNode views = fn["views"];
         if (!views.empty() && !views.isSeq())
             CV_Error(Error::StsParseError, "ViewDatabase::read: 'views' must be a sequence");
@@ -328,12 +349,52 @@ public:
             if (count != (int)kps.size() || (!desc.empty() && desc.rows != count))
                 CV_Error_(Error::StsParseError, ("ViewDatabase::read: view %d claims %d keypoints, holds %d keypoints "
                                                  "and %d descriptors",
-                                                 (int)labels_.size(), count, (int)kps.size(), desc.rows));
-            addViewFeatures(kps, desc, label, size);
+                                                 next.getNumViews(), count, (int)kps.size(), desc.rows));
+            next.addViewFeatures(kps, desc, label, size);
         }
+        *this = std::move(next);
     }
 
 private:
+    /** The detector for a model's node: the caller's (when given), which must carry the stored
+    name; else one of the stored name, with the stored parameters when there are any. */
+    Ptr<Feature2D> readFeatures(const FileNode& fn) const
+    {
+        String stored;
+        readOptional(fn, "features", stored);
+        if (stored.empty())
+            return features_;
+        if (featuresGiven_)
+        {
+            if (stored != features_->getDefaultName())
+                CV_Error_(Error::StsBadArg, ("ViewDatabase::read: the model was trained with %s, the given detector is "
+                                             "%s; pass the model's detector, or none to get a default one",
+                                             stored.c_str(), features_->getDefaultName().c_str()));
+            return features_;
+        }
+        Ptr<Feature2D> f = featuresByName(stored);
+        if (!f)
+            CV_Error_(Error::StsBadArg, ("ViewDatabase::read: the model was trained with %s, which this module cannot "
+                                         "create; pass that detector (create() or load())",
+                                         stored.c_str()));
+        const FileNode params = fn["featureParameters"];
+        if (params.isMap() && params.size() > 0)
+            f->read(params);
+        return f;
+    }
+
+    //! Norm of the default binary matcher: the detector's own when it computes these descriptors.
+    int binaryNorm() const
+    {
+        if (features_->descriptorType() == CV_8U && features_->descriptorSize() == descCols_)
+        {
+            const int norm = features_->defaultNorm();
+            if (norm == NORM_HAMMING || norm == NORM_HAMMING2)
+                return norm;
+        }
+        return NORM_HAMMING;
+    }
+
     //! Keeps the maxKeypoints_ strongest keypoints and their descriptor rows (a warning says so).
     void capFeatures(std::vector<KeyPoint>& keypoints, Mat& desc, const char* where) const
     {
@@ -418,8 +479,11 @@ private:
     }
 
     Ptr<Feature2D> features_;
+    bool featuresGiven_;              // by the caller: read() keeps it
     Ptr<DescriptorMatcher> userMatcher_;
     Ptr<DescriptorMatcher> activeMatcher_;
+    bool lockMatcher_ = false;        // activeMatcher_ is neither BFMatcher nor FlannBasedMatcher
+    std::shared_ptr<std::mutex> matcherMutex_ = std::make_shared<std::mutex>();
     std::unique_ptr<KdTree> kdTree_;  // float descriptors and no matcher given
     Mat merged_;                      // the kd-tree's data; descriptors_ of its views are row ranges of it
     std::vector<int> viewStart_;      // first row in merged_ of each matcher view, and the total

@@ -4,6 +4,9 @@
 #include "test_synthetic.hpp"
 #include "../src/remembering_verifier.hpp"
 
+#include <atomic>
+#include <chrono>
+#include <memory>
 #include <thread>
 
 namespace opencv_test { namespace {
@@ -195,7 +198,9 @@ TEST(Recog3D_HoughRecognizer, synthetic_similarity_in_clutter)
     }
 }
 
-//! Same detections, bit for bit (transforms compared exactly).
+template <typename M> bool sameBits(const M& x, const M& y) { return std::memcmp(x.val, y.val, sizeof(x.val)) == 0; }
+
+//! Same detections, bit for bit (transforms, the second plane, F and the pose compared exactly).
 void expectSameDetections(const std::vector<Detection>& a, const std::vector<Detection>& b, const std::string& where)
 {
     ASSERT_EQ(a.size(), b.size()) << where;
@@ -210,7 +215,13 @@ void expectSameDetections(const std::vector<Detection>& a, const std::vector<Det
         EXPECT_EQ(a[k].has3D, b[k].has3D) << where;
         EXPECT_EQ(a[k].geometry.decision, b[k].geometry.decision) << where;
         EXPECT_EQ(a[k].geometry.inliers2, b[k].geometry.inliers2) << where;
-        EXPECT_EQ(0, std::memcmp(a[k].transform.val, b[k].transform.val, sizeof(a[k].transform.val))) << where;
+        EXPECT_EQ(a[k].geometry.consistencyError, b[k].geometry.consistencyError) << where;
+        EXPECT_EQ(a[k].geometry.hasPose, b[k].geometry.hasPose) << where;
+        EXPECT_TRUE(sameBits(a[k].transform, b[k].transform)) << where;
+        EXPECT_TRUE(sameBits(a[k].geometry.H2, b[k].geometry.H2)) << where;
+        EXPECT_TRUE(sameBits(a[k].geometry.F, b[k].geometry.F)) << where;
+        EXPECT_TRUE(sameBits(a[k].geometry.R, b[k].geometry.R)) << where;
+        EXPECT_TRUE(sameBits(a[k].geometry.t, b[k].geometry.t)) << where;
         ASSERT_EQ(a[k].inliers.size(), b[k].inliers.size()) << where;
         for (size_t i = 0; i < a[k].inliers.size(); i++)
             EXPECT_TRUE(a[k].inliers[i].queryIdx == b[k].inliers[i].queryIdx &&
@@ -645,7 +656,8 @@ TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
 
     // A format-1 model (before RECOG3D_COMBINED) still loads, with the default threshold.
     std::string v1 = model;
-    const size_t at = v1.find("format_version: 2");
+    const size_t at = v1.find("format_version: 3");
+    ASSERT_LT(at, v1.find("hough:")) << "the recognizer's own header comes first";
     ASSERT_NE(std::string::npos, at);
     v1.replace(at, 17, "format_version: 1");
     const size_t key = v1.find("operatingThreshold:");
@@ -858,6 +870,171 @@ TEST(Recog3D_HoughRecognizer, concurrent_queries_match_the_serial_run)
         for (int i = 0; i < perThread; i++)
             expectSameDetections(serial[(t + i) % 3], results[t * perThread + i],
                                  "thread " + std::to_string(t) + " query " + std::to_string(i));
+}
+
+//! `rec`'s detections on `images` from `threads` threads at once, each image `rounds` times
+//! per thread through recognize(image), compared with the serial run.
+void expectConcurrentRecognizeIsSerial(const Ptr<HoughRecognizer>& rec, const std::vector<Mat>& images, int threads,
+                                       int rounds, const std::string& what)
+{
+    std::vector<std::vector<Detection> > serial(images.size());
+    for (size_t q = 0; q < images.size(); q++)
+        rec->recognize(images[q], serial[q]);
+    std::vector<std::vector<Detection> > results(threads * rounds * images.size());
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; t++)
+        pool.emplace_back([&, t]() {
+            for (size_t i = 0; i < rounds * images.size(); i++)
+                rec->recognize(images[(t + i) % images.size()], results[t * rounds * images.size() + i]);
+        });
+    for (std::thread& th : pool)
+        th.join();
+    for (int t = 0; t < threads; t++)
+        for (size_t i = 0; i < rounds * images.size(); i++)
+            expectSameDetections(serial[(t + i) % images.size()], results[t * rounds * images.size() + i],
+                                 what + ", thread " + std::to_string(t) + " query " + std::to_string(i));
+}
+
+// A whole model round trip: both 3D methods, global and per-view K, a parameter off its
+// default in every stage, a detector off its defaults (which the caller passes back: SIFT
+// stores no parameters). The detections are the same bit for bit, F and pose included.
+TEST(Recog3D_HoughRecognizer, full_model_round_trip_keeps_geometry_and_pose)
+{
+    const BoxPair box;
+    for (int method : { RECOG3D_HOMOGRAPHY_3D, RECOG3D_COMBINED })
+    {
+        Ptr<HoughRecognizer> rec = HoughRecognizer::create(SIFT::create(0, 4, 0.035));
+        rec->setMethod(method);
+        rec->setMaxClusters(150);
+        rec->getDatabase()->setRatio(0.78);
+        rec->getHough()->setMaxBinsPerView(150000);
+        rec->getAffineVerifier()->setMaxIterations(12);
+        rec->getHomographyVerifier()->setAcceptFraction(0.95);
+        rec->getHomographyVerifier()->setRestartSupport(45);
+        rec->getTwoPlane()->setMaskRadius(rec->getTwoPlane()->getMaskRadius() + 1);
+        rec->addView(box.view.image, "box");
+        rec->addView(texturedImage(Size(320, 240), 12), "texture");
+        rec->train();
+        rec->setIntrinsics(box.K);
+        rec->setViewIntrinsics(0, box.K);
+        std::vector<Detection> expected;
+        rec->recognize(box.query.image, expected);
+        ASSERT_FALSE(expected.empty());
+        ASSERT_TRUE(expected[0].has3D);
+        ASSERT_TRUE(expected[0].geometry.hasPose);
+        const std::string path = cv::tempfile(".yml.gz");
+        rec->save(path);
+        const Ptr<HoughRecognizer> back = HoughRecognizer::load(path, SIFT::create(0, 4, 0.035));
+        std::remove(path.c_str());
+        EXPECT_EQ(0.78, back->getDatabase()->getRatio());
+        EXPECT_EQ(150000, back->getHough()->getMaxBinsPerView());
+        EXPECT_EQ(12, back->getAffineVerifier()->getMaxIterations());
+        EXPECT_EQ(45, back->getHomographyVerifier()->getRestartSupport());
+        std::vector<Detection> got;
+        back->recognize(box.query.image, got);
+        expectSameDetections(expected, got, "method " + std::to_string(method));
+        // The per-view K alone gives the pose too (the query's K is the view's then).
+        Ptr<HoughRecognizer> viewOnly = HoughRecognizer::create(SIFT::create(0, 4, 0.035));
+        viewOnly->setMethod(method);
+        viewOnly->getHomographyVerifier()->setAcceptFraction(0.95);
+        viewOnly->addView(box.view.image, "box");
+        viewOnly->train();
+        viewOnly->setViewIntrinsics(0, box.K);
+        const std::string viewOnlyPath = cv::tempfile(".yml");
+        viewOnly->save(viewOnlyPath);
+        got.clear();
+        HoughRecognizer::load(viewOnlyPath, SIFT::create(0, 4, 0.035))->recognize(box.query.image, got);
+        std::remove(viewOnlyPath.c_str());
+        ASSERT_FALSE(got.empty());
+        EXPECT_TRUE(got[0].geometry.hasPose) << "method " << method;
+    }
+}
+
+// recognize(image) from several threads with intrinsics set: the same detections, F and
+// pose as the serial run.
+TEST(Recog3D_HoughRecognizer, concurrent_recognize_with_intrinsics_matches_the_serial_run)
+{
+    const BoxPair box;
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->getHomographyVerifier()->setAcceptFraction(0.95);
+    rec->addView(box.view.image, "box");
+    rec->addView(texturedImage(Size(320, 240), 13), "texture");
+    rec->train();
+    rec->setIntrinsics(box.K);
+    std::vector<Detection> first;
+    rec->recognize(box.query.image, first);
+    ASSERT_FALSE(first.empty());
+    ASSERT_TRUE(first[0].geometry.hasPose);
+    expectConcurrentRecognizeIsSerial(rec, { box.query.image, texturedImage(Size(320, 240), 14) }, 4, 2,
+                                      "combined with intrinsics");
+}
+
+/** A matcher class that promises no thread safety: it counts the knnMatch() calls that
+overlap. The database must call it one query at a time. */
+class OverlapCountingMatcher CV_FINAL : public BFMatcher
+{
+public:
+    OverlapCountingMatcher(const std::shared_ptr<std::atomic<int> >& active, const std::shared_ptr<std::atomic<int> >& overlaps)
+        : BFMatcher(NORM_L2), active_(active), overlaps_(overlaps)
+    {
+    }
+    Ptr<DescriptorMatcher> clone(bool emptyTrainData) const CV_OVERRIDE
+    {
+        Ptr<OverlapCountingMatcher> m = makePtr<OverlapCountingMatcher>(active_, overlaps_);
+        if (!emptyTrainData)
+            m->add(getTrainDescriptors());
+        return m;
+    }
+
+protected:
+    void knnMatchImpl(InputArray query, std::vector<std::vector<DMatch> >& matches, int k, InputArrayOfArrays masks,
+                      bool compact) CV_OVERRIDE
+    {
+        if (active_->fetch_add(1) > 0)
+            overlaps_->fetch_add(1);
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        BFMatcher::knnMatchImpl(query, matches, k, masks, compact);
+        active_->fetch_sub(1);
+    }
+
+private:
+    std::shared_ptr<std::atomic<int> > active_, overlaps_;
+};
+
+// The thread-safety promise holds for every matcher path: the binary default (ORB), a
+// user's FlannBasedMatcher and BFMatcher, and a matcher class of the user's own, which is
+// called under a lock.
+TEST(Recog3D_HoughRecognizer, concurrent_queries_with_every_matcher_kind)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
+    const Mat box = imread(boxPath, IMREAD_GRAYSCALE), scene = imread(scenePath, IMREAD_GRAYSCALE);
+    const std::shared_ptr<std::atomic<int> > active = std::make_shared<std::atomic<int> >(0),
+                                             overlaps = std::make_shared<std::atomic<int> >(0);
+    const struct
+    {
+        const char* what;
+        Ptr<Feature2D> features;
+        Ptr<DescriptorMatcher> matcher;
+    } kinds[] = {
+        { "ORB, default binary matcher", ORB::create(1500), Ptr<DescriptorMatcher>() },
+        { "SIFT, FlannBasedMatcher", SIFT::create(), FlannBasedMatcher::create() },
+        { "SIFT, BFMatcher", SIFT::create(), BFMatcher::create(NORM_L2) },
+        { "SIFT, a matcher class of the user's", SIFT::create(), makePtr<OverlapCountingMatcher>(active, overlaps) },
+    };
+    for (const auto& kind : kinds)
+    {
+        Ptr<HoughRecognizer> rec = HoughRecognizer::create(kind.features, kind.matcher);
+        rec->addView(box, "box");
+        rec->train();
+        std::vector<Detection> dets;
+        rec->recognize(scene, dets);
+        ASSERT_FALSE(dets.empty()) << kind.what;
+        EXPECT_EQ("box", dets[0].label) << kind.what;
+        expectConcurrentRecognizeIsSerial(rec, { scene }, 4, 2, kind.what);
+    }
+    EXPECT_EQ(0, overlaps->load());
+    EXPECT_EQ(0, active->load());
 }
 
 }} // namespace

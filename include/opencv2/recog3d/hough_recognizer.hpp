@@ -82,7 +82,9 @@ cluster, in vote order:
 Clusters whose matches are mostly explained by an earlier detection of the same
 view are skipped, and a detection's inliers leave the pool, so several instances
 of one object can be found. At most `maxClusters` clusters are verified per query.
-recognize() is const and thread-safe once trained.
+recognize() is const and thread-safe once trained (for matchers, see ViewDatabase).
+read() (and so load()) has the strong guarantee: a model that fails to validate leaves the
+recognizer as it was.
 */
 class CV_EXPORTS_W HoughRecognizer : public Algorithm
 {
@@ -95,10 +97,14 @@ public:
     /** @brief Loads a recognizer saved with save() (YAML, JSON or XML, optionally .gz).
     Unlike Algorithm::load(), every failure is a cv::Exception naming the file: OpenCV 4.6's
     FileStorage parser throws std::length_error on some corrupt files (found by fuzzing), and
-    that is converted here. The feature type is not stored: pass the one the model was trained
-    with (default SIFT), and a matcher if not the default.
+    that is converted here. The model stores its detector's name, and its parameters only when
+    Feature2D::write() gives them (AKAZE; not SIFT, ORB or BRISK in OpenCV 4.6): pass the
+    detector the model was trained with to keep its parameters. A detector of another name is
+    refused. Everything else is stored: the method, operating threshold, every stage's
+    parameters, the views and the global and per-view intrinsics.
     @param filepath the model file.
-    @param features detector/extractor for queries, as in create().
+    @param features detector/extractor for queries, kept as given (empty: the model's detector,
+    with its stored parameters or the defaults).
     @param matcher descriptor matcher, as in create().
     @param nodeName the model's node (empty: the first top-level node, as save() writes it). */
     CV_WRAP static Ptr<HoughRecognizer> load(const String& filepath, const Ptr<Feature2D>& features = Ptr<Feature2D>(),
@@ -171,7 +177,9 @@ public:
     /** Intrinsics used for the pose of 3D-verified detections (none set: no pose). One K for
     every camera; setViewIntrinsics() overrides it for one training view. */
     CV_WRAP virtual void setIntrinsics(const Matx33d& K) = 0;
-    //! Sets the intrinsics of one training view's camera; the query's are those of setIntrinsics() when set, else these.
+    /** Sets the intrinsics of one training view's camera (stored with the model); the query's
+    are those of setIntrinsics() when set, else these. Throws for a view out of range or a
+    non-finite or singular K. */
     CV_WRAP virtual void setViewIntrinsics(int view, const Matx33d& K) = 0;
 
     //! The training views and the matcher (shared, not a copy).

@@ -25,7 +25,9 @@ Matches come back as DMatch with `imgIdx` = view index, `trainIdx` = keypoint of
 that view, `queryIdx` = query keypoint.
 
 The default matcher fits the descriptor type: a FLANN kd-tree for float
-descriptors, brute-force Hamming for binary ones. The kd-tree (4 randomised trees,
+descriptors; for binary ones a brute-force matcher with the detector's defaultNorm()
+(NORM_HAMMING2 for ORB with WTA_K 3 or 4) when the detector computes descriptors of
+the trained width, else NORM_HAMMING. The kd-tree (4 randomised trees,
 64 checks: what FlannBasedMatcher(KDTreeIndexParams(4), SearchParams(64)) returns) is
 built by the database on its own storage: train() moves the views' descriptors into
 one matrix that the index points into, so the database holds them once (about 1.6x
@@ -34,6 +36,19 @@ It is built with a fixed seed (FLANN draws from cv::theRNG(), which is saved and
 restored around it) so that training is repeatable. match() searches it in blocks of
 query rows under cv::parallel_for_ (cv::setNumThreads() applies); each row is searched
 on its own, so the matches are the same for any number of threads.
+
+match() is const and may be called from several threads at once once trained. The kd-tree,
+BFMatcher and FlannBasedMatcher are searched concurrently (after train() they only read
+their state); a matcher of any other class is called under a lock, one query at a time,
+because DescriptorMatcher::knnMatch() is not const and such a class promises nothing.
+
+Persistence (Algorithm::save(), read()): the views, the ratio-test parameters, the keypoint
+cap, the detector's name and, when its Feature2D::write() stores any (AKAZE in OpenCV 4.6;
+SIFT, ORB and BRISK store none), its parameters. read() keeps a detector that the caller
+gave (create() or setFeature2D()) and throws when the model names another one; without one
+it creates the model's (SIFT, ORB, AKAZE or BRISK, with the stored parameters, else the
+defaults) and throws for another name. read() has the strong guarantee: on any error the
+database is left as it was.
 */
 class CV_EXPORTS_W ViewDatabase : public Algorithm
 {
@@ -106,10 +121,12 @@ public:
     CV_WRAP virtual void setMaxKeypoints(int n) = 0;
     //! The detector and extractor used on images.
     CV_WRAP virtual Ptr<Feature2D> getFeature2D() const = 0;
-    //! Replaces the detector and extractor (not null); views already added keep their features.
+    //! Replaces the detector and extractor (not null); views already added keep their features,
+    //! and read() keeps this detector.
     CV_WRAP virtual void setFeature2D(const Ptr<Feature2D>& features) = 0;
-    /** The matcher in use: the one given; else, after train(), brute-force Hamming for binary
-    descriptors, and empty for float ones (the database's own kd-tree, see the class description). */
+    /** The matcher in use: after train(), a trained clone of the one given, or the default one for
+    binary descriptors, and empty for float ones (the database's own kd-tree); before train(), the
+    one given (see the class description). */
     CV_WRAP virtual Ptr<DescriptorMatcher> getMatcher() const = 0;
     //! Replaces the matcher; the database must be trained again.
     CV_WRAP virtual void setMatcher(const Ptr<DescriptorMatcher>& matcher) = 0;
