@@ -184,7 +184,8 @@ public:
         gather(pool, set, T1, T2, b1, b2);
         res.cost = dampedCost(h, b1.data(), b2.data(), (int)b1.size(), pxPerUnit, sigma_) / (2. * set.size());
         const int visible = countVisible(H, trainKeypoints, queryKeypoints, querySize);
-        res.inlierFraction = (double)res.numInliers / std::max(visible, res.numInliers);
+        const int floor = (int)std::ceil(minVisibleFraction_ * countUsable(trainKeypoints));
+        res.inlierFraction = (double)res.numInliers / std::max(std::max(visible, floor), res.numInliers);
         res.score = res.numInliers;
         res.decision = res.inlierFraction >= acceptFraction_ ? VERIFY_ACCEPT : VERIFY_UNDECIDED;
         return res;
@@ -245,6 +246,12 @@ public:
         maxScaleChange_ = f;
     }
 
+    double getMinVisibleFraction() const CV_OVERRIDE { return minVisibleFraction_; }
+    void setMinVisibleFraction(double fraction) CV_OVERRIDE
+    {
+        CV_Check(fraction, fraction >= 0 && fraction <= 1, "minVisibleFraction must be in [0, 1]");
+        minVisibleFraction_ = fraction;
+    }
     int getRestartSupport() const CV_OVERRIDE { return restartSupport_; }
     void setRestartSupport(int n) CV_OVERRIDE
     {
@@ -258,10 +265,14 @@ public:
         fs << "sigma" << sigma_ << "inlierThreshold" << threshold_ << "scaleTolerance" << scaleTol_
            << "orientationTolerance" << orientTol_ << "minInliers" << minInliers_ << "acceptFraction"
            << acceptFraction_ << "maxIterations" << maxIterations_ << "maxFitIterations" << maxFitIterations_
-           << "maxScaleChange" << maxScaleChange_ << "restartSupport" << restartSupport_;
+           << "maxScaleChange" << maxScaleChange_ << "restartSupport" << restartSupport_
+           << "minVisibleFraction" << minVisibleFraction_;
     }
 
-    void read(const FileNode& fn) CV_OVERRIDE
+    //! The strong guarantee: read into a copy, taken only when every value is valid.
+    void read(const FileNode& fn) CV_OVERRIDE { readAtomically(*this, fn); }
+    //! read() without the guarantee: assigns as it goes.
+    void readParameters(const FileNode& fn)
     {
         checkFormatHeader(fn, getDefaultName(), 1);
         double s = sigma_, t = threshold_, st = scaleTol_, ot = orientTol_, af = acceptFraction_, ms = maxScaleChange_;
@@ -276,6 +287,9 @@ public:
         readOptional(fn, "maxFitIterations", fi);
         readOptional(fn, "maxScaleChange", ms);
         readOptional(fn, "restartSupport", rs);
+        double mv = minVisibleFraction_;
+        readOptional(fn, "minVisibleFraction", mv);
+        setMinVisibleFraction(mv);
         setSigma(s);
         setInlierThreshold(t);
         setScaleTolerance(st);
@@ -311,6 +325,12 @@ private:
         const DMatch& m = matches[set[0]];
         H = keypointSimilarity(trainKeypoints[m.trainIdx], queryKeypoints[m.queryIdx]);
         return isFinite(H);
+    }
+
+    //! Training keypoints with finite coordinates and a positive size.
+    static int countUsable(const std::vector<KeyPoint>& trainKeypoints)
+    {
+        return (int)std::count_if(trainKeypoints.begin(), trainKeypoints.end(), [](const KeyPoint& k) { return isUsable(k); });
     }
 
     /** Training keypoints that H maps inside the query at a scale the query's detector
@@ -569,6 +589,7 @@ private:
     int maxIterations_ = 5, maxFitIterations_ = 20;
     double maxScaleChange_ = 10.;
     int restartSupport_ = 40;
+    double minVisibleFraction_ = 0.25;
 };
 
 } // namespace

@@ -60,8 +60,14 @@ A homography is invalid (reject) with fewer than `minInliers` inliers, inlier
 points in either image that are nearly collinear, an orientation flip or a
 singular Jacobian over the training view, a local scale that varies by more than
 `maxScaleChange` over the training view, or non-finite values. A valid one is
-accepted when `inlierFraction` (inliers over the training keypoints H maps into
-the query image) is at least `acceptFraction`, and undecided otherwise.
+accepted when `inlierFraction` is at least `acceptFraction`, and undecided otherwise.
+inlierFraction = inliers / max(visible, inliers, ceil(minVisibleFraction x usable)):
+visible counts the training keypoints that H maps into the query image at a scale the
+query's detector reaches, usable the view's keypoints with finite coordinates and a
+positive size. The floor keeps an H that maps most of the view outside the query, or to
+below the detector's scale, from accepting on a handful of inliers among the few
+keypoints left visible: such a fit stays undecided (in RECOG3D_HOMOGRAPHY_3D it then
+needs the 3D check).
 score = numInliers.
 */
 class CV_EXPORTS_W HomographyHoughVerifier : public Algorithm
@@ -135,6 +141,11 @@ public:
     CV_WRAP virtual double getMaxScaleChange() const = 0;
     //! Sets the largest local scale ratio over the training view (>= 1).
     CV_WRAP virtual void setMaxScaleChange(double factor) = 0;
+    /** Floor on the denominator of inlierFraction, as a fraction of the view's usable keypoints
+    (see the class description). Default 0.25; 0 turns it off. */
+    CV_WRAP virtual double getMinVisibleFraction() const = 0;
+    //! Sets the visible-support floor (in [0, 1]); throws outside it.
+    CV_WRAP virtual void setMinVisibleFraction(double fraction) = 0;
     //! Supports at least this large are refitted from each half (0: off). Default 40.
     CV_WRAP virtual int getRestartSupport() const = 0;
     //! Sets the support that triggers the refits from each half (>= 0; 0: off).
