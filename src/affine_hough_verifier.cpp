@@ -293,9 +293,11 @@ private:
                  double maxDim, std::vector<int>& out) const
     {
         out.clear();
-        const double s = std::sqrt(std::abs(A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0)));
-        if (!(s > 0))
+        // A mirror image is no pose of the view: an orientation-reversing affinity has no inliers.
+        const double det = A(0, 0) * A(1, 1) - A(0, 1) * A(1, 0);
+        if (!(det > 0))
             return;
+        const double s = std::sqrt(det);
         const double tol = locationTolerance(maxDim, s);
         const double rot = std::atan2(A(1, 0) - A(0, 1), A(0, 0) + A(1, 1)) * 180. / CV_PI;
         const double logS = std::log2(s), scaleTol = 0.5 * std::log2(scaleBin_), angleTol = 0.5 * orientationBin_;

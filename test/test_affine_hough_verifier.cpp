@@ -35,6 +35,28 @@ TEST(Recog3D_AffineHoughVerifier, recovers_similarity_among_outliers)
     EXPECT_LT(meanTransferError(v.transform, kSimilarity, s.trainSize), 1.0);
 }
 
+// A mirror image is no pose of a view: matches that agree only with an orientation-reversing
+// affinity are rejected, however many. Here x is flipped and scaled by 0.6, y scaled by 1.4:
+// the affinity's mean rotation is 0 and its scale sqrt(0.84), and every match's orientation
+// and scale agree with those.
+TEST(Recog3D_AffineHoughVerifier, mirrored_view_is_rejected)
+{
+    const Matx33d mirror(-0.6, 0, 500, 0, 1.4, 40, 0, 0, 1);
+    PlaneScene s = makePlaneScene(mirror, 20, 0, 6, 0.);
+    for (const DMatch& m : s.matches)
+    {
+        s.query[m.queryIdx].angle = s.train[m.trainIdx].angle;
+        s.query[m.queryIdx].size = s.train[m.trainIdx].size * (float)std::sqrt(0.84);
+    }
+    std::vector<int> all(s.matches.size());
+    for (size_t i = 0; i < all.size(); i++)
+        all[i] = (int)i;
+    const Verification v = AffineHoughVerifier::create()->verify(s.query, s.train, s.matches, all, s.trainSize,
+                                                                 s.querySize, 0.05);
+    EXPECT_EQ(VERIFY_REJECT, v.decision);
+    EXPECT_EQ(0, v.numInliers);
+}
+
 TEST(Recog3D_AffineHoughVerifier, probability_grows_with_support)
 {
     const Matx33d S = Matx33d::eye();

@@ -19,7 +19,8 @@ matches that disagree with it by more than half a Hough bin (location: half of
 `locationBin` x view size x scale; orientation: half of `orientationBin`; scale: a
 factor sqrt(`scaleBin`)) are removed, matches of the pool that agree are added
 (top-down matching), and the fit is repeated until the set stops changing.
-Fewer than three matches reject the cluster.
+Fewer than three matches reject the cluster, and so does an orientation-reversing
+affinity (det < 0: a mirror image is no pose of the view; three matches always fit one).
 
 Acceptance follows Lowe's probability model: with n training keypoints mapped
 into the query image, k inliers and p = d l r s the chance that an unrelated
