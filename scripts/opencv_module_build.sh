@@ -44,7 +44,15 @@ cmake --build "$work/build" --target opencv_test_recog3d opencv_perf_recog3d -j"
 # which finds misc/python/test of every wrapped module through opencv_python_tests.cfg.
 cmake --build "$work/build" --target opencv_python3 -j"$(nproc)"
 (cd "$work/build" && OPENCV_PYTEST_FILTER=test_recog3d PYTHONPATH="$work/build/python_loader" \
-   LD_LIBRARY_PATH="$work/build/lib" /usr/bin/python3 "$srcdir/modules/python/test/test.py" --repo "$srcdir" -v)
+   LD_LIBRARY_PATH="$work/build/lib" /usr/bin/python3 "$srcdir/modules/python/test/test.py" --repo "$srcdir" -v) \
+  2>&1 | tee "$work/python-test.log"
+# A run that finds no test, or skips one, passes unittest: neither may pass here.
+py_ran="$(sed -n 's/^Ran \([0-9]*\) tests\? in .*/\1/p' "$work/python-test.log")"
+py_defined="$(grep -c '^    def test_' "$root/misc/python/test/test_recog3d.py")"
+if [ "${py_ran:-0}" != "$py_defined" ] || ! grep -qx "OK" "$work/python-test.log"; then
+  echo "Python tests: ran ${py_ran:-0} of $py_defined, or not all passed (skips count as failures)" >&2
+  exit 1
+fi
 # OpenCV's own documentation build (target doxygen) with the module in it: no Doxygen
 # warning may point into this repository, and the module's pages must be there.
 # BSTINPUTS/BIBINPUTS: Debian's bibtex without texlive-base has no search path.

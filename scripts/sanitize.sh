@@ -38,6 +38,13 @@ for attempt in 1 2; do
 done
 
 build build-tsan "-fsanitize=thread -fno-omit-frame-pointer"
+# A filter that matches nothing would pass: the run must have run every listed test.
+tsan_filter='*concurrent*'
+tsan_expected="$("$root/build-tsan/bin/opencv_test_recog3d" --gtest_filter="$tsan_filter" --gtest_list_tests | grep -c '^  ')"
+[ "$tsan_expected" -ge 3 ] || { echo "sanitize.sh: the filter $tsan_filter selects $tsan_expected tests" >&2; exit 1; }
+tsan_log="$root/build-tsan/tsan-test.log"
 RECOG3D_TEST_OPENCV_THREADS=0 \
 TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$root/scripts/tsan.supp" \
-  "$root/build-tsan/bin/opencv_test_recog3d" --gtest_filter='*concurrent*'
+  "$root/build-tsan/bin/opencv_test_recog3d" --gtest_filter="$tsan_filter" 2>&1 | tee "$tsan_log"
+grep -q "^\[  PASSED  \] $tsan_expected tests\?\.$" "$tsan_log" ||
+  { echo "sanitize.sh: ThreadSanitizer run did not pass all $tsan_expected tests" >&2; exit 1; }

@@ -81,49 +81,123 @@ GrafResult runGraf(int method)
     return out;
 }
 
+// The real photograph: no ground truth, so the label, the count and the outline's place.
+// box_warped_into_clutter_matches_the_truth checks the transform against a known one.
 TEST(Recog3D_HoughRecognizer, box_in_scene)
 {
     RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
     RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
     const Mat box = imread(boxPath, IMREAD_GRAYSCALE), scene = imread(scenePath, IMREAD_GRAYSCALE);
-    for (int method : { RECOG3D_LOWE, RECOG3D_HOMOGRAPHY, RECOG3D_HOMOGRAPHY_3D })
+    for (int method : { RECOG3D_LOWE, RECOG3D_HOMOGRAPHY, RECOG3D_HOMOGRAPHY_3D, RECOG3D_COMBINED })
     {
         std::vector<KeyPoint> kps;
         std::vector<Detection> dets;
-        Ptr<HoughRecognizer> rec = recognizeOne(method, box, scene, kps, dets);
-        ASSERT_FALSE(dets.empty()) << "method " << method;
+        recognizeOne(method, box, scene, kps, dets);
+        ASSERT_EQ(1u, dets.size()) << "one box, one detection; method " << method;
         const Detection& d = dets[0];
         EXPECT_EQ("view", d.label);
         EXPECT_GE(d.numInliers, 10) << "method " << method;
-        // Outline against a least-squares model of the same kind fitted to all the detection's
-        // inliers (Lowe's affinity cannot follow the box's perspective: 10 px from the homography).
-        std::vector<Point2f> a, b;
-        for (const DMatch& m : d.inliers)
+        for (const Point2d& c : viewCorners(box.size()))
         {
-            a.push_back(rec->getDatabase()->viewKeypoints()[0][m.trainIdx].pt);
-            b.push_back(kps[m.queryIdx].pt);
+            const Point2d q = mapPoint(d.transform, c);
+            EXPECT_TRUE(Rect2d(-20, -20, scene.cols + 40, scene.rows + 40).contains(q)) << "method " << method << " " << q;
         }
-        Matx33d Hls = Matx33d(findHomography(a, b, 0));
-        if (method == RECOG3D_LOWE)
+    }
+}
+
+//! Seeded uniform noise blurred at 2 px: many distinct SIFT features, none repeated.
+Mat noiseImage(Size size, uint64 seed)
+{
+    RNG rng(seed);
+    Mat img(size, CV_8UC1);
+    rng.fill(img, RNG::UNIFORM, 0, 256);
+    GaussianBlur(img, img, Size(0, 0), 2);
+    normalize(img, img, 0, 255, NORM_MINMAX);
+    return img;
+}
+
+//! Pastes `object` warped by H into `image`.
+void pasteWarped(Mat& image, const Mat& object, const Matx33d& H)
+{
+    Mat warped, mask;
+    warpPerspective(object, warped, Mat(H), image.size(), INTER_LINEAR);
+    warpPerspective(Mat(object.size(), CV_8U, Scalar(255)), mask, Mat(H), image.size(), INTER_NEAREST);
+    erode(mask, mask, Mat());
+    warped.copyTo(image, mask);
+}
+
+//! `object` warped by H into a textured background of `size`.
+Mat warpedInto(const Mat& object, const Matx33d& H, Size size, uint64 backgroundSeed)
+{
+    Mat image = texturedImage(size, backgroundSeed);
+    pasteWarped(image, object, H);
+    return image;
+}
+
+// box.png warped by a known transform into clutter: every method finds it once, and its
+// transform puts the box's corners within 2 px of the truth (Lowe's affinity on an affine
+// warp, which it can follow; the homography methods on a perspective one).
+TEST(Recog3D_HoughRecognizer, box_warped_into_clutter_matches_the_truth)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    const Mat box = imread(boxPath, IMREAD_GRAYSCALE);
+    const Matx33d affine(0.8, -0.3, 180, 0.3, 0.8, 60, 0, 0, 1);
+    const Matx33d perspective(0.9, 0.15, 120, -0.1, 0.85, 90, 4e-4, 2e-4, 1);
+    for (int method : { RECOG3D_LOWE, RECOG3D_HOMOGRAPHY, RECOG3D_HOMOGRAPHY_3D, RECOG3D_COMBINED })
+    {
+        const Matx33d& truth = method == RECOG3D_LOWE ? affine : perspective;
+        const Mat scene = warpedInto(box, truth, Size(640, 480), 50 + method);
+        std::vector<KeyPoint> kps;
+        std::vector<Detection> dets;
+        recognizeOne(method, box, scene, kps, dets);
+        ASSERT_EQ(1u, dets.size()) << "method " << method;
+        const double outline = maxCornerDistance(dets[0].transform, truth, box.size());
+        std::cout << "warped box, method " << method << ": " << dets[0].numInliers << " inliers, corners "
+                  << outline << " px from the truth" << std::endl;
+        EXPECT_LT(outline, 2.) << "method " << method;
+    }
+}
+
+// Two different objects in one query, and a third view that is not in it: exactly two
+// detections, with the right labels, each within 1 px of its true transform (affine warps
+// for Lowe's affinity, perspective ones for the homography methods), for every method.
+TEST(Recog3D_HoughRecognizer, two_objects_and_a_distractor_view)
+{
+    // Blurred noise: no shape repeats inside an object, so no 3-match affinity of a repeated
+    // glyph (texturedImage's letters) can pass Lowe's test by chance.
+    const Mat objects[2] = { noiseImage(Size(240, 180), 61), noiseImage(Size(200, 200), 62) };
+    const Matx33d perspective[2] = { Matx33d(0.9, 0.1, 40, -0.05, 0.95, 100, 3e-4, 1e-4, 1),
+                                     Matx33d(1.0, -0.1, 450, 0.1, 0.9, 250, -2e-4, 3e-4, 1) };
+    for (int method : { RECOG3D_LOWE, RECOG3D_HOMOGRAPHY, RECOG3D_HOMOGRAPHY_3D, RECOG3D_COMBINED })
+    {
+        Matx33d truth[2];
+        Mat query = texturedImage(Size(800, 600), 64);
+        for (int k = 0; k < 2; k++)
         {
-            Mat A(2 * (int)a.size(), 6, CV_64F, Scalar(0)), y(2 * (int)a.size(), 1, CV_64F), x;
-            for (int i = 0; i < (int)a.size(); i++)
-            {
-                A.at<double>(2 * i, 0) = A.at<double>(2 * i + 1, 3) = a[i].x;
-                A.at<double>(2 * i, 1) = A.at<double>(2 * i + 1, 4) = a[i].y;
-                A.at<double>(2 * i, 2) = A.at<double>(2 * i + 1, 5) = 1;
-                y.at<double>(2 * i) = b[i].x;
-                y.at<double>(2 * i + 1) = b[i].y;
-            }
-            solve(A, y, x, DECOMP_SVD);
-            Hls = Matx33d(x.at<double>(0), x.at<double>(1), x.at<double>(2), x.at<double>(3), x.at<double>(4),
-                          x.at<double>(5), 0, 0, 1);
+            truth[k] = perspective[k];
+            if (method == RECOG3D_LOWE)
+                truth[k](2, 0) = truth[k](2, 1) = 0;
+            pasteWarped(query, objects[k], truth[k]);
         }
-        EXPECT_EQ(1u, dets.size()) << "one box, one detection; method " << method;
-        const double outline = maxCornerDistance(d.transform, Hls, box.size());
-        std::cout << "box method " << method << ": " << d.numInliers << " inliers, outline " << outline << " px"
-                  << std::endl;
-        EXPECT_LT(outline, 5.) << "method " << method;
+        Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+        rec->setMethod(method);
+        rec->addView(objects[0], "first");
+        rec->addView(noiseImage(Size(240, 180), 63), "distractor");
+        rec->addView(objects[1], "second");
+        rec->train();
+        std::vector<Detection> dets;
+        rec->recognize(query, dets);
+        ASSERT_EQ(2u, dets.size()) << "method " << method;
+        std::sort(dets.begin(), dets.end(), [](const Detection& a, const Detection& b) { return a.view < b.view; });
+        EXPECT_EQ("first", dets[0].label) << "method " << method;
+        EXPECT_EQ("second", dets[1].label) << "method " << method;
+        for (int k = 0; k < 2; k++)
+        {
+            const double outline = maxCornerDistance(dets[k].transform, truth[k], objects[k].size());
+            std::cout << "two objects, method " << method << ", " << dets[k].label << ": " << dets[k].numInliers
+                      << " inliers, corners " << outline << " px from the truth" << std::endl;
+            EXPECT_LT(outline, 1.) << "method " << method << " object " << k;
+        }
     }
 }
 
@@ -823,16 +897,21 @@ TEST(Recog3D_HoughRecognizer, remembered_verification_is_the_verification)
 // is passed to cv::setNumThreads() first: scripts/sanitize.sh sets 0 under
 // ThreadSanitizer, which cannot see the synchronisation of Debian's (uninstrumented)
 // TBB inside OpenCV and would report OpenCV's own worker threads.
+//! cv::setNumThreads($RECOG3D_TEST_OPENCV_THREADS), when set, for the scope of a concurrency test.
+struct TestThreads
+{
+    const int saved = getNumThreads();
+    TestThreads()
+    {
+        if (const char* n = getenv("RECOG3D_TEST_OPENCV_THREADS"))
+            setNumThreads(atoi(n));
+    }
+    ~TestThreads() { setNumThreads(saved); }
+};
+
 TEST(Recog3D_HoughRecognizer, concurrent_queries_match_the_serial_run)
 {
-    const int savedThreads = getNumThreads();
-    if (const char* n = getenv("RECOG3D_TEST_OPENCV_THREADS"))
-        setNumThreads(atoi(n));
-    struct Restore
-    {
-        int n;
-        ~Restore() { setNumThreads(n); }
-    } restore{ savedThreads };
+    const TestThreads threadsForTheTest;
     RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
     RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
     Ptr<HoughRecognizer> rec = HoughRecognizer::create();
@@ -954,6 +1033,7 @@ TEST(Recog3D_HoughRecognizer, full_model_round_trip_keeps_geometry_and_pose)
 // pose as the serial run.
 TEST(Recog3D_HoughRecognizer, concurrent_recognize_with_intrinsics_matches_the_serial_run)
 {
+    const TestThreads threadsForTheTest;
     const BoxPair box;
     Ptr<HoughRecognizer> rec = HoughRecognizer::create();
     rec->getHomographyVerifier()->setAcceptFraction(0.95);
@@ -1006,6 +1086,7 @@ private:
 // called under a lock.
 TEST(Recog3D_HoughRecognizer, concurrent_queries_with_every_matcher_kind)
 {
+    const TestThreads threadsForTheTest;
     RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
     RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
     const Mat box = imread(boxPath, IMREAD_GRAYSCALE), scene = imread(scenePath, IMREAD_GRAYSCALE);
@@ -1035,6 +1116,48 @@ TEST(Recog3D_HoughRecognizer, concurrent_queries_with_every_matcher_kind)
     }
     EXPECT_EQ(0, overlaps->load());
     EXPECT_EQ(0, active->load());
+}
+
+// Binary descriptors end to end (the Hamming path): ORB and AKAZE find box.png warped into
+// clutter with the right label and transform, nothing in an image without it, and their
+// CV_8U descriptors and detections survive a save and load.
+TEST(Recog3D_HoughRecognizer, binary_descriptors_end_to_end)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    const Mat box = imread(boxPath, IMREAD_GRAYSCALE);
+    const Matx33d truth(0.9, 0.15, 120, -0.1, 0.85, 90, 4e-4, 2e-4, 1);
+    const Mat scene = warpedInto(box, truth, Size(640, 480), 70), negative = texturedImage(Size(640, 480), 71);
+    const Ptr<Feature2D> detectors[] = { ORB::create(3000), AKAZE::create() };
+    for (const Ptr<Feature2D>& features : detectors)
+    {
+        const std::string name = features->getDefaultName();
+        Ptr<HoughRecognizer> rec = HoughRecognizer::create(features);
+        rec->addView(box, "box");
+        rec->train();
+        ASSERT_EQ(CV_8U, rec->getDatabase()->getViewDescriptors(0).type()) << name;
+        std::vector<Detection> dets;
+        rec->recognize(scene, dets);
+        ASSERT_EQ(1u, dets.size()) << name;
+        EXPECT_EQ("box", dets[0].label) << name;
+        const double outline = maxCornerDistance(dets[0].transform, truth, box.size());
+        std::cout << name << ": " << dets[0].numInliers << " inliers, corners " << outline << " px from the truth"
+                  << std::endl;
+        EXPECT_LT(outline, 2.) << name;
+        std::vector<Detection> none;
+        rec->recognize(negative, none);
+        EXPECT_TRUE(none.empty()) << name << ": " << none.size() << " detections in clutter";
+
+        const std::string path = cv::tempfile(".yml");
+        rec->save(path);
+        const Ptr<HoughRecognizer> back = HoughRecognizer::load(path, features);
+        std::remove(path.c_str());
+        const Mat stored = back->getDatabase()->getViewDescriptors(0);
+        ASSERT_EQ(CV_8U, stored.type()) << name;
+        EXPECT_EQ(0., cv::norm(stored, rec->getDatabase()->getViewDescriptors(0), NORM_INF)) << name;
+        std::vector<Detection> again;
+        back->recognize(scene, again);
+        expectSameDetections(dets, again, name + " after save and load");
+    }
 }
 
 }} // namespace

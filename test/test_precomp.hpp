@@ -33,8 +33,17 @@ using namespace cv;
 namespace opencv_test {
 namespace recog3d_test {
 
+/** True when $RECOG3D_REQUIRE_TEST_DATA is set and not "0" (scripts/test.sh and CI set it):
+what the setup installs must be there, and a test that would skip for want of it fails. */
+inline bool skipsFail()
+{
+    const char* v = std::getenv("RECOG3D_REQUIRE_TEST_DATA");
+    return v && *v && std::string(v) != "0";
+}
+
 /** Path of an image of Debian's opencv-doc package (or $RECOG3D_TEST_DATA). The
-tests that need one skip when it is absent; the README's setup installs it. */
+tests that need one skip when it is absent (fail under skipsFail()); the README's setup
+installs it. */
 inline std::string docImage(const std::string& name)
 {
     const char* env = std::getenv("RECOG3D_TEST_DATA");
@@ -70,9 +79,18 @@ template <typename T> inline cv::Ptr<T> throughFileStorage(const cv::Ptr<T>& fro
 #define RECOG3D_SKIP(message) throw ::cvtest::SkipTestException(message)
 #endif
 
+//! Skips the test, or fails it when skips must not pass (skipsFail()).
+#define RECOG3D_SKIP_UNLESS_REQUIRED(message)                                                                          \
+    do                                                                                                                 \
+    {                                                                                                                  \
+        if (::opencv_test::recog3d_test::skipsFail())                                                                  \
+            FAIL() << (message) << " (RECOG3D_REQUIRE_TEST_DATA is set: the setup installs it)";                       \
+        RECOG3D_SKIP(message);                                                                                         \
+    } while (0)
+
 #define RECOG3D_REQUIRE_IMAGE(var, name)                                                                               \
     const std::string var = ::opencv_test::recog3d_test::docImage(name);                                               \
     if (var.empty())                                                                                                   \
-        RECOG3D_SKIP(std::string(name) + " not found: install opencv-doc or set RECOG3D_TEST_DATA");
+        RECOG3D_SKIP_UNLESS_REQUIRED(std::string(name) + " not found: install opencv-doc or set RECOG3D_TEST_DATA");
 
 #endif

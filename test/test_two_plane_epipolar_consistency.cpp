@@ -650,7 +650,7 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, pose_refinement_lowers_the_error_under
 {
     const std::vector<int> backends = availableRefinements();
     if (backends.empty())
-        RECOG3D_SKIP("built without Ceres and OpenGV");
+        RECOG3D_SKIP_UNLESS_REQUIRED("built without Ceres and OpenGV");
     for (int backend : backends)
     {
         RNG rng(2024), noise = noiseGenerator(2024);

@@ -170,6 +170,29 @@ TEST(Recog3D_ViewDatabase, bad_input)
     EXPECT_THROW(db->getLabel(5), cv::Exception);
 }
 
+// ORB with WTA_K 3 or 4 compares descriptors with NORM_HAMMING2, and the default matcher
+// takes the detector's norm. The two norms disagree here on the nearest view: q differs
+// from A in 3 bits (3 bit pairs), from B in 4 bits (2 bit pairs).
+TEST(Recog3D_ViewDatabase, binary_default_matcher_uses_the_detectors_norm)
+{
+    const Mat q(1, 32, CV_8U, Scalar(0));
+    Mat a = q.clone(), b = q.clone();
+    a.at<uchar>(0, 0) = 0x15;
+    b.at<uchar>(0, 0) = 0x0F;
+    for (int wta : { 2, 3 })
+    {
+        Ptr<ViewDatabase> db = ViewDatabase::create(ORB::create(500, 1.2f, 8, 31, 0, wta));
+        db->addViewFeatures(oneKeypoint(), a, "A", Size(10, 10));
+        db->addViewFeatures(oneKeypoint(), b, "B", Size(10, 10));
+        db->train();
+        std::vector<DMatch> matches;
+        db->match(q, matches);
+        ASSERT_EQ(1u, matches.size()) << "WTA_K " << wta;
+        EXPECT_EQ(wta == 2 ? 0 : 1, matches[0].imgIdx) << "WTA_K " << wta;
+        EXPECT_EQ(wta == 2 ? 3.f : 2.f, matches[0].distance) << "WTA_K " << wta;
+    }
+}
+
 TEST(Recog3D_ViewDatabase, persistence_round_trip)
 {
     Ptr<ViewDatabase> db = ViewDatabase::create(Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), 0.7, 5);

@@ -82,6 +82,8 @@ class recog3d_test(NewOpenCVTests):
     def load_gray(self, name):
         path = data_path(name)
         if path is None:
+            if os.environ.get('RECOG3D_REQUIRE_TEST_DATA', '0') not in ('', '0'):
+                self.fail('%s not found, and RECOG3D_REQUIRE_TEST_DATA is set (the setup installs it)' % name)
             self.skipTest('%s not found (install opencv-doc or set RECOG3D_TEST_DATA)' % name)
         img = cv.imread(path, cv.IMREAD_GRAYSCALE)
         self.assertIsNotNone(img, path)
@@ -121,10 +123,30 @@ class recog3d_test(NewOpenCVTests):
         self.assertTrue(np.all(corners > -20))
         self.assertTrue(np.all(corners[:, 0] < scene.shape[1] + 20))
         self.assertTrue(np.all(corners[:, 1] < scene.shape[0] + 20))
-        # The same answer as OpenCV's own fit of the inlier matches.
-        Hcv, _ = cv.findHomography(p1, p2, 0)
-        box_corners = [[0, 0], [w - 1, 0], [w - 1, h - 1], [0, h - 1]]
-        self.assertLess(np.max(np.linalg.norm(corners - project(Hcv, box_corners), axis=1)), 3.0)
+
+    def test_box_warped_into_clutter(self):
+        """box.png warped by a known homography into clutter: the detection's H puts the
+        box's corners within 2 px of the truth."""
+        box = self.load_gray('box.png')
+        truth = np.array([[0.9, 0.15, 120], [-0.1, 0.85, 90], [4e-4, 2e-4, 1]])
+        size = (640, 480)
+        scene = textured(size, 52)
+        warped = cv.warpPerspective(box, truth, size, flags=cv.INTER_LINEAR)
+        mask = cv.erode(cv.warpPerspective(np.full(box.shape, 255, np.uint8), truth, size,
+                                           flags=cv.INTER_NEAREST), None)
+        scene[mask > 0] = warped[mask > 0]
+        h, w = box.shape
+        corners = [[0, 0], [w - 1, 0], [w - 1, h - 1], [0, h - 1]]
+        for method in (cv.RECOG3D_HOMOGRAPHY, cv.RECOG3D_COMBINED):
+            rec = cv.HoughRecognizer.create()
+            rec.setMethod(method)
+            rec.addView(box, 'box')
+            rec.train()
+            detections = rec.recognize(scene)
+            self.assertEqual(1, len(detections), method)
+            self.assertEqual('box', detections[0].label)
+            err = np.linalg.norm(project(detections[0].transform, corners) - project(truth, corners), axis=1)
+            self.assertLess(np.max(err), 2.0, method)
 
     def test_rendered_box_3d_pose(self):
         K = np.array([[700.0, 0, 319.5], [0, 700, 239.5], [0, 0, 1]])
