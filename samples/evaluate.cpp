@@ -390,8 +390,7 @@ void drawRoc(const std::vector<MethodResult>& methods, const std::vector<cv::Roc
         cv::putText(img, "ROC convex hull", cv::Point(W - right + 45, y + 5), cv::FONT_HERSHEY_SIMPLEX, 0.42,
                     cv::Scalar::all(0), 1, cv::LINE_AA);
     }
-    if (!cv::imwrite(path, img))
-        CV_Error(cv::Error::StsError, "cannot write " + path);
+    writeImage(path, img);
 }
 
 bool parseMethods(const std::string& list, std::vector<std::string>& out)
@@ -440,7 +439,11 @@ int main(int argc, char** argv)
     }
     if (threads >= 0)
         cv::setNumThreads(threads);
-    cv::utils::fs::createDirectories(outDir);
+    if (!cv::utils::fs::createDirectories(outDir))
+    {
+        std::cerr << "error: cannot create the folder " << outDir << std::endl;
+        return 1;
+    }
     const bool wantCombined = std::count(methodNames.begin(), methodNames.end(), "combined") > 0;
     // added_over_lowe compares with lowe.
     if (!std::count(methodNames.begin(), methodNames.end(), "lowe"))
@@ -677,7 +680,9 @@ int main(int argc, char** argv)
                       << std::endl;
         }
         js << "\n  }\n}\n";
-        std::ofstream(outDir + "/summary.json") << js.str();
+        closeWritten(roc, outDir + "/roc.csv");
+        closeWritten(det, outDir + "/detections.csv");
+        writeTextFile(outDir + "/summary.json", js.str());
         drawRoc(results, hull->hull(), outDir + "/roc.png");
         std::cout << "extract " << extractSum / extractMs.size() << " ms/image, match " << matchSum / nTest
                   << " ms/query; wrote " << outDir << "/{summary.json,roc.csv,detections.csv,roc.png}" << std::endl;

@@ -42,7 +42,8 @@ const char* kDefinitions =
     "in the summary). eq7_error (pairs.csv): the two-plane self-consistency error of the best detection\n"
     "whenever a second homography was evaluated (consistent or not), relative_error the same over the\n"
     "planes' parallax (TwoPlaneResult::relativeError), own_sampson the median Sampson error\n"
-    "(px) of its own H1 and H2 inliers against its F. consistent (pairs.csv): the pair's matches that are consistent\n"
+    "(px) of its own H1 and H2 inliers against its F. matches (pairs.csv): the pair's ratio-test matches;\n"
+    "consistent: those of them consistent\n"
     "with the ground-truth model, the most correct inliers a method can have. rot_err, t_err: degrees, relative pose\n"
     "against the cameras/ files (t: angle between translation directions).\n";
 
@@ -401,7 +402,11 @@ int main(int argc, char** argv)
         return 1;
     }
     const bool figures = parser.get<int>("figures") != 0;
-    cv::utils::fs::createDirectories(figures ? outDir + "/pairs" : outDir);
+    if (!cv::utils::fs::createDirectories(figures ? outDir + "/pairs" : outDir))
+    {
+        std::cerr << "error: cannot create the folder " << outDir << std::endl;
+        return 1;
+    }
     std::vector<std::string> methods = { "lowe", "homography", "homography3d" };
     if (cv::TwoPlaneEpipolarConsistency::isPoseRefinementAvailable(cv::POSE_REFINE_CERES))
         methods.push_back("homography3d_ceres");
@@ -415,7 +420,7 @@ int main(int argc, char** argv)
             rows.resize(limit);
         std::ofstream out(outDir + "/pairs.csv");
         out << "image1,image2,kind,method,success,inliers,correct,has_3d,h_error,sampson,precision,rot_err,t_err,ms,"
-               "eq7_error,relative_error,own_sampson,consistent\n";
+               "eq7_error,relative_error,own_sampson,matches,consistent\n";
         std::map<std::string, std::vector<Row> > all;
         double prepMs = 0;
         for (size_t k = 0; k < rows.size(); k++)
@@ -444,14 +449,15 @@ int main(int argc, char** argv)
                     << jsonNumber(r.hError) << "," << jsonNumber(r.sampson) << "," << jsonNumber(r.precision) << ","
                     << jsonNumber(r.rotErr) << "," << jsonNumber(r.tErr) << "," << jsonNumber(r.ms) << ","
                     << jsonNumber(r.consistency) << "," << jsonNumber(r.relativeError) << ","
-                    << jsonNumber(r.ownSampson) << ","
+                    << jsonNumber(r.ownSampson) << "," << d.matches.size() << ","
                     << (p.hasModel ? std::to_string(d.consistentMatches) : std::string("null")) << "\n";
                 all[r.method].push_back(r);
             }
             if (figures)
                 drawFigure(im1, im2, fig, outDir + "/pairs/" + stem(p.image1) + "__" + stem(p.image2) + ".jpg");
             std::cerr << "  pair " << k + 1 << "/" << rows.size() << ": " << stem(p.image1) << " / " << stem(p.image2)
-                      << ", " << d.matches.size() << " matches, " << d.g1.size() << " ground-truth-consistent"
+                      << ", " << d.matches.size() << " matches, " << d.consistentMatches
+                      << " of them consistent with the ground truth, " << d.g1.size() << " reference correspondences"
                       << std::endl;
         }
 
@@ -493,7 +499,8 @@ int main(int argc, char** argv)
                       << std::setw(9) << median(re) << std::setw(9) << median(te) << median(ms) << std::endl;
         }
         js << "\n  }\n}\n";
-        std::ofstream(outDir + "/summary.json") << js.str();
+        closeWritten(out, outDir + "/pairs.csv");
+        writeTextFile(outDir + "/summary.json", js.str());
         std::cout << "wrote " << outDir << "/{summary.json,pairs.csv}" << (figures ? " and pairs/*.jpg" : "") << std::endl;
     }
     catch (const cv::Exception& e)

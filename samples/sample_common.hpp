@@ -7,6 +7,7 @@
 #include <opencv2/recog3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/core/utils/filesystem.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -333,6 +334,38 @@ struct Figure
     cv::Matx33d F;
 };
 
+//! cv::imwrite() that throws a cv::Exception naming the file when nothing was written.
+inline void writeImage(const std::string& path, const cv::Mat& image)
+{
+    if (!cv::imwrite(path, image))
+        CV_Error(cv::Error::StsError, "cannot write " + path);
+}
+
+//! Writes `text` to `path`; throws a cv::Exception naming the file when it cannot.
+inline void writeTextFile(const std::string& path, const std::string& text)
+{
+    std::ofstream out(path);
+    out << text;
+    out.close();
+    if (!out)
+        CV_Error(cv::Error::StsError, "cannot write " + path);
+}
+
+//! Closes `out`, a stream written to `path`; throws a cv::Exception naming it when a write failed.
+inline void closeWritten(std::ofstream& out, const std::string& path)
+{
+    out.close();
+    if (!out)
+        CV_Error(cv::Error::StsError, "cannot write " + path);
+}
+
+//! Creates `dir` and its parents; throws a cv::Exception naming it when it cannot.
+inline void makeDirectories(const std::string& dir)
+{
+    if (!cv::utils::fs::createDirectories(dir))
+        CV_Error(cv::Error::StsError, "cannot create the folder " + dir);
+}
+
 inline void drawFigure(const cv::Mat& im1, const cv::Mat& im2, const Figure& fig, const std::string& path)
 {
     const std::vector<cv::Point2d>&a1 = fig.a1, &b1 = fig.b1, &a2 = fig.a2, &b2 = fig.b2;
@@ -375,7 +408,7 @@ inline void drawFigure(const cv::Mat& im1, const cv::Mat& im2, const Figure& fig
     if (F)
         cv::putText(canvas, "epipolar lines", cv::Point(10, 75), cv::FONT_HERSHEY_SIMPLEX, 0.7,
                     cv::Scalar(255, 160, 0), 2);
-    cv::imwrite(path, canvas);
+    writeImage(path, canvas);
 }
 
 } // namespace recog3d_samples

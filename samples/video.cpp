@@ -185,6 +185,13 @@ int main(int argc, char** argv)
         }
         if (times.empty())
             CV_Error(cv::Error::StsError, "no frames read from " + source);
+        if (!outPath.empty())
+        {
+            writer.release();
+            std::ifstream written(outPath, std::ios::binary | std::ios::ate);
+            if (!written || written.tellg() <= 0)
+                CV_Error(cv::Error::StsError, "cannot write video " + outPath);
+        }
         std::vector<double> sorted(times);
         std::sort(sorted.begin(), sorted.end());
         std::printf("%d frames, %d with a detection; time per frame: median %.1f ms, max %.1f ms\n",

@@ -84,3 +84,38 @@ endforeach()
 if(NOT EXISTS "${WORK}/geo_out/pairs/graf1__graf3.jpg")
   message(FATAL_ERROR "the per-pair figure is missing")
 endif()
+
+# A pair with more labelled reference points (3000) than matches: consistent counts matches,
+# so it never exceeds the matches column, whatever the points file holds.
+file(MAKE_DIRECTORY "${WORK}/geo_points")
+string(REPEAT "10,10,20,20,1\n" 3000 points)
+file(WRITE "${WORK}/geo_points/points.csv" "x1,y1,x2,y2,inlier\n${points}")
+file(WRITE "${WORK}/geo_points/pairs.csv"
+  "image1,image2,kind,model,K1,K2,points\n${DATA}/graf1.png,${DATA}/graf3.png,H,${DATA}/H1to3p.xml,,,points.csv\n")
+run("${BIN}/example_recog3d_evaluate_geometry" --dataset=${WORK}/geo_points --out=${WORK}/geo_points_out --figures=0)
+file(STRINGS "${WORK}/geo_points_out/pairs.csv" point_rows)
+list(GET point_rows 0 point_header)
+if(NOT point_header MATCHES ",matches,consistent$")
+  message(FATAL_ERROR "pairs.csv: no matches and consistent columns: ${point_header}")
+endif()
+list(REMOVE_AT point_rows 0)
+foreach(row IN LISTS point_rows)
+  string(REPLACE "," ";" fields "${row}")
+  list(GET fields -2 matches)
+  list(GET fields -1 consistent)
+  if(NOT matches GREATER 100 OR consistent GREATER matches)
+    message(FATAL_ERROR "pairs.csv: ${consistent} consistent of ${matches} matches: ${row}")
+  endif()
+endforeach()
+
+# An output folder that cannot be made, or a file that cannot be written, is an error message
+# and exit code 1, never a report of files that are not there.
+foreach(cmd "example_recog3d_evaluate;--dataset=${WORK}/set;--out=/proc/recog3d/eval"
+            "example_recog3d_evaluate_geometry;--dataset=${WORK}/geo;--out=/proc/recog3d/geo"
+            "example_recog3d_verify_pair;--out=/proc/recog3d/pair.png;${DATA}/graf1.png;${DATA}/graf3.png")
+  list(POP_FRONT cmd exe)
+  execute_process(COMMAND "${BIN}/${exe}" ${cmd} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+  if(NOT rc EQUAL 1 OR NOT err MATCHES "cannot (create the folder|write) /proc/recog3d" OR out MATCHES "wrote /proc")
+    message(FATAL_ERROR "${exe} writing into /proc: exit ${rc}, '${err}'")
+  endif()
+endforeach()

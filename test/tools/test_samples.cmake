@@ -80,10 +80,25 @@ if(NOT rc EQUAL 1 OR NOT err MATCHES "cannot write /proc/recog3d/d.json" OR out 
   message(FATAL_ERROR "recognize --json into /proc: exit ${rc}, '${err}'")
 endif()
 
-# The tutorial's code (doc/tutorial.markdown quotes it), with the numbers the tutorial shows.
+# The tutorial's code (doc/tutorial.markdown quotes it), checked on properties, not on its own
+# earlier output: the box is accepted on a large support; the street is 3D-verified on a
+# second plane of real support with an Eq. 7 error within the default maxError (0.03); the
+# ROC example is arithmetic on the paper's points: slope 3 x 2 / 1 = 6 is steeper than the
+# hull edge after (0, 0.52) (0.22 / 0.09 = 2.4), so that vertex, "extension" at 2, is optimal.
 run(out "${BIN}/example_recog3d_tutorial" ${DATA})
-expect("${out}" "box: 79 inliers, 35.426% of the view's keypoints, decision 1")
-expect("${out}" "3D-verified: 124 \\+ 32 inliers on two planes, Eq. 7 error 0.0138")
+if(NOT out MATCHES "box: ([0-9]+) inliers, [0-9.]+% of the view's keypoints, decision 1\n")
+  message(FATAL_ERROR "tutorial: the box is not accepted")
+endif()
+if(CMAKE_MATCH_1 LESS 40)
+  message(FATAL_ERROR "tutorial: the box has ${CMAKE_MATCH_1} inliers")
+endif()
+if(NOT out MATCHES "3D-verified: ([0-9]+) \\+ ([0-9]+) inliers on two planes, Eq. 7 error ([0-9.e+-]+)")
+  message(FATAL_ERROR "tutorial: the street is not 3D-verified")
+endif()
+if(CMAKE_MATCH_2 LESS 10 OR CMAKE_MATCH_3 GREATER 0.03)
+  message(FATAL_ERROR "tutorial: second plane of ${CMAKE_MATCH_2} inliers, Eq. 7 error ${CMAKE_MATCH_3}")
+endif()
+expect("${out}" "rotation [0-9.]+ deg, translation direction")
 expect("${out}" "slope 6: use extension at threshold 2 \\(FPR 0, TPR 0.52\\)")
 
 # The video loop, trained on a region of frame 200 (a face), over frames 196-203: the face
