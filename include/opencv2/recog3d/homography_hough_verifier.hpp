@@ -32,13 +32,12 @@ paper reports that two rounds are typical. The returned inliers are those of the
 final H. Each fit runs at most `maxFitIterations` Levenberg-Marquardt steps (it
 stops earlier once the cost no longer falls, and is given up when, after 10 steps and
 close to Gauss-Newton, fewer than `minInliers` of its matches are within
-`inlierThreshold` in x and y: a bin of chance votes). The default, 20, is measured: from a
-fit to one part of a plane, 10 steps stopped half-way on the homogr pairs BostonLib
-and WhiteBoard (173 of 423 and 150 of 218 ground-truth-consistent matches), while
-14-16 steps reach the minimum that a start from the true H reaches (421 and 214).
+`inlierThreshold` in x and y: a bin of chance votes). The default, 20, lets a fit started
+on one part of a plane reach the minimum of the whole plane; doc/notes.md gives the
+measurements behind it.
 
-A broad Hough bin can hold two nearby surfaces (graf1/graf3: the wall and the
-pavement below it; the two faces of a box corner), and one fit then bends to both.
+A broad Hough bin can hold two nearby surfaces (a wall and the pavement below it; the
+two faces of a box corner), and one fit then bends to both.
 When the converged support has at least `restartSupport` inliers (0: never), the
 loop is run again from each half of it (split at the median along its major axis)
 and the solution with the lowest truncated quadratic loss over the whole pool,
