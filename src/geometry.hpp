@@ -275,49 +275,29 @@ template <typename Entry> inline std::vector<int> usableSeed(const std::vector<i
     return set;
 }
 
-/** Solves A x = b for a symmetric positive definite A by Cholesky, on the stack: cv::solve()
-on a Matx goes through Mat and allocates. False (x unset) when A is not positive definite
-(a pivot below DBL_EPSILON, as cv::solve's DECOMP_CHOLESKY, or NaN). */
+/** Solves A x = b for a symmetric positive definite A with OpenCV's Cholesky (cv::Cholesky,
+on the stack; measured as fast as a hand-written one: perf Internal/cholesky8). False when A
+is not positive definite (a pivot below DBL_EPSILON) or x is not finite (NaN input, which
+cv::Cholesky lets through). */
 template <int n> inline bool choleskySolve(const Matx<double, n, n>& A, const Vec<double, n>& b, Vec<double, n>& x)
 {
-    Matx<double, n, n> L;
+    Matx<double, n, n> L = A;
+    Vec<double, n> y = b;
+    if (!Cholesky(L.val, n * sizeof(double), n, y.val, sizeof(double), 1))
+        return false;
     for (int i = 0; i < n; i++)
-        for (int j = 0; j <= i; j++)
-        {
-            double s = A(i, j);
-            for (int k = 0; k < j; k++)
-                s -= L(i, k) * L(j, k);
-            if (i == j)
-            {
-                if (!(s >= std::numeric_limits<double>::epsilon()))
-                    return false;
-                L(i, i) = std::sqrt(s);
-            }
-            else
-                L(i, j) = s / L(j, j);
-        }
-    Vec<double, n> y;
-    for (int i = 0; i < n; i++)
-    {
-        double s = b[i];
-        for (int k = 0; k < i; k++)
-            s -= L(i, k) * y[k];
-        y[i] = s / L(i, i);
-    }
-    for (int i = n - 1; i >= 0; i--)
-    {
-        double s = y[i];
-        for (int k = i + 1; k < n; k++)
-            s -= L(k, i) * x[k];
-        x[i] = s / L(i, i);
-    }
+        if (!std::isfinite(y[i]))
+            return false;
+    x = y;
     return true;
 }
 
 //! [a]x, the cross-product matrix: skew(a) * b = a x b.
 inline Matx33d skew(const Vec3d& a) { return Matx33d(0, -a[2], a[1], a[2], 0, -a[0], -a[1], a[0], 0); }
 
-//! Sampson distance of the pair (a, b) to x2^T F x1 = 0, in the units of the points; +inf when undefined.
+/** Sampson distance of the pair (a, b) to x2^T F x1 = 0, in the units of the points; +inf when
+undefined. Kept over cv::sampsonDistance (its square, through InputArrays): 12x faster per pair,
+same values to 2e-16 (perf Internal/sampson). */
 inline double sampson(const Matx33d& F, const Point2d& a, const Point2d& b)
 {
     const Vec3d x1(a.x, a.y, 1), x2(b.x, b.y, 1);
@@ -333,7 +313,9 @@ wide (at least 1) sorted by row and column, so that a query reads the 3 x 3 cell
 its own. The scan's answers exactly: a pair within the radius is at most one cell apart
 along each axis (the cell is twice the radius, and the cell coordinates, below 2^50,
 are off by less than 1/4), non-finite points never match (every comparison with NaN is
-false), and points beyond the grid's range are scanned. */
+false), and points beyond the grid's range are scanned. Kept over a library search: 1000
+queries on 1000 points take 1/8 of the scan and 1/13 of cv::flann's kd-tree radiusSearch,
+which is approximate (one answer in 1000 differs) (perf Internal/radius). */
 class RadiusQuery
 {
 public:

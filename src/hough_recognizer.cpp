@@ -32,16 +32,93 @@ const int kCandidatesPerSecondCluster = 4;
 // pose (for at least half of them) is a duplicate of it.
 const double kDuplicateDistance = 10.;
 
+/** What one query has used up so far. A match moves one way: free -> explained -> consumed.
+- consumed: part of a reported detection (its inliers, a consistent second plane's inliers,
+  or the leftovers of a duplicate of it). It leaves every later pool, so a second instance
+  of the object can only be found in other matches.
+- explained: an inlier of some verified transform, reported or not. A cluster whose fresh
+  matches are mostly explained is one of the overlapping bins of something already tried,
+  and is skipped.
+- live: per view, the pool the verifiers see, that is the view's matches not consumed,
+  rebuilt lazily after a change (livePoolBuilt); verifiers index it, liveGlobal and
+  globalToLive translate between its indices and the query's.
+- settled: per view, the clusters verified against the current pool whose outcome depended
+  on their seed and that pool alone (no detection, no two-plane search): a later cluster
+  with exactly the same matches would repeat it. Cleared whenever the pool changes. */
 struct QueryState
 {
+    const std::vector<DMatch>& matches;           // the query's
+    std::vector<std::vector<int> > byView;        // per view: its match indices
     std::vector<std::vector<DMatch> > live;       // per view: pool without consumed matches
     std::vector<std::vector<int> > liveGlobal;    // per view: live index -> match index
     std::vector<int> globalToLive;                // match index -> live index in its view, or -1
-    std::vector<char> livePoolBuilt;
+    std::vector<char> livePoolBuilt;              // per view: live is up to date
     std::vector<char> consumed, explained;        // per match
-    // per view: clusters verified against its current pool with an outcome that
-    // depended on the seed and the pool alone (no detection, no two-plane search)
-    std::vector<std::vector<int> > settled;
+    std::vector<std::vector<int> > settled;       // per view: cluster indices
+
+    QueryState(const std::vector<DMatch>& queryMatches, int nViews)
+        : matches(queryMatches), byView(nViews), live(nViews), liveGlobal(nViews), globalToLive(matches.size(), -1),
+          livePoolBuilt(nViews, 0), consumed(matches.size(), 0), explained(matches.size(), 0), settled(nViews)
+    {
+        for (size_t i = 0; i < matches.size(); i++)
+            byView[matches[i].imgIdx].push_back((int)i);
+    }
+
+    /** Whether cluster c is worth verifying: enough matches not consumed, most of them not
+    explained yet, and not exactly the matches of a settled cluster of its view (whose
+    outcome it would repeat). */
+    bool worthVerifying(const std::vector<HoughCluster>& clusters, int c, int minVotes) const
+    {
+        const HoughCluster& cl = clusters[c];
+        int fresh = 0, known = 0;
+        for (int i : cl.matches)
+            if (!consumed[i])
+            {
+                fresh++;
+                known += explained[i];
+            }
+        if (fresh < minVotes || 2 * known >= fresh)
+            return false;
+        return std::none_of(settled[cl.view].begin(), settled[cl.view].end(),
+                            [&](int c0) { return clusters[c0].matches == cl.matches; });
+    }
+
+    //! Rebuilds view v's live pool when a consumption changed it.
+    void buildPool(int v)
+    {
+        if (livePoolBuilt[v])
+            return;
+        live[v].clear();
+        liveGlobal[v].clear();
+        for (int i : byView[v])
+        {
+            globalToLive[i] = -1;
+            if (consumed[i])
+                continue;
+            globalToLive[i] = (int)live[v].size();
+            live[v].push_back(matches[i]);
+            liveGlobal[v].push_back(i);
+        }
+        livePoolBuilt[v] = 1;
+    }
+
+    //! Match indices of the query -> indices into their view's live pool (consumed ones dropped).
+    std::vector<int> toLive(const std::vector<int>& global) const
+    {
+        std::vector<int> out;
+        out.reserve(global.size());
+        for (int i : global)
+            if (!consumed[i] && globalToLive[i] >= 0)
+                out.push_back(globalToLive[i]);
+        return out;
+    }
+
+    //! Marks the live matches `idx` of view v as explained.
+    void explain(int v, const std::vector<int>& idx)
+    {
+        for (int i : idx)
+            explained[liveGlobal[v][i]] = 1;
+    }
 
     //! Marks the live matches `idx` of view v as consumed.
     void consume(int v, const std::vector<int>& idx)
@@ -263,29 +340,14 @@ private:
     {
         detections.clear();
         const std::vector<std::vector<KeyPoint> >& viewKps = db_->viewKeypoints();
-        const std::vector<Size>& viewSizes = db_->viewSizes();
         std::vector<HoughCluster> clusters;
-        hough_->cluster(keypoints, matches, viewKps, viewSizes, clusters);
+        hough_->cluster(keypoints, matches, viewKps, db_->viewSizes(), clusters);
         if (clusters.empty())
             return;
-
-        const int nViews = db_->getNumViews();
-        QueryState st;
-        st.live.resize(nViews);
-        st.liveGlobal.resize(nViews);
-        st.livePoolBuilt.assign(nViews, 0);
-        st.settled.resize(nViews);
-        st.globalToLive.assign(matches.size(), -1);
-        st.consumed.assign(matches.size(), 0);
-        st.explained.assign(matches.size(), 0);
-        std::vector<std::vector<int> > byView(nViews);
-        for (size_t i = 0; i < matches.size(); i++)
-            byView[matches[i].imgIdx].push_back((int)i);
-
+        QueryState st(matches, db_->getNumViews());
         size_t totalFeatures = 0;
         for (const std::vector<KeyPoint>& k : viewKps)
             totalFeatures += k.size();
-
         // The two-plane searches of this call verify their candidates through it.
         const Ptr<HomographyHoughVerifier> secondVerifier =
             method == RECOG3D_HOMOGRAPHY_3D || method == RECOG3D_COMBINED
@@ -294,86 +356,24 @@ private:
         const int nClusters = std::min((int)clusters.size(), maxClusters_);
         for (int c = 0; c < nClusters; c++)
         {
-            const HoughCluster& cl = clusters[c];
-            const int v = cl.view;
-            int fresh = 0, known = 0;
-            for (int i : cl.matches)
-                if (!st.consumed[i])
-                {
-                    fresh++;
-                    known += st.explained[i];
-                }
-            if (fresh < hough_->getMinVotes() || 2 * known >= fresh)
+            if (!st.worthVerifying(clusters, c, hough_->getMinVotes()))
                 continue;
-            // Overlapping bins often hold exactly the same matches: verifying them again
-            // would repeat the same outcome.
-            if (std::any_of(st.settled[v].begin(), st.settled[v].end(),
-                            [&](int c0) { return clusters[c0].matches == cl.matches; }))
-                continue;
-            ensureLivePool(st, byView, matches, v);
-            const std::vector<int> seed = toLive(st, cl.matches);
-            const std::vector<DMatch>& pool = st.live[v];
-
-            Detection det;
-            det.view = v;
-            det.label = db_->getLabel(v);
-            det.method = method;
+            const int v = clusters[c].view;
+            st.buildPool(v);
             const double share = totalFeatures ? (double)viewKps[v].size() / totalFeatures : 1.;
-            const ClusterOutcome out =
-                verifyCluster(method, clusters, c, st, keypoints, seed, imageSize, share, secondVerifier);
-            const Verification& ver = out.ver;
-            for (int i : ver.inliers)
-                st.explained[st.liveGlobal[v][i]] = 1;
-            for (int i : out.alsoExplained)
-                st.explained[st.liveGlobal[v][i]] = 1;
+            const ClusterOutcome out = verifyCluster(method, clusters, c, st, keypoints, st.toLive(clusters[c].matches),
+                                                     imageSize, share, secondVerifier);
+            st.explain(v, out.ver.inliers);
+            st.explain(v, out.alsoExplained);
             if (!out.detected)
             {
                 if (!out.searchedSecondPlane)
                     st.settled[v].push_back(c);
                 continue;
             }
-            det.has3D = out.geometry.decision != TWO_PLANE_NO_3D_EVIDENCE;
-            det.geometry = out.geometry;
-            det.lenientScore = out.lenientScore;
-            det.support = out.support;
-
-            std::vector<int> leftovers;
-            if (duplicatesEarlier(ver, pool, keypoints, viewKps[v], detections, v, leftovers))
-            {
-                // Its inliers that the earlier pose explains are that detection's: out of the
-                // pool, or seed after seed finds them again (strecha-dev fountain-P11 1-2:
-                // ten clusters in a row re-found the same 243 leftovers).
-                st.consume(v, leftovers);
-                st.poolChanged(v);
-                continue;
-            }
-            det.decision = ver.decision;
-            det.transform = ver.transform;
-            det.numInliers = ver.numInliers;
-            det.inlierFraction = ver.inlierFraction;
-            det.score = method == RECOG3D_COMBINED ? combinedScore(out.lenientScore, out.support & DETECTION_STRICT)
-                                                    : ver.score;
-            for (int i : ver.inliers)
-                det.inliers.push_back(pool[i]);
-            st.consume(v, ver.inliers);
-            if (det.has3D)
-            {
-                // An inconsistent H2 is not part of this object: its matches stay for later clusters.
-                const bool consistent = det.geometry.decision == TWO_PLANE_CONSISTENT;
-                for (int& i : det.geometry.inliers2)
-                {
-                    i = st.liveGlobal[v][i];
-                    st.consumed[i] = st.consumed[i] || consistent;
-                }
-                if (consistent)
-                {
-                    if (method == RECOG3D_HOMOGRAPHY_3D)
-                        det.score += (double)det.geometry.inliers2.size();
-                    addPose(det, keypoints, matches);
-                }
-            }
-            st.poolChanged(v);
-            detections.push_back(det);
+            Detection det;
+            if (takeDetection(method, v, out, keypoints, detections, st, det))
+                detections.push_back(det);
         }
         std::stable_sort(detections.begin(), detections.end(),
                          [](const Detection& a, const Detection& b) { return a.score > b.score; });
@@ -381,6 +381,57 @@ private:
             detections.erase(std::find_if(detections.begin(), detections.end(),
                                           [&](const Detection& d) { return d.score < operatingThreshold; }),
                              detections.end());
+    }
+
+    /** A detected cluster of view v becomes `det`, and its matches leave the pool: its
+    inliers, and a consistent second plane's (an inconsistent one's stay for later clusters).
+    False when it duplicates an earlier detection: then only its inliers that the earlier
+    pose explains leave the pool, or seed after seed would find them again. */
+    bool takeDetection(int method, int v, const ClusterOutcome& out, const std::vector<KeyPoint>& keypoints,
+                       const std::vector<Detection>& earlier, QueryState& st, Detection& det) const
+    {
+        const Verification& ver = out.ver;
+        const std::vector<DMatch>& pool = st.live[v];
+        std::vector<int> leftovers;
+        if (duplicatesEarlier(ver, pool, keypoints, db_->viewKeypoints()[v], earlier, v, leftovers))
+        {
+            st.consume(v, leftovers);
+            st.poolChanged(v);
+            return false;
+        }
+        det.view = v;
+        det.label = db_->getLabel(v);
+        det.method = method;
+        det.has3D = out.geometry.decision != TWO_PLANE_NO_3D_EVIDENCE;
+        det.geometry = out.geometry;
+        det.lenientScore = out.lenientScore;
+        det.support = out.support;
+        det.decision = ver.decision;
+        det.transform = ver.transform;
+        det.numInliers = ver.numInliers;
+        det.inlierFraction = ver.inlierFraction;
+        det.score = method == RECOG3D_COMBINED ? combinedScore(out.lenientScore, out.support & DETECTION_STRICT)
+                                                : ver.score;
+        for (int i : ver.inliers)
+            det.inliers.push_back(pool[i]);
+        st.consume(v, ver.inliers);
+        if (det.has3D)
+        {
+            const bool consistent = det.geometry.decision == TWO_PLANE_CONSISTENT;
+            for (int& i : det.geometry.inliers2)
+            {
+                i = st.liveGlobal[v][i];
+                st.consumed[i] = st.consumed[i] || consistent;
+            }
+            if (consistent)
+            {
+                if (method == RECOG3D_HOMOGRAPHY_3D)
+                    det.score += (double)det.geometry.inliers2.size();
+                addPose(det, keypoints, st.matches);
+            }
+        }
+        st.poolChanged(v);
+        return true;
     }
 
     //! Matches query descriptors against the database (the strongest keypoints only, past getMaxKeypoints()).
@@ -434,7 +485,7 @@ private:
             const int maxCandidates = kCandidatesPerSecondCluster * twoPlane_->getMaxSecondClusters();
             for (int c2 = c + 1; c2 < (int)clusters.size() && (int)candidates.size() < maxCandidates; c2++)
                 if (clusters[c2].view == v)
-                    candidates.push_back(toLive(st, clusters[c2].matches));
+                    candidates.push_back(st.toLive(clusters[c2].matches));
             out.geometry = twoPlane_->verify(keypoints, viewKps, pool, out.ver, candidates, secondVerifier, viewSize,
                                              imageSize);
             out.searchedSecondPlane = true;
@@ -593,35 +644,6 @@ private:
                 return true;
         }
         return false;
-    }
-
-    void ensureLivePool(QueryState& st, const std::vector<std::vector<int> >& byView,
-                        const std::vector<DMatch>& matches, int v) const
-    {
-        if (st.livePoolBuilt[v])
-            return;
-        st.live[v].clear();
-        st.liveGlobal[v].clear();
-        for (int i : byView[v])
-        {
-            st.globalToLive[i] = -1;
-            if (st.consumed[i])
-                continue;
-            st.globalToLive[i] = (int)st.live[v].size();
-            st.live[v].push_back(matches[i]);
-            st.liveGlobal[v].push_back(i);
-        }
-        st.livePoolBuilt[v] = 1;
-    }
-
-    static std::vector<int> toLive(const QueryState& st, const std::vector<int>& global)
-    {
-        std::vector<int> out;
-        out.reserve(global.size());
-        for (int i : global)
-            if (!st.consumed[i] && st.globalToLive[i] >= 0)
-                out.push_back(st.globalToLive[i]);
-        return out;
     }
 
     bool hasIntrinsics(int view) const { return hasK_ || viewK_.count(view) > 0; }

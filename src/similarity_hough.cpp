@@ -169,154 +169,21 @@ public:
     {
         clusters.clear();
         CV_CheckEQ(viewKeypoints.size(), viewSizes.size(), "one size per view is required");
-        const int nOrient = cvRound(360. / orientationBin_);
-        const double logScaleBin = std::log(scaleBin_);
-        // Bins map to an index; the votes are stored flat (bin, match) and grouped by bin
-        // afterwards with a counting sort, so that a vote costs no allocation of its own.
         HoughScratch& h = threadScratch();
         h.reset(std::min<size_t>(matches.size() * 16, (size_t)maxBinsPerView_ * viewKeypoints.size()));
-        std::vector<BinKey>& binKeys = h.binKeys;
-        std::vector<std::pair<int, int> >& votes = h.votes;
-        std::vector<int> binsOfView(viewKeypoints.size(), 0);
-        size_t refused = 0;
-        // scaleBin^(bs + 0.5), the location bin width of scale bin bs over the view size,
-        // computed once per scale bin met: every match needs two.
-        double binPowers[2 * kCachedScaleBins];
-        std::fill(binPowers, binPowers + 2 * kCachedScaleBins, -1.);
-        const auto scalePower = [&](int bs) {
-            if (bs < -kCachedScaleBins || bs >= kCachedScaleBins)
-                return std::pow(scaleBin_, bs + 0.5);
-            double& p = binPowers[bs + kCachedScaleBins];
-            if (p < 0)
-                p = std::pow(scaleBin_, bs + 0.5);
-            return p;
-        };
-
-        // cos and sin of the orientation bins' centres, computed once per bin met.
-        const bool cacheOrientations = nOrient <= kCachedOrientationBins;
-        std::vector<Vec2d>& orientCosSin = h.orientCosSin;
-        orientCosSin.assign(cacheOrientations ? nOrient : 0, Vec2d(2., 2.));
-        Vec2d uncached;
-        const auto orientationCosSin = [&](int bo) -> const Vec2d& {
-            Vec2d& cs = cacheOrientations ? orientCosSin[bo] : uncached;
-            if (!cacheOrientations || cs[0] > 1.)
-            {
-                const double theta = (bo + 0.5) * orientationBin_ * CV_PI / 180.;
-                cs = Vec2d(std::cos(theta), std::sin(theta));
-            }
-            return cs;
-        };
-
-        for (size_t i = 0; i < matches.size(); i++)
+        BinGeometry geometry(*this, h.orientCosSin);
+        vote(queryKeypoints, matches, viewKeypoints, viewSizes, geometry, h);
+        groupVotes(h);
+        keepBins(queryKeypoints, matches, h);
+        clusters.resize(h.kept.size());
+        for (size_t k = 0; k < h.kept.size(); k++)
         {
-            const DMatch& m = matches[i];
-            if (m.imgIdx < 0 || (size_t)m.imgIdx >= viewKeypoints.size())
-                CV_Error_(Error::StsOutOfRange, ("match %d: imgIdx %d is not a view (%d views)", (int)i, m.imgIdx,
-                                                 (int)viewKeypoints.size()));
-            checkMatch(m, i, queryKeypoints.size(), viewKeypoints[m.imgIdx].size());
-            const KeyPoint& q = queryKeypoints[m.queryIdx];
-            const KeyPoint& t = viewKeypoints[m.imgIdx][m.trainIdx];
-            if (!isUsable(q) || !isUsable(t))
-                continue;
-            const Size vs = viewSizes[m.imgIdx];
-            const double maxDim = std::max(vs.width, vs.height);
-            const double scale = (double)q.size / t.size;
-            const double theta = wrapDegrees(keypointAngle(q) - keypointAngle(t));
-            // Predicted position of the view image's centre in the query.
-            const Matx33d S = similarityMatrix(scale, theta * CV_PI / 180., 0, 0);
-            const Point2d c((vs.width - 1) * 0.5, (vs.height - 1) * 0.5);
-            const Point2d d(c.x - t.pt.x, c.y - t.pt.y);
-            const Point2d p(q.pt.x + S(0, 0) * d.x + S(0, 1) * d.y, q.pt.y + S(1, 0) * d.x + S(1, 1) * d.y);
-
-            // Nearest two bins in each dimension: floor(v - 0.5) and the one above.
-            const double vs_ = std::log(scale) / logScaleBin;
-            const double vo = theta / orientationBin_;
-            const int s0 = (int)std::floor(vs_ - 0.5);
-            const int o0 = (int)std::floor(vo - 0.5);
-            int orient[2];
-            for (int dor = 0; dor < 2; dor++)
-            {
-                orient[dor] = (o0 + dor) % nOrient;
-                if (orient[dor] < 0)
-                    orient[dor] += nOrient;
-            }
-            for (int ds = 0; ds < 2; ds++)
-            {
-                const int bs = s0 + ds;
-                const double width = locationBin_ * maxDim * scalePower(bs);
-                const double vx = p.x / width, vy = p.y / width;
-                if (!(std::abs(vx) < kMaxBinIndex && std::abs(vy) < kMaxBinIndex))
-                    continue;
-                const int x0 = (int)std::floor(vx - 0.5), y0 = (int)std::floor(vy - 0.5);
-                for (int dx = 0; dx < 2; dx++)
-                    for (int dy = 0; dy < 2; dy++)
-                        for (int dor = 0; dor < 2; dor++)
-                        {
-                            const BinKey key{ m.imgIdx, x0 + dx, y0 + dy, bs, orient[dor] };
-                            const size_t at = h.slot(key);
-                            int bin = h.slots[at].bin;
-                            if (bin < 0)
-                            {
-                                // A full view takes votes into its existing bins only.
-                                if (binsOfView[m.imgIdx] >= maxBinsPerView_)
-                                {
-                                    refused++;
-                                    continue;
-                                }
-                                bin = h.open(at, key);
-                                binsOfView[m.imgIdx]++;
-                            }
-                            votes.emplace_back(bin, (int)i);
-                        }
-            }
-        }
-
-        if (refused)
-            CV_LOG_WARNING(NULL, "recog3d: SimilarityHough: a view reached maxBinsPerView (" << maxBinsPerView_ << "); "
-                                 << refused << " votes for new bins were dropped");
-        // Group the votes by bin; within a bin they stay in vote order (ascending match).
-        const int nBins = (int)binKeys.size();
-        std::vector<int>& start = h.start;
-        start.assign(nBins + 1, 0);
-        for (const std::pair<int, int>& v : votes)
-            start[v.first + 1]++;
-        for (int b = 0; b < nBins; b++)
-            start[b + 1] += start[b];
-        std::vector<int>& grouped = h.grouped;
-        grouped.resize(votes.size());
-        h.fill.assign(start.begin(), start.end() - 1);
-        for (const std::pair<int, int>& v : votes)
-            grouped[h.fill[v.first]++] = v.second;
-        // Bins in cluster order: most votes first, ties by key.
-        std::vector<HoughScratch::Kept>& kept = h.kept;
-        kept.clear();
-        h.lastBin.assign(queryKeypoints.size(), -1);
-        for (int b = 0; b < nBins; b++)
-        {
-            const int size = start[b + 1] - start[b];
-            if (size < minVotes_ || distinctQueries(&grouped[start[b]], size, matches, b, h.lastBin) < minVotes_)
-                continue;
-            kept.push_back(HoughScratch::Kept{ size, binKeys[b], b });
-        }
-        std::sort(kept.begin(), kept.end());
-        clusters.resize(kept.size());
-        for (size_t k = 0; k < kept.size(); k++)
-        {
-            const BinKey& key = kept[k].key;
+            const HoughScratch::Kept& kept = h.kept[k];
             HoughCluster& c = clusters[k];
-            c.view = key.view;
-            c.bin = Vec4i(key.x, key.y, key.s, key.o);
-            c.matches.assign(grouped.begin() + start[kept[k].bin], grouped.begin() + start[kept[k].bin + 1]);
-            const Size vs = viewSizes[key.view];
-            const double maxDim = std::max(vs.width, vs.height);
-            const double scale = scalePower(key.s);
-            const double width = locationBin_ * maxDim * scale;
-            const Vec2d& cs = orientationCosSin(key.o);
-            Matx33d S(scale * cs[0], -scale * cs[1], 0, scale * cs[1], scale * cs[0], 0, 0, 0, 1);
-            const Point2d centre((vs.width - 1) * 0.5, (vs.height - 1) * 0.5);
-            S(0, 2) = (key.x + 0.5) * width - (S(0, 0) * centre.x + S(0, 1) * centre.y);
-            S(1, 2) = (key.y + 0.5) * width - (S(1, 0) * centre.x + S(1, 1) * centre.y);
-            c.similarity = S;
+            c.view = kept.key.view;
+            c.bin = Vec4i(kept.key.x, kept.key.y, kept.key.s, kept.key.o);
+            c.matches.assign(h.grouped.begin() + h.start[kept.bin], h.grouped.begin() + h.start[kept.bin + 1]);
+            c.similarity = geometry.binSimilarity(kept.key, viewSizes[kept.key.view]);
         }
     }
 
@@ -382,6 +249,174 @@ public:
     }
 
 private:
+    /** The bins' geometry for one call: the location bin width of a scale bin and the
+    cos and sin of an orientation bin's centre, each computed once per bin met (every
+    match needs two of each). */
+    class BinGeometry
+    {
+    public:
+        BinGeometry(const SimilarityHoughImpl& hough, std::vector<Vec2d>& orientCosSin)
+            : hough_(hough), nOrient_(cvRound(360. / hough.orientationBin_)),
+              cacheOrientations_(nOrient_ <= kCachedOrientationBins), orientCosSin_(orientCosSin)
+        {
+            std::fill(binPowers_, binPowers_ + 2 * kCachedScaleBins, -1.);
+            orientCosSin_.assign(cacheOrientations_ ? nOrient_ : 0, Vec2d(2., 2.));
+        }
+        int orientationBins() const { return nOrient_; }
+        //! scaleBin^(bs + 0.5): the location bin width of scale bin bs over the view size.
+        double scalePower(int bs)
+        {
+            if (bs < -kCachedScaleBins || bs >= kCachedScaleBins)
+                return std::pow(hough_.scaleBin_, bs + 0.5);
+            double& p = binPowers_[bs + kCachedScaleBins];
+            if (p < 0)
+                p = std::pow(hough_.scaleBin_, bs + 0.5);
+            return p;
+        }
+        //! cos and sin of the centre of orientation bin bo.
+        const Vec2d& orientationCosSin(int bo)
+        {
+            Vec2d& cs = cacheOrientations_ ? orientCosSin_[bo] : uncached_;
+            if (!cacheOrientations_ || cs[0] > 1.)
+            {
+                const double theta = (bo + 0.5) * hough_.orientationBin_ * CV_PI / 180.;
+                cs = Vec2d(std::cos(theta), std::sin(theta));
+            }
+            return cs;
+        }
+        //! The similarity of a bin's centre: query = S * view.
+        Matx33d binSimilarity(const BinKey& key, Size viewSize)
+        {
+            const double maxDim = std::max(viewSize.width, viewSize.height);
+            const double scale = scalePower(key.s);
+            const double width = hough_.locationBin_ * maxDim * scale;
+            const Vec2d& cs = orientationCosSin(key.o);
+            Matx33d S(scale * cs[0], -scale * cs[1], 0, scale * cs[1], scale * cs[0], 0, 0, 0, 1);
+            const Point2d centre((viewSize.width - 1) * 0.5, (viewSize.height - 1) * 0.5);
+            S(0, 2) = (key.x + 0.5) * width - (S(0, 0) * centre.x + S(0, 1) * centre.y);
+            S(1, 2) = (key.y + 0.5) * width - (S(1, 0) * centre.x + S(1, 1) * centre.y);
+            return S;
+        }
+
+    private:
+        const SimilarityHoughImpl& hough_;
+        const int nOrient_;
+        const bool cacheOrientations_;
+        double binPowers_[2 * kCachedScaleBins];
+        std::vector<Vec2d>& orientCosSin_;  // per orientation bin; cos > 1: not computed yet
+        Vec2d uncached_;
+    };
+
+    /** Each usable match votes into the 16 bins nearest its predicted pose (two per dimension);
+    the votes go to h.votes as (bin, match), in match order. A view that holds maxBinsPerView
+    bins takes votes into those bins only (a warning counts the votes dropped). */
+    void vote(const std::vector<KeyPoint>& queryKeypoints, const std::vector<DMatch>& matches,
+              const std::vector<std::vector<KeyPoint> >& viewKeypoints, const std::vector<Size>& viewSizes,
+              BinGeometry& geometry, HoughScratch& h) const
+    {
+        const int nOrient = geometry.orientationBins();
+        const double logScaleBin = std::log(scaleBin_);
+        std::vector<int> binsOfView(viewKeypoints.size(), 0);
+        size_t refused = 0;
+        for (size_t i = 0; i < matches.size(); i++)
+        {
+            const DMatch& m = matches[i];
+            if (m.imgIdx < 0 || (size_t)m.imgIdx >= viewKeypoints.size())
+                CV_Error_(Error::StsOutOfRange, ("match %d: imgIdx %d is not a view (%d views)", (int)i, m.imgIdx,
+                                                 (int)viewKeypoints.size()));
+            checkMatch(m, i, queryKeypoints.size(), viewKeypoints[m.imgIdx].size());
+            const KeyPoint& q = queryKeypoints[m.queryIdx];
+            const KeyPoint& t = viewKeypoints[m.imgIdx][m.trainIdx];
+            if (!isUsable(q) || !isUsable(t))
+                continue;
+            const Size vs = viewSizes[m.imgIdx];
+            const double maxDim = std::max(vs.width, vs.height);
+            const double scale = (double)q.size / t.size;
+            const double theta = wrapDegrees(keypointAngle(q) - keypointAngle(t));
+            // Predicted position of the view image's centre in the query.
+            const Matx33d S = similarityMatrix(scale, theta * CV_PI / 180., 0, 0);
+            const Point2d c((vs.width - 1) * 0.5, (vs.height - 1) * 0.5);
+            const Point2d d(c.x - t.pt.x, c.y - t.pt.y);
+            const Point2d p(q.pt.x + S(0, 0) * d.x + S(0, 1) * d.y, q.pt.y + S(1, 0) * d.x + S(1, 1) * d.y);
+
+            // Nearest two bins in each dimension: floor(v - 0.5) and the one above.
+            const double vs_ = std::log(scale) / logScaleBin;
+            const double vo = theta / orientationBin_;
+            const int s0 = (int)std::floor(vs_ - 0.5);
+            const int o0 = (int)std::floor(vo - 0.5);
+            int orient[2];
+            for (int dor = 0; dor < 2; dor++)
+            {
+                orient[dor] = (o0 + dor) % nOrient;
+                if (orient[dor] < 0)
+                    orient[dor] += nOrient;
+            }
+            for (int ds = 0; ds < 2; ds++)
+            {
+                const int bs = s0 + ds;
+                const double width = locationBin_ * maxDim * geometry.scalePower(bs);
+                const double vx = p.x / width, vy = p.y / width;
+                if (!(std::abs(vx) < kMaxBinIndex && std::abs(vy) < kMaxBinIndex))
+                    continue;
+                const int x0 = (int)std::floor(vx - 0.5), y0 = (int)std::floor(vy - 0.5);
+                for (int dx = 0; dx < 2; dx++)
+                    for (int dy = 0; dy < 2; dy++)
+                        for (int dor = 0; dor < 2; dor++)
+                        {
+                            const BinKey key{ m.imgIdx, x0 + dx, y0 + dy, bs, orient[dor] };
+                            const size_t at = h.slot(key);
+                            int bin = h.slots[at].bin;
+                            if (bin < 0)
+                            {
+                                if (binsOfView[m.imgIdx] >= maxBinsPerView_)
+                                {
+                                    refused++;
+                                    continue;
+                                }
+                                bin = h.open(at, key);
+                                binsOfView[m.imgIdx]++;
+                            }
+                            h.votes.emplace_back(bin, (int)i);
+                        }
+            }
+        }
+        if (refused)
+            CV_LOG_WARNING(NULL, "recog3d: SimilarityHough: a view reached maxBinsPerView (" << maxBinsPerView_ << "); "
+                                 << refused << " votes for new bins were dropped");
+    }
+
+    /** Groups the votes by bin with a counting sort: bin b's matches are
+    h.grouped[h.start[b] .. h.start[b + 1]), in vote order (ascending match). */
+    static void groupVotes(HoughScratch& h)
+    {
+        const int nBins = (int)h.binKeys.size();
+        h.start.assign(nBins + 1, 0);
+        for (const std::pair<int, int>& v : h.votes)
+            h.start[v.first + 1]++;
+        for (int b = 0; b < nBins; b++)
+            h.start[b + 1] += h.start[b];
+        h.grouped.resize(h.votes.size());
+        h.fill.assign(h.start.begin(), h.start.end() - 1);
+        for (const std::pair<int, int>& v : h.votes)
+            h.grouped[h.fill[v.first]++] = v.second;
+    }
+
+    //! h.kept: the bins with minVotes_ distinct query keypoints, most votes first, ties by key.
+    void keepBins(const std::vector<KeyPoint>& queryKeypoints, const std::vector<DMatch>& matches,
+                  HoughScratch& h) const
+    {
+        h.kept.clear();
+        h.lastBin.assign(queryKeypoints.size(), -1);
+        for (int b = 0; b < (int)h.binKeys.size(); b++)
+        {
+            const int size = h.start[b + 1] - h.start[b];
+            if (size < minVotes_ || distinctQueries(&h.grouped[h.start[b]], size, matches, b, h.lastBin) < minVotes_)
+                continue;
+            h.kept.push_back(HoughScratch::Kept{ size, h.binKeys[b], b });
+        }
+        std::sort(h.kept.begin(), h.kept.end());
+    }
+
     /** Distinct query keypoints among the matches `idx` of bin `bin`; `lastBin` (one entry
     per query keypoint) remembers the last bin that counted each, so bins are counted in
     increasing order without clearing it. */

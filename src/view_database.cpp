@@ -415,7 +415,10 @@ private:
 
     /** Moves the descriptors of the matcher's views into one matrix (each view keeps a
     row range of it) and builds 4 randomised kd-trees on it, as FlannBasedMatcher with
-    KDTreeIndexParams(4) would, without its copies. */
+    KDTreeIndexParams(4) would, without its copies. cvflann's index API, not cv::flann::Index
+    (which copies its data): the database holds 1.57x the raw descriptors, against 3.6x
+    through FlannBasedMatcher (doc/perf.md, Recognize), with the same matches
+    (Recog3D_ViewDatabase.default_kd_tree_matches_flann_based_matcher). */
     void buildKdTree(const std::vector<Mat>& used)
     {
         int rows = 0;
