@@ -191,102 +191,98 @@ inline double dampedCost(const HomographyParams& h, const Point2d* p1, const Poi
     return c;
 }
 
-/** Cost (sum of squared damped residuals) at h and, in the same pass, the normal
-equations J^T J (upper triangle of the first `active` parameters; the rest zero) and
-J^T r. Returns +inf when a point maps through the line at infinity. One pass per
-point: each residual's log1p is computed once for the cost and the Jacobian together.
-
-The Jacobian rows of a point are gx (x, y, 1, 0, 0, 0, -u x, -u y) and
-gy (0, 0, 0, x, y, 1, -v x, -v y), so J^T J is a sum of 25 weighted monomials of
-(x, y) instead of 36 products of two 2-vectors: 25 multiply-adds per point. */
-inline double dampedNormalEquations(const HomographyParams& h, const Point2d* p1, const Point2d* p2, int n,
-                                    double pxPerUnit, double sigma, int active, Matx<double, 8, 8>& JtJ,
-                                    HomographyParams& Jtr)
+/** The sums of dampedNormalEquations(): the 25 weighted monomials of (x, y) that J^T J is made
+of, the 8 of J^T r, and the cost. Monomial order: xx, xy, yy, x, y, 1. */
+struct NormalSums
 {
-    // Monomial order: xx, xy, yy, x, y, 1.
     double A[6] = { 0 }, B[6] = { 0 }, C[5] = { 0 }, D[5] = { 0 }, E[3] = { 0 };
     double R0[3] = { 0 }, R1[3] = { 0 }, R2[2] = { 0 };
-    double c = 0;
+    double cost = 0;
+};
+
+/** Accumulates NormalSums over the points in one pass (each residual's log1p once, for the
+cost and the Jacobian together); false when a point maps through the line at infinity. */
+inline bool accumulateNormalSums(const HomographyParams& h, const Point2d* p1, const Point2d* p2, int n,
+                                 double pxPerUnit, double sigma, NormalSums& S)
+{
 #if CV_SIMD128_64F
     // Both components of a point in one v_float64x2: (A, B), (C, D), (R0, R1) side by
     // side; E and R2 sum over the two lanes at the end.
+    v_float64x2 AB[6], CD[5], uvE[3], uvR2[2], R01[3], cost = v_setzero_f64();
+    for (int k = 0; k < 6; k++)
+        AB[k] = v_setzero_f64();
+    for (int k = 0; k < 5; k++)
+        CD[k] = v_setzero_f64();
+    for (int k = 0; k < 3; k++)
+        uvE[k] = R01[k] = v_setzero_f64();
+    uvR2[0] = uvR2[1] = v_setzero_f64();
+    const v_float64x2 toSigmaUnits = v_setall_f64(pxPerUnit / sigma), vSigma = v_setall_f64(sigma),
+                      minusPx = v_setall_f64(-pxPerUnit);
+    for (int i = 0; i < n; i++)
     {
-        v_float64x2 AB[6], CD[5], uvE[3], uvR2[2], R01[3], cost = v_setzero_f64();
-        for (int k = 0; k < 6; k++)
-            AB[k] = v_setzero_f64();
-        for (int k = 0; k < 5; k++)
-            CD[k] = v_setzero_f64();
-        for (int k = 0; k < 3; k++)
-            uvE[k] = R01[k] = v_setzero_f64();
-        uvR2[0] = uvR2[1] = v_setzero_f64();
-        const v_float64x2 toSigmaUnits = v_setall_f64(pxPerUnit / sigma), vSigma = v_setall_f64(sigma),
-                          minusPx = v_setall_f64(-pxPerUnit);
-        for (int i = 0; i < n; i++)
-        {
-            const double x = p1[i].x, y = p1[i].y;
-            double u, v, iw;
-            if (!mapPoint(h, p1[i], u, v, iw))
-                return std::numeric_limits<double>::infinity();
-            const v_float64x2 uv(u, v);
-            const v_float64x2 t = (v_float64x2(p2[i].x, p2[i].y) - uv) * toSigmaUnits;
-            const v_float64x2 at = v_abs(t);
-            v_float64x2 derivative;  // f'(t) = 1 / (1 + |t|)
-            const v_float64x2 l = log1pNonNegative<PairLanes>(at, derivative);
-            const v_float64x2 r = vSigma * v_select(t >= v_setzero_f64(), l, v_setzero_f64() - l);
-            cost += r * r;
-            const v_float64x2 g = minusPx * derivative * v_setall_f64(iw);
-            const v_float64x2 ab = g * g, abuv = ab * uv, s01 = g * r, s01uv = s01 * uv;
-            const v_float64x2 mx = v_setall_f64(x), my = v_setall_f64(y);
-            const v_float64x2 m[5] = { mx * mx, mx * my, my * my, mx, my };
-            for (int k = 0; k < 5; k++)
-            {
-                AB[k] += ab * m[k];
-                CD[k] -= abuv * m[k];
-            }
-            AB[5] += ab;
-            const v_float64x2 abuvuv = abuv * uv;
-            for (int k = 0; k < 3; k++)
-                uvE[k] += abuvuv * m[k];
-            R01[0] += s01 * mx;
-            R01[1] += s01 * my;
-            R01[2] += s01;
-            uvR2[0] += s01uv * mx;
-            uvR2[1] += s01uv * my;
-        }
-        double lanes[2];
-        for (int k = 0; k < 6; k++)
-        {
-            v_store(lanes, AB[k]);
-            A[k] = lanes[0];
-            B[k] = lanes[1];
-        }
+        const double x = p1[i].x, y = p1[i].y;
+        double u, v, iw;
+        if (!mapPoint(h, p1[i], u, v, iw))
+            return false;
+        const v_float64x2 uv(u, v);
+        const v_float64x2 t = (v_float64x2(p2[i].x, p2[i].y) - uv) * toSigmaUnits;
+        const v_float64x2 at = v_abs(t);
+        v_float64x2 derivative;  // f'(t) = 1 / (1 + |t|)
+        const v_float64x2 l = log1pNonNegative<PairLanes>(at, derivative);
+        const v_float64x2 r = vSigma * v_select(t >= v_setzero_f64(), l, v_setzero_f64() - l);
+        cost += r * r;
+        const v_float64x2 g = minusPx * derivative * v_setall_f64(iw);
+        const v_float64x2 ab = g * g, abuv = ab * uv, s01 = g * r, s01uv = s01 * uv;
+        const v_float64x2 mx = v_setall_f64(x), my = v_setall_f64(y);
+        const v_float64x2 m[5] = { mx * mx, mx * my, my * my, mx, my };
         for (int k = 0; k < 5; k++)
         {
-            v_store(lanes, CD[k]);
-            C[k] = lanes[0];
-            D[k] = lanes[1];
+            AB[k] += ab * m[k];
+            CD[k] -= abuv * m[k];
         }
+        AB[5] += ab;
+        const v_float64x2 abuvuv = abuv * uv;
         for (int k = 0; k < 3; k++)
-        {
-            v_store(lanes, R01[k]);
-            R0[k] = lanes[0];
-            R1[k] = lanes[1];
-            E[k] = v_reduce_sum(uvE[k]);
-        }
-        R2[0] = -v_reduce_sum(uvR2[0]);
-        R2[1] = -v_reduce_sum(uvR2[1]);
-        c = v_reduce_sum(cost);
+            uvE[k] += abuvuv * m[k];
+        R01[0] += s01 * mx;
+        R01[1] += s01 * my;
+        R01[2] += s01;
+        uvR2[0] += s01uv * mx;
+        uvR2[1] += s01uv * my;
     }
+    double lanes[2];
+    for (int k = 0; k < 6; k++)
+    {
+        v_store(lanes, AB[k]);
+        S.A[k] = lanes[0];
+        S.B[k] = lanes[1];
+    }
+    for (int k = 0; k < 5; k++)
+    {
+        v_store(lanes, CD[k]);
+        S.C[k] = lanes[0];
+        S.D[k] = lanes[1];
+    }
+    for (int k = 0; k < 3; k++)
+    {
+        v_store(lanes, R01[k]);
+        S.R0[k] = lanes[0];
+        S.R1[k] = lanes[1];
+        S.E[k] = v_reduce_sum(uvE[k]);
+    }
+    S.R2[0] = -v_reduce_sum(uvR2[0]);
+    S.R2[1] = -v_reduce_sum(uvR2[1]);
+    S.cost = v_reduce_sum(cost);
 #else
     for (int i = 0; i < n; i++)
     {
         const double x = p1[i].x, y = p1[i].y;
         double u, v, iw;
         if (!mapPoint(h, p1[i], u, v, iw))
-            return std::numeric_limits<double>::infinity();
+            return false;
         const double tx = (p2[i].x - u) * pxPerUnit / sigma, ty = (p2[i].y - v) * pxPerUnit / sigma;
         const double r0 = sigma * damp(tx), r1 = sigma * damp(ty);
-        c += r0 * r0 + r1 * r1;
+        S.cost += r0 * r0 + r1 * r1;
         const double gx = -dampDerivative(tx) * pxPerUnit * iw;
         const double gy = -dampDerivative(ty) * pxPerUnit * iw;
         const double m[6] = { x * x, x * y, y * y, x, y, 1. };
@@ -294,37 +290,55 @@ inline double dampedNormalEquations(const HomographyParams& h, const Point2d* p1
         const double ca = -a * u, db = -b * v, e = a * u * u + b * v * v;
         for (int k = 0; k < 6; k++)
         {
-            A[k] += a * m[k];
-            B[k] += b * m[k];
+            S.A[k] += a * m[k];
+            S.B[k] += b * m[k];
         }
         for (int k = 0; k < 5; k++)
         {
-            C[k] += ca * m[k];
-            D[k] += db * m[k];
+            S.C[k] += ca * m[k];
+            S.D[k] += db * m[k];
         }
         for (int k = 0; k < 3; k++)
-            E[k] += e * m[k];
+            S.E[k] += e * m[k];
         const double s0 = gx * r0, s1 = gy * r1, s2 = -(s0 * u + s1 * v);
         for (int k = 0; k < 3; k++)
         {
-            R0[k] += s0 * m[3 + k];
-            R1[k] += s1 * m[3 + k];
+            S.R0[k] += s0 * m[3 + k];
+            S.R1[k] += s1 * m[3 + k];
         }
-        R2[0] += s2 * x;
-        R2[1] += s2 * y;
+        S.R2[0] += s2 * x;
+        S.R2[1] += s2 * y;
     }
 #endif
+    return true;
+}
+
+/** Cost (sum of squared damped residuals) at h and, in the same pass, the normal
+equations J^T J (upper triangle of the first `active` parameters; the rest zero) and
+J^T r. Returns +inf when a point maps through the line at infinity.
+
+The Jacobian rows of a point are gx (x, y, 1, 0, 0, 0, -u x, -u y) and
+gy (0, 0, 0, x, y, 1, -v x, -v y), so J^T J is a sum of 25 weighted monomials of
+(x, y) instead of 36 products of two 2-vectors: 25 multiply-adds per point
+(accumulateNormalSums()); they are then placed into the matrix. */
+inline double dampedNormalEquations(const HomographyParams& h, const Point2d* p1, const Point2d* p2, int n,
+                                    double pxPerUnit, double sigma, int active, Matx<double, 8, 8>& JtJ,
+                                    HomographyParams& Jtr)
+{
+    NormalSums S;
+    if (!accumulateNormalSums(h, p1, p2, n, pxPerUnit, sigma, S))
+        return std::numeric_limits<double>::infinity();
     JtJ = Matx<double, 8, 8>::zeros();
     // Rows 0-2 and 3-5: the affine blocks over (x, y, 1).
     const int pq[3][3] = { { 0, 1, 3 }, { 1, 2, 4 }, { 3, 4, 5 } };
     for (int r = 0; r < 3; r++)
         for (int s = r; s < 3; s++)
         {
-            JtJ(r, s) = A[pq[r][s]];
-            JtJ(3 + r, 3 + s) = B[pq[r][s]];
+            JtJ(r, s) = S.A[pq[r][s]];
+            JtJ(3 + r, 3 + s) = S.B[pq[r][s]];
         }
     for (int k = 0; k < 3; k++)
-        Jtr[k] = R0[k], Jtr[3 + k] = R1[k];
+        Jtr[k] = S.R0[k], Jtr[3 + k] = S.R1[k];
     if (active > 6)
     {
         // Columns 6-7 over (x, y) times rows (x, y, 1), and the projective block.
@@ -332,19 +346,20 @@ inline double dampedNormalEquations(const HomographyParams& h, const Point2d* p1
         for (int r = 0; r < 3; r++)
             for (int s = 0; s < 2; s++)
             {
-                JtJ(r, 6 + s) = C[pc[r][s]];
-                JtJ(3 + r, 6 + s) = D[pc[r][s]];
+                JtJ(r, 6 + s) = S.C[pc[r][s]];
+                JtJ(3 + r, 6 + s) = S.D[pc[r][s]];
             }
-        JtJ(6, 6) = E[0];
-        JtJ(6, 7) = E[1];
-        JtJ(7, 7) = E[2];
-        Jtr[6] = R2[0];
-        Jtr[7] = R2[1];
+        JtJ(6, 6) = S.E[0];
+        JtJ(6, 7) = S.E[1];
+        JtJ(7, 7) = S.E[2];
+        Jtr[6] = S.R2[0];
+        Jtr[7] = S.R2[1];
     }
     else
         Jtr[6] = Jtr[7] = 0.;
-    return c;
+    return S.cost;
 }
+
 
 /** Largest displacement, in pixels, between the images under a and b of the corners of
 the square [-1.5, 1.5]^2 of normalised coordinates (which holds the Hartley-normalised
