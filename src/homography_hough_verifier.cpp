@@ -20,26 +20,18 @@ const int kAffineFirstBelow = 12;
 // Inlier support thinner than this (minor/major spread) counts as collinear.
 const double kMinSpread = 0.02;
 // A restart fits its first round to at most this many matches of its half (every
-// k-th of them), enough to find its basin. On the real sets 128 changed results only
-// in the 3rd-4th digit; 64 (10% fewer instructions on the 10-view Recognize query)
-// worsened strecha-dev's pose medians (closed form 1.40 -> 1.59 deg, Ceres translation
-// 0.08 -> 0.10 deg).
+// k-th of them): enough to find its basin; 64 worsened the real sets' poses (doc/notes.md).
 const int kRestartSample = 128;
 // The first fit's first round fits at most this many matches of the seed (every k-th),
 // and a restart's later rounds at most this many of the matches it collects; the first
 // fit's later rounds fit every match collected, and a restart that wins with more
-// inliers than this is fitted again on all of them. Verify on 5000 matches, 90% inliers
-// (two calls): 94.7 -> 72.6 M instructions. On the real sets (whole runs) no 3D detection was lost
-// and strecha-dev's fountain 2-3 gained one (1339 inliers, all correct); with 128 for
-// both, strecha-dev lost two correct ones (Herz-Jesus 6-7, fountain 5-6), as changes
-// of the fit's path do.
+// inliers than this is fitted again on all of them. A quarter fewer instructions on large
+// supports, no 3D detection lost on the real sets (doc/notes.md).
 const int kFitSample = 256;
 // A fit with fewer than minInliers points within the inlier threshold when it first
 // has this many steps behind it, near Gauss-Newton, is given up (FitAbandon): a Hough
-// bin of chance votes otherwise creeps on to maxFitIterations. On the real sets, at 10
-// three wrong 3D detections went (0-25% of their inliers correct) and one half-wrong
-// came; at 5 or 8, fits that converge late were lost too (at 5, kusvod2's 3D pairs fell
-// from 18 to 13 of 24).
+// bin of chance votes otherwise creeps on to maxFitIterations. Fewer steps lost fits that
+// converge late (doc/notes.md).
 const int kAbandonAfterSteps = 10;
 
 /** One match of the pool. Only what every match needs is computed up front; the
