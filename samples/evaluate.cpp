@@ -410,282 +410,358 @@ bool parseMethods(const std::string& list, std::vector<std::string>& out)
     return !out.empty();
 }
 
-} // namespace
+//! The command line, checked.
+struct Options
+{
+    std::string dataset, outDir;
+    int threads = -1, limit = 0, folds = 5, peerMinInliers = 10;
+    double costRatio = 1, acceptFraction = -1;
+    std::vector<std::string> methods;  // lowe first when it was not asked for: added_over_lowe compares with it
+    bool wantCombined = false;
+};
 
-int main(int argc, char** argv)
+//! Reads the options; -1 to go on, else the exit code (help, or bad arguments).
+int parseOptions(int argc, char** argv, Options& o)
 {
     ArgvWithValues args;
     if (!args.parse(argc, argv, kKeys))
         return 1;
-    argc = args.argc();  // later code reads argv too: let it see the --key=value form
-    argv = args.argv();
-    cv::CommandLineParser parser(argc, argv, kKeys);
+    cv::CommandLineParser parser(args.argc(), args.argv(), kKeys);
     parser.about("Evaluate recognition methods on a dataset (train.csv, test.csv) in one run.\n\n" +
                  std::string(kDefinitions));
     const int helpRc = helpExitCode(parser, { "dataset", "out" });
     if (helpRc >= 0)
         return helpRc;
-    const std::string dataset = parser.get<std::string>("dataset"), outDir = parser.get<std::string>("out");
-    const int threads = parser.get<int>("threads"), limit = parser.get<int>("limit"), folds = parser.get<int>("folds");
-    const double costRatio = parser.get<double>("cost-ratio");
-    const int peerMinInliers = parser.get<int>("peer-min-inliers");
-    std::vector<std::string> methodNames;
-    if (!parser.check() || !parseMethods(parser.get<std::string>("methods"), methodNames) || !(costRatio > 0) ||
-        folds < 2)
+    o.dataset = parser.get<std::string>("dataset");
+    o.outDir = parser.get<std::string>("out");
+    o.threads = parser.get<int>("threads");
+    o.limit = parser.get<int>("limit");
+    o.folds = parser.get<int>("folds");
+    o.costRatio = parser.get<double>("cost-ratio");
+    o.peerMinInliers = parser.get<int>("peer-min-inliers");
+    o.acceptFraction = parser.get<double>("accept-fraction");
+    if (!parser.check() || !parseMethods(parser.get<std::string>("methods"), o.methods) || !(o.costRatio > 0) ||
+        o.folds < 2)
     {
         parser.printErrors();
         std::cerr << "bad arguments (see --help)" << std::endl;
         return 1;
     }
-    if (threads >= 0)
-        cv::setNumThreads(threads);
-    if (!cv::utils::fs::createDirectories(outDir))
+    o.wantCombined = std::count(o.methods.begin(), o.methods.end(), "combined") > 0;
+    if (!std::count(o.methods.begin(), o.methods.end(), "lowe"))
+        o.methods.insert(o.methods.begin(), "lowe");
+    return -1;
+}
+
+//! train.csv and test.csv, with each test image's true label (and view, where given).
+struct TestSet
+{
+    std::vector<CsvRow> train, test;
+    std::vector<std::string> truth, truthView;
+    bool hasView = false;
+    int nTest = 0, nPos = 0, nNeg = 0;
+};
+
+TestSet readTestSet(const Options& o)
+{
+    TestSet t;
+    t.train = readCsv(o.dataset + "/train.csv");
+    t.test = readCsv(o.dataset + "/test.csv");
+    if (o.limit > 0 && (size_t)o.limit < t.test.size())
+        t.test.resize(o.limit);
+    if (t.train.empty() || t.test.empty())
+        CV_Error(cv::Error::StsBadArg, "train.csv and test.csv need at least one row each");
+    t.nTest = (int)t.test.size();
+    t.truth.resize(t.nTest);
+    t.truthView.resize(t.nTest);
+    for (int i = 0; i < t.nTest; i++)
     {
-        std::cerr << "error: cannot create the folder " << outDir << std::endl;
+        t.truth[i] = t.test[i].count("label") ? t.test[i].at("label") : std::string();
+        t.nPos += !t.truth[i].empty();
+        if (t.test[i].count("view") && !t.test[i].at("view").empty())
+        {
+            t.truthView[i] = t.test[i].at("view");
+            t.hasView = true;
+        }
+    }
+    t.nNeg = t.nTest - t.nPos;
+    std::cerr << o.dataset << ": " << t.train.size() << " views, " << t.nTest << " test images (" << t.nPos
+              << " positive, " << t.nNeg << " negative)" << std::endl;
+    return t;
+}
+
+//! What every method shares: the features of every image and the matches of every test image.
+struct Prepared
+{
+    std::vector<Features> trainF, testF;
+    std::vector<double> extractMs, matchMs;
+    std::vector<std::vector<cv::DMatch> > matches;
+};
+
+//! Extracts every image's features, trains `rec` on the training views and matches the test images.
+Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughRecognizer>& rec)
+{
+    Prepared p;
+    const cv::Ptr<cv::ViewDatabase> db = rec->getDatabase();
+    p.trainF.resize(t.train.size());
+    p.testF.resize(t.nTest);
+    p.extractMs.resize(t.train.size() + t.nTest);
+    runParallel("training views", (int)t.train.size(), [&](int i) {
+        const double t0 = nowMs();
+        p.trainF[i] = extract(db, joinPath(o.dataset, t.train[i].at("image")));
+        p.extractMs[i] = nowMs() - t0;
+    });
+    for (size_t i = 0; i < t.train.size(); i++)
+        rec->addViewFeatures(p.trainF[i].keypoints, p.trainF[i].descriptors, t.train[i].at("label"), p.trainF[i].size);
+    rec->train();
+    runParallel("test images", t.nTest, [&](int i) {
+        const double t0 = nowMs();
+        p.testF[i] = extract(db, joinPath(o.dataset, t.test[i].at("image")));
+        p.extractMs[t.train.size() + i] = nowMs() - t0;
+    });
+    p.matches.resize(t.nTest);
+    p.matchMs.resize(t.nTest);
+    runParallel("matching", t.nTest, [&](int i) {
+        const double t0 = nowMs();
+        db->match(p.testF[i].descriptors, p.matches[i]);
+        p.matchMs[i] = nowMs() - t0;
+    });
+    return p;
+}
+
+//! The first (best) of a recognizer's detections, with what the outputs report of it.
+Best bestDetection(const std::vector<cv::Detection>& dets)
+{
+    Best b;
+    if (dets.empty())
+        return b;
+    const cv::Detection& d = dets[0];
+    b.found = b.accepted = true;
+    b.view = d.view;
+    b.label = d.label;
+    b.score = d.score;
+    b.inliers = d.numInliers;
+    b.inlierFraction = d.inlierFraction;
+    b.support = d.support;
+    b.lenientScore = d.lenientScore;
+    b.h1Decision = d.decision;
+    if (d.has3D)
+    {
+        b.twoPlaneDecision = d.geometry.decision;
+        b.eq7 = d.geometry.consistencyError;
+        b.sampson = d.geometry.sampsonError;
+        b.parallax = d.geometry.parallax;
+        b.relativeError = d.geometry.relativeError;
+        b.parallaxPx = d.geometry.parallaxPx;
+        b.inliers2 = (int)d.geometry.inliers2.size();
+    }
+    b.twoPlaneFlags = d.geometry.flags;
+    b.secondSeeds = d.geometry.secondSeeds;
+    return b;
+}
+
+/** Runs one method on every test image: a findHomography peer, or the recognizer (combined:
+every candidate, its acceptance calibrated per fold into `combinedFolds`). */
+MethodResult runMethod(const std::string& name, const Options& o, const TestSet& t, const Prepared& p,
+                       const cv::Ptr<cv::HoughRecognizer>& rec, std::vector<Fold>& combinedFolds)
+{
+    MethodResult r;
+    r.name = name;
+    r.best.resize(t.nTest);
+    std::vector<double> ms(t.nTest);
+    if (name.rfind("opencv_", 0) == 0)
+    {
+        const int method = name == "opencv_ransac" ? cv::RANSAC : cv::USAC_MAGSAC;
+        // findHomography seeds through the global RNG: one image at a time keeps it repeatable.
+        for (int i = 0; i < t.nTest; i++)
+        {
+            const double t0 = nowMs();
+            r.best[i] = peerBest(method, p.testF[i], p.matches[i], rec->getDatabase(), o.peerMinInliers);
+            ms[i] = nowMs() - t0;
+            if ((i + 1) % std::max(1, t.nTest / 10) == 0 || i + 1 == t.nTest)
+                std::cerr << "  " << name << ": " << i + 1 << "/" << t.nTest << std::endl;
+        }
+    }
+    else
+    {
+        rec->setMethod(name == "lowe"           ? cv::RECOG3D_LOWE
+                       : name == "homography"   ? cv::RECOG3D_HOMOGRAPHY
+                       : name == "homography3d" ? cv::RECOG3D_HOMOGRAPHY_3D
+                                                : cv::RECOG3D_COMBINED);
+        rec->setOperatingThreshold(-DBL_MAX);  // combined: every candidate; accepted by the folds below
+        runParallel(name, t.nTest, [&](int i) {
+            const double t0 = nowMs();
+            std::vector<cv::Detection> dets;
+            rec->recognizeMatches(p.testF[i].keypoints, p.matches[i], p.testF[i].size, dets);
+            ms[i] = nowMs() - t0;
+            if (!dets.empty())
+                r.best[i] = bestDetection(dets);
+        });
+        if (name == "combined")
+            combinedFolds = crossCalibrate(rec, r.best, t.truth, o.folds, o.costRatio);
+    }
+    double sum = 0;
+    for (double v : ms)
+        sum += v;
+    r.verifyMs = sum / t.nTest;
+    r.curve = rocCurve(r.best, t.truth, t.nPos, t.nNeg);
+    return r;
+}
+
+//! One detections.csv row per test image for method r; returns the positives whose training view is right.
+int writeDetections(std::ofstream& det, const MethodResult& r, const TestSet& t)
+{
+    int viewCorrect = 0;
+    for (int i = 0; i < t.nTest; i++)
+    {
+        const Best& b = r.best[i];
+        const std::string& truth = t.truth[i];
+        const bool acc = b.found && b.accepted;
+        if (acc && !truth.empty() && b.label == truth)
+            viewCorrect += b.view >= 0 && t.train[b.view].at("image") == t.truthView[i];
+        det << csvField(t.test[i].at("image")) << "," << csvField(truth) << "," << r.name << ","
+            << csvField(b.found ? b.label : "") << "," << (b.found ? std::to_string(b.view) : "") << ","
+            << (b.found ? jsonNumber(b.score) : "") << "," << (b.found ? std::to_string(b.inliers) : "") << ","
+            << (b.found && b.inlierFraction >= 0 ? jsonNumber(b.inlierFraction) : "") << ","
+            << (b.twoPlaneDecision == cv::TWO_PLANE_CONSISTENT ? 1 : 0) << "," << (acc ? 1 : 0) << ","
+            << (truth.empty() ? (acc ? 0 : 1) : (acc && b.label == truth ? 1 : 0)) << ","
+            << (b.found ? std::to_string(b.support) : "") << "," << (b.found ? jsonNumber(b.lenientScore) : "")
+            << "," << (b.h1Decision >= 0 ? std::to_string(b.h1Decision) : "") << ","
+            << (b.found && b.inlierFraction > 0 ? std::to_string(cvRound(b.inliers / b.inlierFraction)) : "")
+            << "," << (b.found ? std::to_string(b.secondSeeds) : "") << ","
+            << (b.twoPlaneDecision >= 0 ? std::to_string(b.twoPlaneDecision) : "") << ","
+            << (b.found ? std::to_string(b.twoPlaneFlags) : "") << ","
+            << (b.twoPlaneDecision >= 0 ? std::to_string(b.inliers2) : "") << ","
+            << (b.eq7 >= 0 ? jsonNumber(b.eq7) : "") << ","
+            << (b.sampson >= 0 ? jsonNumber(b.sampson) : "") << ","
+            << (b.parallax >= 0 ? jsonNumber(b.parallax) : "") << ","
+            << (b.relativeError >= 0 ? jsonNumber(b.relativeError) : "") << ","
+            << (b.parallaxPx >= 0 ? jsonNumber(b.parallaxPx) : "") << "\n";
+    }
+    return viewCorrect;
+}
+
+//! summary.json's combined_calibration entry (and the same on stdout).
+void writeCalibration(std::ostream& js, const std::vector<Fold>& folds, double costRatio)
+{
+    js << "  \"combined_calibration\": {\"cost_ratio\": " << jsonNumber(costRatio) << ", \"folds\": [";
+    std::cout << "combined: operating threshold per fold, calibrated on the other folds (cost ratio " << costRatio
+              << "):" << std::endl;
+    for (size_t f = 0; f < folds.size(); f++)
+    {
+        const cv::RocOperatingPoint& op = folds[f].op;
+        js << (f ? ", " : "") << "{\"images\": " << folds[f].images << ", \"threshold\": " << jsonNumber(op.first.threshold)
+           << ", \"expected_fpr\": " << jsonNumber(op.fpr) << ", \"expected_tpr\": " << jsonNumber(op.tpr) << "}";
+        std::cout << "  fold " << f << ": " << folds[f].images << " images, threshold " << op.first.threshold
+                  << " (on the others: FPR " << op.fpr << ", TPR " << op.tpr << ")" << std::endl;
+    }
+    js << "]},\n";
+}
+
+/** Writes roc.csv, detections.csv, summary.json and roc.png, and the summary table on stdout;
+`results` holds lowe (added_over_lowe compares every method with it). */
+void writeOutputs(const Options& o, const TestSet& t, const Prepared& p, const std::vector<MethodResult>& results,
+                  const std::vector<Fold>& combinedFolds)
+{
+    // The ROC convex hull of every method's curve: what mixing them could reach.
+    cv::Ptr<cv::RocConvexHull> hull = cv::RocConvexHull::create();
+    for (const MethodResult& r : results)
+        hull->addCurve(r.name, r.curve.fpr, r.curve.tpr, r.curve.threshold);
+    const MethodResult& lowe = *std::find_if(results.begin(), results.end(),
+                                             [](const MethodResult& r) { return r.name == "lowe"; });
+    const std::vector<char> loweAtFpr0 = correctAbove(lowe.best, t.truth, thresholdAtFpr0(lowe.curve));
+
+    double extractSum = 0, matchSum = 0;
+    for (double v : p.extractMs)
+        extractSum += v;
+    for (double v : p.matchMs)
+        matchSum += v;
+    std::ofstream roc(o.outDir + "/roc.csv");
+    roc << "method,threshold,fpr,tpr,mir\n";
+    std::ofstream det(o.outDir + "/detections.csv");
+    det << "image,label,method,detected_label,view,score,inliers,inlier_fraction,verified_3d,accepted,correct,"
+           "support,lenient_score,h1_decision,visible,second_seeds,two_plane_decision,two_plane_flags,inliers2,"
+           "eq7_error,sampson_px,parallax,relative_error,parallax_px\n";
+    std::ostringstream js;
+    js << "{\n  \"dataset\": " << jsonString(o.dataset) << ",\n  \"n_train\": " << t.train.size()
+       << ",\n  \"n_test\": " << t.nTest << ",\n  \"n_positive\": " << t.nPos << ",\n  \"n_negative\": " << t.nNeg
+       << ",\n  \"threads\": " << cv::getNumThreads() << ",\n  \"timing\": {\"extract_ms_per_image\": "
+       << jsonNumber(extractSum / p.extractMs.size()) << ", \"match_ms_per_query\": " << jsonNumber(matchSum / t.nTest)
+       << "},\n";
+    if (o.wantCombined)
+        writeCalibration(js, combinedFolds, o.costRatio);
+    js << "  \"methods\": {";
+    std::cout << std::left << std::setw(15) << "method" << std::setw(13) << "tpr@fpr0" << std::setw(8) << "auc"
+              << std::setw(11) << "product" << std::setw(10) << "fpr_def" << std::setw(10) << "tpr_def"
+              << std::setw(11) << "verify_ms" << "added_over_lowe" << std::endl;
+    for (size_t k = 0; k < results.size(); k++)
+    {
+        const MethodResult& r = results[k];
+        const Outcome atDefault = countAt(r.best, t.truth, -DBL_MAX, true);
+        const int viewCorrect = writeDetections(det, r, t);
+        for (size_t j = 0; j < r.curve.fpr.size(); j++)
+            roc << r.name << "," << r.curve.threshold[j] << "," << r.curve.fpr[j] << "," << r.curve.tpr[j] << ","
+                << r.curve.mir[j] << "\n";
+        const double t0 = tprAtFpr0(r.curve);
+        const double area = auc(r.curve);
+        // What the method adds over lowe at FPR = 0, and how much of it the strict verdict alone carries.
+        const std::vector<char> atFpr0 = correctAbove(r.best, t.truth, thresholdAtFpr0(r.curve));
+        int added = 0, addedStrictOnly = 0;
+        for (int i = 0; i < t.nTest; i++)
+            if (atFpr0[i] && !loweAtFpr0[i])
+            {
+                added++;
+                addedStrictOnly += r.best[i].support == cv::DETECTION_STRICT;
+            }
+        // Product accuracy is the TPR at the default acceptance.
+        const double pa = t.nPos ? (double)atDefault.tp / t.nPos : std::nan("");
+        const double va = t.hasView && t.nPos ? (double)viewCorrect / t.nPos : std::nan("");
+        const double fd = t.nNeg ? (double)atDefault.fp / t.nNeg : std::nan(""), td = pa;
+        js << (k ? ",\n" : "\n") << "    " << jsonString(r.name) << ": {\"tpr_at_fpr0\": " << jsonNumber(t0)
+           << ", \"auc\": " << jsonNumber(area) << ", \"product_accuracy\": " << jsonNumber(pa)
+           << ", \"view_accuracy\": " << jsonNumber(va) << ", \"fpr_at_default\": " << jsonNumber(fd)
+           << ", \"tpr_at_default\": " << jsonNumber(td) << ", \"verify_ms_per_query\": " << jsonNumber(r.verifyMs)
+           << ", \"added_over_lowe\": " << added << ", \"added_strict_only\": " << addedStrictOnly << "}";
+        std::cout << std::left << std::setw(15) << r.name << std::setw(13) << t0 << std::setw(8)
+                  << (std::isfinite(area) ? cv::format("%.3f", area) : std::string("-")) << std::setw(11) << pa
+                  << std::setw(10) << fd << std::setw(10) << td << std::setw(11) << r.verifyMs << added << std::endl;
+    }
+    js << "\n  }\n}\n";
+    closeWritten(roc, o.outDir + "/roc.csv");
+    closeWritten(det, o.outDir + "/detections.csv");
+    writeTextFile(o.outDir + "/summary.json", js.str());
+    drawRoc(results, hull->hull(), o.outDir + "/roc.png");
+    std::cout << "extract " << extractSum / p.extractMs.size() << " ms/image, match " << matchSum / t.nTest
+              << " ms/query; wrote " << o.outDir << "/{summary.json,roc.csv,detections.csv,roc.png}" << std::endl;
+}
+
+} // namespace
+
+int main(int argc, char** argv)
+{
+    Options o;
+    const int rc = parseOptions(argc, argv, o);
+    if (rc >= 0)
+        return rc;
+    if (o.threads >= 0)
+        cv::setNumThreads(o.threads);
+    if (!cv::utils::fs::createDirectories(o.outDir))
+    {
+        std::cerr << "error: cannot create the folder " << o.outDir << std::endl;
         return 1;
     }
-    const bool wantCombined = std::count(methodNames.begin(), methodNames.end(), "combined") > 0;
-    // added_over_lowe compares with lowe.
-    if (!std::count(methodNames.begin(), methodNames.end(), "lowe"))
-        methodNames.insert(methodNames.begin(), "lowe");
-
     try
     {
-        const std::vector<CsvRow> train = readCsv(dataset + "/train.csv");
-        std::vector<CsvRow> test = readCsv(dataset + "/test.csv");
-        if (limit > 0 && (size_t)limit < test.size())
-            test.resize(limit);
-        if (train.empty() || test.empty())
-            CV_Error(cv::Error::StsBadArg, "train.csv and test.csv need at least one row each");
-        const int nTest = (int)test.size();
-        std::vector<std::string> truth(nTest), truthView(nTest);
-        bool hasView = false;
-        int nPos = 0;
-        for (int i = 0; i < nTest; i++)
-        {
-            truth[i] = test[i].count("label") ? test[i].at("label") : std::string();
-            nPos += !truth[i].empty();
-            if (test[i].count("view") && !test[i].at("view").empty())
-            {
-                truthView[i] = test[i].at("view");
-                hasView = true;
-            }
-        }
-        const int nNeg = nTest - nPos;
-        std::cerr << dataset << ": " << train.size() << " views, " << nTest << " test images (" << nPos
-                  << " positive, " << nNeg << " negative)" << std::endl;
-
+        const TestSet t = readTestSet(o);
         cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
-        cv::Ptr<cv::ViewDatabase> db = rec->getDatabase();
-        if (parser.get<double>("accept-fraction") >= 0)
-            rec->getHomographyVerifier()->setAcceptFraction(parser.get<double>("accept-fraction"));
-        std::vector<Features> trainF(train.size()), testF(nTest);
-        std::vector<double> extractMs(train.size() + nTest);
-        runParallel("training views", (int)train.size(), [&](int i) {
-            const double t0 = nowMs();
-            trainF[i] = extract(db, joinPath(dataset, train[i].at("image")));
-            extractMs[i] = nowMs() - t0;
-        });
-        for (size_t i = 0; i < train.size(); i++)
-            rec->addViewFeatures(trainF[i].keypoints, trainF[i].descriptors, train[i].at("label"), trainF[i].size);
-        rec->train();
-        runParallel("test images", nTest, [&](int i) {
-            const double t0 = nowMs();
-            testF[i] = extract(db, joinPath(dataset, test[i].at("image")));
-            extractMs[train.size() + i] = nowMs() - t0;
-        });
-        std::vector<std::vector<cv::DMatch> > matches(nTest);
-        std::vector<double> matchMs(nTest);
-        runParallel("matching", nTest, [&](int i) {
-            const double t0 = nowMs();
-            db->match(testF[i].descriptors, matches[i]);
-            matchMs[i] = nowMs() - t0;
-        });
-
+        if (o.acceptFraction >= 0)
+            rec->getHomographyVerifier()->setAcceptFraction(o.acceptFraction);
+        const Prepared p = prepare(o, t, rec);
         std::vector<MethodResult> results;
         std::vector<Fold> combinedFolds;
-        for (const std::string& name : methodNames)
-        {
-            MethodResult r;
-            r.name = name;
-            r.best.resize(nTest);
-            std::vector<double> ms(nTest);
-            if (name.rfind("opencv_", 0) == 0)
-            {
-                const int method = name == "opencv_ransac" ? cv::RANSAC : cv::USAC_MAGSAC;
-                // findHomography seeds through the global RNG: one image at a time keeps it repeatable.
-                for (int i = 0; i < nTest; i++)
-                {
-                    const double t0 = nowMs();
-                    r.best[i] = peerBest(method, testF[i], matches[i], db, peerMinInliers);
-                    ms[i] = nowMs() - t0;
-                    if ((i + 1) % std::max(1, nTest / 10) == 0 || i + 1 == nTest)
-                        std::cerr << "  " << name << ": " << i + 1 << "/" << nTest << std::endl;
-                }
-            }
-            else
-            {
-                rec->setMethod(name == "lowe"           ? cv::RECOG3D_LOWE
-                               : name == "homography"   ? cv::RECOG3D_HOMOGRAPHY
-                               : name == "homography3d" ? cv::RECOG3D_HOMOGRAPHY_3D
-                                                        : cv::RECOG3D_COMBINED);
-                rec->setOperatingThreshold(-DBL_MAX);  // combined: every candidate; accepted by the folds below
-                runParallel(name, nTest, [&](int i) {
-                    const double t0 = nowMs();
-                    std::vector<cv::Detection> dets;
-                    rec->recognizeMatches(testF[i].keypoints, matches[i], testF[i].size, dets);
-                    ms[i] = nowMs() - t0;
-                    if (dets.empty())
-                        return;
-                    Best& b = r.best[i];
-                    b.found = b.accepted = true;
-                    b.view = dets[0].view;
-                    b.label = dets[0].label;
-                    b.score = dets[0].score;
-                    b.inliers = dets[0].numInliers;
-                    b.inlierFraction = dets[0].inlierFraction;
-                    b.support = dets[0].support;
-                    b.lenientScore = dets[0].lenientScore;
-                    b.h1Decision = dets[0].decision;
-                    if (dets[0].has3D)
-                    {
-                        b.twoPlaneDecision = dets[0].geometry.decision;
-                        b.eq7 = dets[0].geometry.consistencyError;
-                        b.sampson = dets[0].geometry.sampsonError;
-                        b.parallax = dets[0].geometry.parallax;
-                        b.relativeError = dets[0].geometry.relativeError;
-                        b.parallaxPx = dets[0].geometry.parallaxPx;
-                        b.inliers2 = (int)dets[0].geometry.inliers2.size();
-                    }
-                    b.twoPlaneFlags = dets[0].geometry.flags;
-                    b.secondSeeds = dets[0].geometry.secondSeeds;
-                });
-                if (name == "combined")
-                    combinedFolds = crossCalibrate(rec, r.best, truth, folds, costRatio);
-            }
-            double sum = 0;
-            for (double v : ms)
-                sum += v;
-            r.verifyMs = sum / nTest;
-            r.curve = rocCurve(r.best, truth, nPos, nNeg);
-            results.push_back(r);
-        }
-
-        // The ROC convex hull of every method's curve: what mixing them could reach.
-        cv::Ptr<cv::RocConvexHull> hull = cv::RocConvexHull::create();
-        for (const MethodResult& r : results)
-            hull->addCurve(r.name, r.curve.fpr, r.curve.tpr, r.curve.threshold);
-        const MethodResult* lowe = nullptr;
-        for (const MethodResult& r : results)
-            if (r.name == "lowe")
-                lowe = &r;
-        const std::vector<char> loweAtFpr0 = correctAbove(lowe->best, truth, thresholdAtFpr0(lowe->curve));
-
-        // Outputs.
-        double extractSum = 0, matchSum = 0;
-        for (double v : extractMs)
-            extractSum += v;
-        for (double v : matchMs)
-            matchSum += v;
-        std::ofstream roc(outDir + "/roc.csv");
-        roc << "method,threshold,fpr,tpr,mir\n";
-        std::ofstream det(outDir + "/detections.csv");
-        det << "image,label,method,detected_label,view,score,inliers,inlier_fraction,verified_3d,accepted,correct,"
-               "support,lenient_score,h1_decision,visible,second_seeds,two_plane_decision,two_plane_flags,inliers2,"
-               "eq7_error,sampson_px,parallax,relative_error,parallax_px\n";
-        std::ostringstream js;
-        js << "{\n  \"dataset\": " << jsonString(dataset) << ",\n  \"n_train\": " << train.size()
-           << ",\n  \"n_test\": " << nTest << ",\n  \"n_positive\": " << nPos << ",\n  \"n_negative\": " << nNeg
-           << ",\n  \"threads\": " << cv::getNumThreads() << ",\n  \"timing\": {\"extract_ms_per_image\": "
-           << jsonNumber(extractSum / extractMs.size()) << ", \"match_ms_per_query\": " << jsonNumber(matchSum / nTest)
-           << "},\n";
-        if (wantCombined)
-        {
-            js << "  \"combined_calibration\": {\"cost_ratio\": " << jsonNumber(costRatio) << ", \"folds\": [";
-            std::cout << "combined: operating threshold per fold, calibrated on the other folds (cost ratio "
-                      << costRatio << "):" << std::endl;
-            for (size_t f = 0; f < combinedFolds.size(); f++)
-            {
-                const cv::RocOperatingPoint& op = combinedFolds[f].op;
-                js << (f ? ", " : "") << "{\"images\": " << combinedFolds[f].images
-                   << ", \"threshold\": " << jsonNumber(op.first.threshold)
-                   << ", \"expected_fpr\": " << jsonNumber(op.fpr) << ", \"expected_tpr\": " << jsonNumber(op.tpr)
-                   << "}";
-                std::cout << "  fold " << f << ": " << combinedFolds[f].images << " images, threshold "
-                          << op.first.threshold << " (on the others: FPR " << op.fpr << ", TPR " << op.tpr << ")"
-                          << std::endl;
-            }
-            js << "]},\n";
-        }
-        js << "  \"methods\": {";
-        std::cout << std::left << std::setw(15) << "method" << std::setw(13) << "tpr@fpr0" << std::setw(8) << "auc"
-                  << std::setw(11) << "product" << std::setw(10) << "fpr_def" << std::setw(10) << "tpr_def"
-                  << std::setw(11) << "verify_ms" << "added_over_lowe" << std::endl;
-        for (size_t k = 0; k < results.size(); k++)
-        {
-            const MethodResult& r = results[k];
-            const Outcome atDefault = countAt(r.best, truth, -DBL_MAX, true);
-            int viewCorrect = 0;
-            for (int i = 0; i < nTest; i++)
-            {
-                const Best& b = r.best[i];
-                const bool acc = b.found && b.accepted;
-                if (acc && !truth[i].empty() && b.label == truth[i])
-                    viewCorrect += b.view >= 0 && train[b.view].at("image") == truthView[i];
-                det << csvField(test[i].at("image")) << "," << csvField(truth[i]) << "," << r.name << ","
-                    << csvField(b.found ? b.label : "") << "," << (b.found ? std::to_string(b.view) : "") << ","
-                    << (b.found ? jsonNumber(b.score) : "") << "," << (b.found ? std::to_string(b.inliers) : "") << ","
-                    << (b.found && b.inlierFraction >= 0 ? jsonNumber(b.inlierFraction) : "") << ","
-                    << (b.twoPlaneDecision == cv::TWO_PLANE_CONSISTENT ? 1 : 0) << "," << (acc ? 1 : 0) << ","
-                    << (truth[i].empty() ? (acc ? 0 : 1) : (acc && b.label == truth[i] ? 1 : 0)) << ","
-                    << (b.found ? std::to_string(b.support) : "") << "," << (b.found ? jsonNumber(b.lenientScore) : "")
-                    << "," << (b.h1Decision >= 0 ? std::to_string(b.h1Decision) : "") << ","
-                    << (b.found && b.inlierFraction > 0 ? std::to_string(cvRound(b.inliers / b.inlierFraction)) : "")
-                    << "," << (b.found ? std::to_string(b.secondSeeds) : "") << ","
-                    << (b.twoPlaneDecision >= 0 ? std::to_string(b.twoPlaneDecision) : "") << ","
-                    << (b.found ? std::to_string(b.twoPlaneFlags) : "") << ","
-                    << (b.twoPlaneDecision >= 0 ? std::to_string(b.inliers2) : "") << ","
-                    << (b.eq7 >= 0 ? jsonNumber(b.eq7) : "") << ","
-                    << (b.sampson >= 0 ? jsonNumber(b.sampson) : "") << ","
-                    << (b.parallax >= 0 ? jsonNumber(b.parallax) : "") << ","
-                    << (b.relativeError >= 0 ? jsonNumber(b.relativeError) : "") << ","
-                    << (b.parallaxPx >= 0 ? jsonNumber(b.parallaxPx) : "") << "\n";
-            }
-            for (size_t j = 0; j < r.curve.fpr.size(); j++)
-                roc << r.name << "," << r.curve.threshold[j] << "," << r.curve.fpr[j] << "," << r.curve.tpr[j] << ","
-                    << r.curve.mir[j] << "\n";
-            const double t0 = tprAtFpr0(r.curve);
-            const double area = auc(r.curve);
-            // What the method adds over lowe at FPR = 0, and how much of it the strict verdict alone carries.
-            const std::vector<char> atFpr0 = correctAbove(r.best, truth, thresholdAtFpr0(r.curve));
-            int added = 0, addedStrictOnly = 0;
-            for (int i = 0; i < nTest; i++)
-                if (atFpr0[i] && !loweAtFpr0[i])
-                {
-                    added++;
-                    addedStrictOnly += r.best[i].support == cv::DETECTION_STRICT;
-                }
-            // Product accuracy is the TPR at the default acceptance.
-            const double pa = nPos ? (double)atDefault.tp / nPos : std::nan("");
-            const double va = hasView && nPos ? (double)viewCorrect / nPos : std::nan("");
-            const double fd = nNeg ? (double)atDefault.fp / nNeg : std::nan(""), td = pa;
-            js << (k ? ",\n" : "\n") << "    " << jsonString(r.name) << ": {\"tpr_at_fpr0\": " << jsonNumber(t0)
-               << ", \"auc\": " << jsonNumber(area) << ", \"product_accuracy\": " << jsonNumber(pa)
-               << ", \"view_accuracy\": " << jsonNumber(va) << ", \"fpr_at_default\": " << jsonNumber(fd)
-               << ", \"tpr_at_default\": " << jsonNumber(td) << ", \"verify_ms_per_query\": " << jsonNumber(r.verifyMs)
-               << ", \"added_over_lowe\": " << added << ", \"added_strict_only\": " << addedStrictOnly << "}";
-            std::cout << std::left << std::setw(15) << r.name << std::setw(13) << t0 << std::setw(8)
-                      << (std::isfinite(area) ? cv::format("%.3f", area) : std::string("-")) << std::setw(11) << pa
-                      << std::setw(10) << fd << std::setw(10) << td << std::setw(11) << r.verifyMs << added
-                      << std::endl;
-        }
-        js << "\n  }\n}\n";
-        closeWritten(roc, outDir + "/roc.csv");
-        closeWritten(det, outDir + "/detections.csv");
-        writeTextFile(outDir + "/summary.json", js.str());
-        drawRoc(results, hull->hull(), outDir + "/roc.png");
-        std::cout << "extract " << extractSum / extractMs.size() << " ms/image, match " << matchSum / nTest
-                  << " ms/query; wrote " << outDir << "/{summary.json,roc.csv,detections.csv,roc.png}" << std::endl;
+        for (const std::string& name : o.methods)
+            results.push_back(runMethod(name, o, t, p, rec, combinedFolds));
+        writeOutputs(o, t, p, results, combinedFolds);
     }
     catch (const cv::Exception& e)
     {
