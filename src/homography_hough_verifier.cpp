@@ -176,8 +176,7 @@ public:
         gather(pool, set, T1, T2, b1, b2);
         res.cost = dampedCost(h, b1.data(), b2.data(), (int)b1.size(), pxPerUnit, sigma_) / (2. * set.size());
         const int visible = countVisible(H, trainKeypoints, queryKeypoints, querySize);
-        const int floor = (int)std::ceil(minVisibleFraction_ * countUsable(trainKeypoints));
-        res.inlierFraction = (double)res.numInliers / std::max(std::max(visible, floor), res.numInliers);
+        res.inlierFraction = (double)res.numInliers / std::max(std::max(visible, minVisible_), res.numInliers);
         res.score = res.numInliers;
         res.decision = res.inlierFraction >= acceptFraction_ ? VERIFY_ACCEPT : VERIFY_UNDECIDED;
         return res;
@@ -238,11 +237,11 @@ public:
         maxScaleChange_ = f;
     }
 
-    double getMinVisibleFraction() const CV_OVERRIDE { return minVisibleFraction_; }
-    void setMinVisibleFraction(double fraction) CV_OVERRIDE
+    int getMinVisible() const CV_OVERRIDE { return minVisible_; }
+    void setMinVisible(int keypoints) CV_OVERRIDE
     {
-        CV_Check(fraction, fraction >= 0 && fraction <= 1, "minVisibleFraction must be in [0, 1]");
-        minVisibleFraction_ = fraction;
+        CV_CheckGE(keypoints, 0, "minVisible must be >= 0");
+        minVisible_ = keypoints;
     }
     int getRestartSupport() const CV_OVERRIDE { return restartSupport_; }
     void setRestartSupport(int n) CV_OVERRIDE
@@ -258,7 +257,7 @@ public:
            << "orientationTolerance" << orientTol_ << "minInliers" << minInliers_ << "acceptFraction"
            << acceptFraction_ << "maxIterations" << maxIterations_ << "maxFitIterations" << maxFitIterations_
            << "maxScaleChange" << maxScaleChange_ << "restartSupport" << restartSupport_
-           << "minVisibleFraction" << minVisibleFraction_;
+           << "minVisible" << minVisible_;
     }
 
     //! The strong guarantee: read into a copy, taken only when every value is valid.
@@ -279,9 +278,9 @@ public:
         readOptional(fn, "maxFitIterations", fi);
         readOptional(fn, "maxScaleChange", ms);
         readOptional(fn, "restartSupport", rs);
-        double mv = minVisibleFraction_;
-        readOptional(fn, "minVisibleFraction", mv);
-        setMinVisibleFraction(mv);
+        int mv = minVisible_;
+        readOptional(fn, "minVisible", mv);
+        setMinVisible(mv);
         setSigma(s);
         setInlierThreshold(t);
         setScaleTolerance(st);
@@ -317,12 +316,6 @@ private:
         const DMatch& m = matches[set[0]];
         H = keypointSimilarity(trainKeypoints[m.trainIdx], queryKeypoints[m.queryIdx]);
         return isFinite(H);
-    }
-
-    //! Training keypoints with finite coordinates and a positive size.
-    static int countUsable(const std::vector<KeyPoint>& trainKeypoints)
-    {
-        return (int)std::count_if(trainKeypoints.begin(), trainKeypoints.end(), [](const KeyPoint& k) { return isUsable(k); });
     }
 
     /** Training keypoints that H maps inside the query at a scale the query's detector
@@ -581,7 +574,7 @@ private:
     int maxIterations_ = 5, maxFitIterations_ = 20;
     double maxScaleChange_ = 10.;
     int restartSupport_ = 40;
-    double minVisibleFraction_ = 0.25;
+    int minVisible_ = 40;
 };
 
 } // namespace

@@ -73,8 +73,8 @@ public:
     void setMaxFitIterations(int v) CV_OVERRIDE { inner_->setMaxFitIterations(v); }
     double getMaxScaleChange() const CV_OVERRIDE { return inner_->getMaxScaleChange(); }
     void setMaxScaleChange(double v) CV_OVERRIDE { inner_->setMaxScaleChange(v); }
-    double getMinVisibleFraction() const CV_OVERRIDE { return inner_->getMinVisibleFraction(); }
-    void setMinVisibleFraction(double v) CV_OVERRIDE { inner_->setMinVisibleFraction(v); }
+    int getMinVisible() const CV_OVERRIDE { return inner_->getMinVisible(); }
+    void setMinVisible(int v) CV_OVERRIDE { inner_->setMinVisible(v); }
     int getRestartSupport() const CV_OVERRIDE { return inner_->getRestartSupport(); }
     void setRestartSupport(int v) CV_OVERRIDE { inner_->setRestartSupport(v); }
 

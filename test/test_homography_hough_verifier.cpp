@@ -732,7 +732,7 @@ TEST(Recog3D_HomographyHoughVerifier, persistence_round_trip)
 {
     Ptr<HomographyHoughVerifier> a = HomographyHoughVerifier::create(2., 4., 0.4, 20., 8, 0.5, 3, 7, 5.);
     a->setRestartSupport(25);
-    a->setMinVisibleFraction(0.4);
+    a->setMinVisible(55);
     FileStorage fs(".json", FileStorage::WRITE | FileStorage::MEMORY);
     fs << "v" << "{";
     a->write(fs);
@@ -750,7 +750,7 @@ TEST(Recog3D_HomographyHoughVerifier, persistence_round_trip)
     EXPECT_EQ(7, b->getMaxFitIterations());
     EXPECT_EQ(5., b->getMaxScaleChange());
     EXPECT_EQ(25, b->getRestartSupport());
-    EXPECT_EQ(0.4, b->getMinVisibleFraction());
+    EXPECT_EQ(55, b->getMinVisible());
 }
 
 // An H that maps most of the view outside the query leaves few keypoints visible; a
@@ -758,39 +758,59 @@ TEST(Recog3D_HomographyHoughVerifier, persistence_round_trip)
 // The view: 200 keypoints on a grid over 400 x 400 px. H shifts it 340 px left, so 30 of
 // them land in the 400 x 400 query, and 10 of those match exactly (query keypoints of
 // 7.5 px: the 8 px view keypoints stay above the query's smallest size when mapped).
+//! The view of few_visible_keypoints_do_not_accept_alone, with up to `inliers` of its visible keypoints matched.
+void shiftedView(int inliers, std::vector<KeyPoint>& train, std::vector<KeyPoint>& query, std::vector<DMatch>& matches)
+{
+    for (int y = 10; y < 400; y += 40)
+        for (int x = 0; x < 400; x += 20)
+        {
+            train.push_back(KeyPoint((float)x, (float)y, 8.f, 0.f));
+            if (x >= 340 && (inliers >= 30 || y == 10 || (x + y) % 80 == 10 || y == 370) &&
+                (int)matches.size() < inliers)
+            {
+                query.push_back(KeyPoint((float)(x - 340), (float)y, 7.5f, 0.f));
+                matches.push_back(DMatch((int)query.size() - 1, (int)train.size() - 1, 0, 0.f));
+            }
+        }
+}
+
 TEST(Recog3D_HomographyHoughVerifier, few_visible_keypoints_do_not_accept_alone)
 {
     const Size size(400, 400);
     const Matx33d H(1, 0, -340, 0, 1, 0, 0, 0, 1);
     std::vector<KeyPoint> train, query;
     std::vector<DMatch> matches;
-    for (int y = 10; y < 400; y += 40)
-        for (int x = 0; x < 400; x += 20)
-        {
-            train.push_back(KeyPoint((float)x, (float)y, 8.f, 0.f));
-            if (x >= 340 && (y == 10 || (x + y) % 80 == 10 || y == 370) && matches.size() < 10)
-            {
-                query.push_back(KeyPoint((float)(x - 340), (float)y, 7.5f, 0.f));
-                matches.push_back(DMatch((int)query.size() - 1, (int)train.size() - 1, 0, 0.f));
-            }
-        }
+    shiftedView(10, train, query, matches);
     ASSERT_EQ(200u, train.size());
     ASSERT_EQ(10u, matches.size());
     std::vector<int> seed(matches.size());
     for (size_t i = 0; i < seed.size(); i++)
         seed[i] = (int)i;
     Ptr<HomographyHoughVerifier> ver = HomographyHoughVerifier::create();
-    EXPECT_EQ(0.25, ver->getMinVisibleFraction());
+    EXPECT_EQ(40, ver->getMinVisible());
     const Verification floored = ver->verify(query, train, matches, seed, H, size, size);
     ASSERT_EQ(VERIFY_UNDECIDED, floored.decision);
     EXPECT_EQ(10, floored.numInliers);
-    EXPECT_DOUBLE_EQ(10. / 50., floored.inlierFraction);  // the floor: 0.25 x 200
-    ver->setMinVisibleFraction(0.);
+    EXPECT_DOUBLE_EQ(10. / 40., floored.inlierFraction);  // the floor: 40 keypoints
+    ver->setMinVisible(0);
     const Verification unfloored = ver->verify(query, train, matches, seed, H, size, size);
     EXPECT_EQ(VERIFY_ACCEPT, unfloored.decision);
     EXPECT_DOUBLE_EQ(10. / 30., unfloored.inlierFraction);
-    EXPECT_THROW(ver->setMinVisibleFraction(1.5), cv::Exception);
-    EXPECT_THROW(ver->setMinVisibleFraction(-0.1), cv::Exception);
+    EXPECT_THROW(ver->setMinVisible(-1), cv::Exception);
+
+    // A zoom onto that part of the view: all 30 visible keypoints match, and it accepts.
+    train.clear();
+    query.clear();
+    matches.clear();
+    shiftedView(30, train, query, matches);
+    ASSERT_EQ(30u, matches.size());
+    seed.resize(matches.size());
+    for (size_t i = 0; i < seed.size(); i++)
+        seed[i] = (int)i;
+    ver->setMinVisible(40);
+    const Verification zoom = ver->verify(query, train, matches, seed, H, size, size);
+    EXPECT_EQ(VERIFY_ACCEPT, zoom.decision);
+    EXPECT_DOUBLE_EQ(30. / 40., zoom.inlierFraction);
 }
 
 }} // namespace

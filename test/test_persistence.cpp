@@ -160,14 +160,14 @@ TEST(Recog3D_Persistence, failed_stage_read_changes_nothing)
     EXPECT_EQ(2., hough->getScaleBin());
 
     Ptr<HomographyHoughVerifier> ver = HomographyHoughVerifier::create();
-    ver->setMinVisibleFraction(0.1);
+    ver->setMinVisible(25);
     const String badVer = "%YAML:1.0\nv:\n  name: Recog3D_HomographyHoughVerifier\n  format_version: 1\n"
-                          "  sigma: 2.5\n  minVisibleFraction: 1.5\n";
+                          "  sigma: 2.5\n  minVisible: -3\n";
     FileStorage fv(badVer, FileStorage::READ | FileStorage::MEMORY);
     EXPECT_THROW(ver->read(fv["v"]), cv::Exception);
     EXPECT_EQ(1.5, ver->getSigma());
-    EXPECT_EQ(0.1, ver->getMinVisibleFraction());
-    EXPECT_EQ(0.1, throughFileStorage(ver, HomographyHoughVerifier::create())->getMinVisibleFraction());
+    EXPECT_EQ(25, ver->getMinVisible());
+    EXPECT_EQ(25, throughFileStorage(ver, HomographyHoughVerifier::create())->getMinVisible());
 }
 
 // A model without intrinsics read into a recognizer that had some clears them: the

@@ -91,8 +91,8 @@ public:
     void setMaxScaleChange(double v) CV_OVERRIDE { inner->setMaxScaleChange(v); }
     int getRestartSupport() const CV_OVERRIDE { return inner->getRestartSupport(); }
     void setRestartSupport(int v) CV_OVERRIDE { inner->setRestartSupport(v); }
-    double getMinVisibleFraction() const CV_OVERRIDE { return inner->getMinVisibleFraction(); }
-    void setMinVisibleFraction(double v) CV_OVERRIDE { inner->setMinVisibleFraction(v); }
+    int getMinVisible() const CV_OVERRIDE { return inner->getMinVisible(); }
+    void setMinVisible(int v) CV_OVERRIDE { inner->setMinVisible(v); }
 };
 
 // A candidate whose seed repeats an earlier one's is not verified again, but counts

@@ -60,13 +60,13 @@ points in either image that are nearly collinear, an orientation flip or a
 singular Jacobian over the training view, a local scale that varies by more than
 `maxScaleChange` over the training view, or non-finite values. A valid one is
 accepted when `inlierFraction` is at least `acceptFraction`, and undecided otherwise.
-inlierFraction = inliers / max(visible, inliers, ceil(minVisibleFraction x usable)):
-visible counts the training keypoints that H maps into the query image at a scale the
-query's detector reaches, usable the view's keypoints with finite coordinates and a
-positive size. The floor keeps an H that maps most of the view outside the query, or to
-below the detector's scale, from accepting on a handful of inliers among the few
-keypoints left visible: such a fit stays undecided (in RECOG3D_HOMOGRAPHY_3D it then
-needs the 3D check).
+inlierFraction = inliers / max(visible, inliers, minVisible): visible counts the training
+keypoints that H maps into the query image at a scale the query's detector reaches. The
+floor keeps an H that maps most of the view outside the query, or to below the detector's
+scale, from accepting on a handful of inliers among the few keypoints left visible (with
+the defaults, acceptance alone then needs 12 inliers, twice minInliers): such a fit stays
+undecided (in RECOG3D_HOMOGRAPHY_3D it then needs the 3D check). A zoom onto a part of the
+view, with many inliers among few visible keypoints, still accepts.
 score = numInliers.
 */
 class CV_EXPORTS_W HomographyHoughVerifier : public Algorithm
@@ -140,11 +140,11 @@ public:
     CV_WRAP virtual double getMaxScaleChange() const = 0;
     //! Sets the largest local scale ratio over the training view (>= 1).
     CV_WRAP virtual void setMaxScaleChange(double factor) = 0;
-    /** Floor on the denominator of inlierFraction, as a fraction of the view's usable keypoints
-    (see the class description). Default 0.25; 0 turns it off. */
-    CV_WRAP virtual double getMinVisibleFraction() const = 0;
-    //! Sets the visible-support floor (in [0, 1]); throws outside it.
-    CV_WRAP virtual void setMinVisibleFraction(double fraction) = 0;
+    /** Floor on the denominator of inlierFraction, in training keypoints (see the class
+    description). Default 40; 0 turns it off. */
+    CV_WRAP virtual int getMinVisible() const = 0;
+    //! Sets the visible-support floor (keypoints, >= 0); throws below 0.
+    CV_WRAP virtual void setMinVisible(int keypoints) = 0;
     //! Supports at least this large are refitted from each half (0: off). Default 40.
     CV_WRAP virtual int getRestartSupport() const = 0;
     //! Sets the support that triggers the refits from each half (>= 0; 0: off).
