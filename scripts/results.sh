@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Runs both evaluation tools on every set in ../shared/data (or $RECOG3D_DATA) and
-# writes doc/results.md (and the README's results table) from their summaries, and
-# doc/images/roc_<set>.png. Outputs of the runs go to out/results/.
+# writes doc/results.md (and the README's results table) from their summaries,
+# doc/images/roc_<set>.png, and the samples' pictures (scripts/tutorial_images.sh). Outputs of the runs go to out/results/.
 #   bash scripts/results.sh            # all sets
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
@@ -24,3 +24,5 @@ for set in "$data"/geometry/*/; do
 done
 python3 "$root/scripts/results_table.py" "$out" "$root/doc/results.md"
 echo "wrote $root/doc/results.md" >&2
+# The README's and the tutorial's pictures from the samples (the two planes of verify_pair).
+bash "$root/scripts/tutorial_images.sh"
