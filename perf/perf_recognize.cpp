@@ -6,7 +6,9 @@
 // view 0 under a 40-degree perspective warp in clutter. Stages, timed apart on the
 // same data: extract (SIFT on the query), match (kNN + ratio test against the
 // database; its kd-tree search runs on OpenCV's threads) and match_1thread (the same
-// under cv::setNumThreads(1)), vote (Hough), and vote+verify_<method>
+// under cv::setNumThreads(1)), match_flann (the same views and ratio test behind
+// FlannBasedMatcher with the same kd-tree parameters, which searches on one thread;
+// counters: its matches kept and its heap per view), vote (Hough), and vote+verify_<method>
 // (recognizeMatches, which votes and verifies). Counters: detections; per training view, the raw size of its
 // descriptors (128 floats per keypoint) and the heap the database really holds after
 // train() (keypoints, descriptors, FLANN index: glibc's mallinfo2 before and after
@@ -35,6 +37,11 @@ struct Setup
     std::vector<DMatch> matches;
     double descriptorBytesPerView = 0;
     double heapBytesPerView = -1;  // -1: not measurable here
+    // The same views behind FlannBasedMatcher(KDTreeIndexParams(4), SearchParams(64)), the
+    // kd-tree the database builds itself, and what it holds and keeps.
+    Ptr<ViewDatabase> flannDb;
+    double flannHeapBytesPerView = -1;
+    size_t flannMatches = 0;
 };
 
 //! Bytes allocated on the heap (in use), or -1 where mallinfo2 is missing.
@@ -77,10 +84,26 @@ const Setup& setup(int views)
     warped.copyTo(s->query, mask);
     s->rec->getDatabase()->detectAndCompute(s->query, s->kps, s->desc);
     s->rec->getDatabase()->match(s->desc, s->matches);
+
+    const Ptr<ViewDatabase> db = s->rec->getDatabase();
+    const double flannBefore = heapInUse();
+    s->flannDb = ViewDatabase::create(Ptr<Feature2D>(), makePtr<FlannBasedMatcher>(makePtr<flann::KDTreeIndexParams>(4),
+                                                                                    makePtr<flann::SearchParams>(64)),
+                                      db->getRatio(), db->getKnn());
+    for (int v = 0; v < views; v++)
+        s->flannDb->addViewFeatures(db->getViewKeypoints(v), db->getViewDescriptors(v), db->getLabel(v),
+                                    db->getViewSize(v));
+    s->flannDb->train();
+    // One search first: FlannBasedMatcher builds its index at the first knnMatch().
+    std::vector<DMatch> flannMatches;
+    s->flannDb->match(s->desc, flannMatches);
+    s->flannMatches = flannMatches.size();
+    if (flannBefore >= 0)
+        s->flannHeapBytesPerView = (heapInUse() - flannBefore) / views;
     return *s;
 }
 
-enum Stage { EXTRACT, MATCH, MATCH_1THREAD, VOTE, VERIFY };
+enum Stage { EXTRACT, MATCH, MATCH_1THREAD, MATCH_FLANN, VOTE, VERIFY };
 
 void Recognize(benchmark::State& state, Stage stage, int method)
 {
@@ -103,6 +126,7 @@ void Recognize(benchmark::State& state, Stage stage, int method)
         case EXTRACT: s.rec->getDatabase()->detectAndCompute(s.query, kps, desc); break;
         case MATCH:
         case MATCH_1THREAD: s.rec->getDatabase()->match(s.desc, matches); break;
+        case MATCH_FLANN: s.flannDb->match(s.desc, matches); break;
         case VOTE: s.rec->getHough()->cluster(s.kps, s.matches, viewKps, viewSizes, clusters); break;
         case VERIFY: s.rec->recognizeMatches(s.kps, s.matches, s.query.size(), dets); break;
         }
@@ -119,6 +143,12 @@ void Recognize(benchmark::State& state, Stage stage, int method)
         state.counters["heap_bytes_per_view"] = s.heapBytesPerView;
         state.counters["heap_over_descriptors"] = s.heapBytesPerView / s.descriptorBytesPerView;
     }
+    if (stage == MATCH_FLANN)
+    {
+        state.counters["matches_kept"] = (double)s.flannMatches;
+        if (s.flannHeapBytesPerView >= 0)
+            state.counters["flann_heap_bytes_per_view"] = s.flannHeapBytesPerView;
+    }
     state.counters["query_keypoints"] = (double)s.kps.size();
     state.counters["matches"] = (double)s.matches.size();
 }
@@ -134,6 +164,7 @@ void registerAll()
     const Entry entries[] = { { "extract", EXTRACT, RECOG3D_LOWE },
                               { "match", MATCH, RECOG3D_LOWE },
                               { "match_1thread", MATCH_1THREAD, RECOG3D_LOWE },
+                              { "match_flann", MATCH_FLANN, RECOG3D_LOWE },
                               { "vote", VOTE, RECOG3D_LOWE },
                               { "vote+verify_lowe", VERIFY, RECOG3D_LOWE },
                               { "vote+verify_homography", VERIFY, RECOG3D_HOMOGRAPHY },

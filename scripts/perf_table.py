@@ -119,6 +119,23 @@ def main(path, out):
                           f"{g['extract']['heap_over_descriptors']:.2f} |"
                           if 'heap_bytes_per_view' in g['extract'] else "- | - |"))
         lines.append("")
+        flann = [(views, recog.get(("match_1thread", views)), recog.get(("match_flann", views)))
+                 for views in sorted({v for (_, v) in recog})]
+        flann = [f for f in flann if f[1] and f[2]]
+        if flann:
+            lines += ["Matching against FlannBasedMatcher: the same views, descriptors, ratio test (nearest other "
+                      "label) and kd-tree parameters (4 trees, 64 checks) behind `FlannBasedMatcher`, which "
+                      "searches on one thread, against the database's own kd-tree on one thread. Matches kept by "
+                      "each, and the heap each database holds per view (the FLANN one after its first search, "
+                      "which builds its index).", "",
+                      "| views | ours 1 thread ms | FlannBasedMatcher ms | FLANN / ours | matches ours | "
+                      "matches FLANN | database KB per view ours | FLANN |", "|---|---|---|---|---|---|---|---|"]
+            for views, ours, fb in flann:
+                heap_ours = f"{ours['heap_bytes_per_view'] / 1024:.0f}" if "heap_bytes_per_view" in ours else "-"
+                heap_fb = f"{fb['flann_heap_bytes_per_view'] / 1024:.0f}" if "flann_heap_bytes_per_view" in fb else "-"
+                lines.append(f"| {views} | {ms(ours):.1f} | {ms(fb):.1f} | {ms(fb) / ms(ours):.2f} | "
+                             f"{ours['matches']:.0f} | {fb['matches_kept']:.0f} | {heap_ours} | {heap_fb} |")
+            lines.append("")
     if internal:
         lines += ["## Internal: hand-written kernels against the library calls that could replace them", "",
                   "CPU microseconds per 1000 calls on the same seeded inputs (perf/perf_internals.cpp), the ratio "

@@ -66,7 +66,8 @@ operations only, so that it runs on one double or on two at a time (Lanes).
 s = (m - 1) / (m + 1), |s| < 0.172, by its series up to s^19 (the next term is below
 0.2 ulp); c = (x - (u - 1)) / u restores what the rounding of u lost. `inverse`
 receives 1 / (1 + x), the derivative, which the correction needs anyway. Kept over std::log1p,
-which has no two-lane form: half its time per value, within 1 ulp (perf Internal/log1p). */
+which has no two-lane form: 1.5-2.5x faster per value in three runs, within 1 ulp (perf
+Internal/log1p). */
 template <typename Lanes>
 inline typename Lanes::Real log1pNonNegative(const typename Lanes::Real& x, typename Lanes::Real& inverse)
 {

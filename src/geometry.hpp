@@ -276,7 +276,7 @@ template <typename Entry> inline std::vector<int> usableSeed(const std::vector<i
 }
 
 /** Solves A x = b for a symmetric positive definite A with OpenCV's Cholesky (cv::Cholesky,
-on the stack; measured as fast as a hand-written one: perf Internal/cholesky8). False when A
+on the stack; 1.3-1.6x faster than the hand-written solve it replaced: perf Internal/cholesky8). False when A
 is not positive definite (a pivot below DBL_EPSILON) or x is not finite (NaN input, which
 cv::Cholesky lets through). */
 template <int n> inline bool choleskySolve(const Matx<double, n, n>& A, const Vec<double, n>& b, Vec<double, n>& x)
@@ -296,8 +296,8 @@ template <int n> inline bool choleskySolve(const Matx<double, n, n>& A, const Ve
 inline Matx33d skew(const Vec3d& a) { return Matx33d(0, -a[2], a[1], a[2], 0, -a[0], -a[1], a[0], 0); }
 
 /** Sampson distance of the pair (a, b) to x2^T F x1 = 0, in the units of the points; +inf when
-undefined. Kept over cv::sampsonDistance (its square, through InputArrays): 12x faster per pair,
-same values to 2e-16 (perf Internal/sampson). */
+undefined. Kept over cv::sampsonDistance (its square, through InputArrays): 12-15x faster per
+pair in three runs, same values to 2e-16 (perf Internal/sampson). */
 inline double sampson(const Matx33d& F, const Point2d& a, const Point2d& b)
 {
     const Vec3d x1(a.x, a.y, 1), x2(b.x, b.y, 1);
@@ -314,8 +314,8 @@ its own. The scan's answers exactly: a pair within the radius is at most one cel
 along each axis (the cell is twice the radius, and the cell coordinates, below 2^50,
 are off by less than 1/4), non-finite points never match (every comparison with NaN is
 false), and points beyond the grid's range are scanned. Kept over a library search: 1000
-queries on 1000 points take 1/8 of the scan and 1/13 of cv::flann's kd-tree radiusSearch,
-which is approximate (one answer in 1000 differs) (perf Internal/radius). */
+queries on 1000 points take 1/8-1/13 of the scan and 1/13-1/22 of cv::flann's kd-tree radiusSearch,
+which is approximate and randomised (1 or 2 answers in 1000 differ) (perf Internal/radius). */
 class RadiusQuery
 {
 public:

@@ -170,7 +170,7 @@ public:
     CV_WRAP virtual RocOperatingPoint calibrate(InputArrayOfArrays images, const std::vector<String>& labels,
                                                 double costRatio = 1.) = 0;
 
-    //! Cap on the Hough clusters verified per query, in vote order.
+    //! Cap on the Hough clusters verified per query, in vote order (default 200).
     CV_WRAP virtual int getMaxClusters() const = 0;
     //! Sets the cap on the clusters verified per query (>= 1).
     CV_WRAP virtual void setMaxClusters(int n) = 0;

@@ -102,11 +102,11 @@ public:
     //! Sizes of every view image, indexed by view.
     virtual const std::vector<Size>& viewSizes() const = 0;
 
-    //! Threshold of the ratio test: nearest over nearest-other-label distance must be below it.
+    //! Threshold of the ratio test: nearest over nearest-other-label distance must be below it (default 0.8).
     CV_WRAP virtual double getRatio() const = 0;
     //! Sets the ratio-test threshold, in (0, 1].
     CV_WRAP virtual void setRatio(double ratio) = 0;
-    //! Neighbours fetched per query descriptor (to find one with another label).
+    //! Neighbours fetched per query descriptor (to find one with another label; default 6).
     CV_WRAP virtual int getKnn() const = 0;
     //! Sets the neighbours fetched per query descriptor (>= 2).
     CV_WRAP virtual void setKnn(int knn) = 0;
@@ -119,7 +119,7 @@ public:
     CV_WRAP virtual int getMaxKeypoints() const = 0;
     //! Sets the keypoint cap (>= 0; 0: none); see getMaxKeypoints().
     CV_WRAP virtual void setMaxKeypoints(int n) = 0;
-    //! The detector and extractor used on images.
+    //! The detector and extractor used on images (default SIFT::create()).
     CV_WRAP virtual Ptr<Feature2D> getFeature2D() const = 0;
     //! Replaces the detector and extractor (not null); views already added keep their features,
     //! and read() keeps this detector.
