@@ -160,12 +160,15 @@ void sampsonOurs(benchmark::State& state)
 {
     static const Pairs p;
     std::vector<double> d(kCount);
+    // DoNotOptimize() on the data, not on each double: Google Benchmark 1.7's "+m,r" constraint
+    // lets GCC overwrite a double it is given with garbage.
     for (auto _ : state)
+    {
         for (int k = 0; k < kCount; k++)
-        {
             d[k] = recog3d::sampson(p.F, p.a[k], p.b[k]);
-            benchmark::DoNotOptimize(d[k]);
-        }
+        benchmark::DoNotOptimize(d.data());
+        benchmark::ClobberMemory();
+    }
     // cv::sampsonDistance returns the squared distance.
     double diff = 0;
     const Mat F(p.F);
@@ -190,11 +193,12 @@ void sampsonOpenCV(benchmark::State& state)
     }
     std::vector<double> d(kCount);
     for (auto _ : state)
+    {
         for (int k = 0; k < kCount; k++)
-        {
             d[k] = std::sqrt(sampsonDistance(x1[k], x2[k], F));
-            benchmark::DoNotOptimize(d[k]);
-        }
+        benchmark::DoNotOptimize(d.data());
+        benchmark::ClobberMemory();
+    }
 }
 
 std::vector<double> logInputs()
