@@ -304,7 +304,7 @@ public:
         readOptional(fn, "hasIntrinsics", hasK);
         Matx33d K = Matx33d::eye();
         readOptional(fn, "intrinsics", K);
-        HoughRecognizerImpl check(Ptr<Feature2D>(SIFT::create()), Ptr<DescriptorMatcher>());
+        HoughRecognizerImpl check{ Ptr<Feature2D>(), Ptr<DescriptorMatcher>() };
         check.setMethod(method);
         check.setMaxClusters(maxClusters);
         check.setOperatingThreshold(threshold);
