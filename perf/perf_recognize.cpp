@@ -9,7 +9,7 @@
 // under cv::setNumThreads(1)), match_flann (the same views and ratio test behind
 // FlannBasedMatcher with the same kd-tree parameters, which searches on one thread;
 // counters: its matches kept and its heap per view), vote (Hough), and vote+verify_<method>
-// (recognizeMatches, which votes and verifies). Counters: detections; per training view, the raw size of its
+// (recognizeMatches, which votes and verifies; combined is the default method). Counters: detections; per training view, the raw size of its
 // descriptors (128 floats per keypoint) and the heap the database really holds after
 // train() (keypoints, descriptors, FLANN index: glibc's mallinfo2 before and after
 // building it), and their ratio; the query's keypoint and match counts.
@@ -168,7 +168,8 @@ void registerAll()
                               { "vote", VOTE, RECOG3D_LOWE },
                               { "vote+verify_lowe", VERIFY, RECOG3D_LOWE },
                               { "vote+verify_homography", VERIFY, RECOG3D_HOMOGRAPHY },
-                              { "vote+verify_homography3d", VERIFY, RECOG3D_HOMOGRAPHY_3D } };
+                              { "vote+verify_homography3d", VERIFY, RECOG3D_HOMOGRAPHY_3D },
+                              { "vote+verify_combined", VERIFY, RECOG3D_COMBINED } };
     for (const Entry& e : entries)
         for (int views : { 10, 100, 1000 })
         {

@@ -119,6 +119,16 @@ def main(path, out):
                           f"{g['extract']['heap_over_descriptors']:.2f} |"
                           if 'heap_bytes_per_view' in g['extract'] else "- | - |"))
         lines.append("")
+        combined = [(views, recog.get(("vote+verify_lowe", views)), recog.get(("vote+verify_combined", views)))
+                    for views in sorted({v for (_, v) in recog})]
+        combined = [c for c in combined if c[1] and c[2]]
+        if combined:
+            lines += ["The default method, `RECOG3D_COMBINED` (both verdicts from one pass), on the same query: "
+                      "vote+verify ms and its ratio to lowe's.", "",
+                      "| views | vote+verify lowe | combined | combined / lowe |", "|---|---|---|---|"]
+            for views, lowe, comb in combined:
+                lines.append(f"| {views} | {ms(lowe):.2f} | {ms(comb):.2f} | {ms(comb) / ms(lowe):.2f} |")
+            lines.append("")
         flann = [(views, recog.get(("match_1thread", views)), recog.get(("match_flann", views)))
                  for views in sorted({v for (_, v) in recog})]
         flann = [f for f in flann if f[1] and f[2]]
