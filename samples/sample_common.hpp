@@ -7,7 +7,6 @@
 #include <opencv2/recog3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/core/utils/filesystem.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -357,13 +356,6 @@ inline void closeWritten(std::ofstream& out, const std::string& path)
     out.close();
     if (!out)
         CV_Error(cv::Error::StsError, "cannot write " + path);
-}
-
-//! Creates `dir` and its parents; throws a cv::Exception naming it when it cannot.
-inline void makeDirectories(const std::string& dir)
-{
-    if (!cv::utils::fs::createDirectories(dir))
-        CV_Error(cv::Error::StsError, "cannot create the folder " + dir);
 }
 
 inline void drawFigure(const cv::Mat& im1, const cv::Mat& im2, const Figure& fig, const std::string& path)

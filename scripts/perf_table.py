@@ -119,9 +119,13 @@ def main(path, out):
                           f"{g['extract']['heap_over_descriptors']:.2f} |"
                           if 'heap_bytes_per_view' in g['extract'] else "- | - |"))
         lines.append("")
-        combined = [(views, recog.get(("vote+verify_lowe", views)), recog.get(("vote+verify_combined", views)))
+        def both(first, second):
+            """(views, first stage, second stage) for every view count that has both stages."""
+            rows = [(views, recog.get((first, views)), recog.get((second, views)))
                     for views in sorted({v for (_, v) in recog})]
-        combined = [c for c in combined if c[1] and c[2]]
+            return [r for r in rows if r[1] and r[2]]
+
+        combined = both("vote+verify_lowe", "vote+verify_combined")
         if combined:
             lines += ["The default method, `RECOG3D_COMBINED` (both verdicts from one pass), on the same query: "
                       "vote+verify ms and its ratio to lowe's.", "",
@@ -129,9 +133,7 @@ def main(path, out):
             for views, lowe, comb in combined:
                 lines.append(f"| {views} | {ms(lowe):.2f} | {ms(comb):.2f} | {ms(comb) / ms(lowe):.2f} |")
             lines.append("")
-        flann = [(views, recog.get(("match_1thread", views)), recog.get(("match_flann", views)))
-                 for views in sorted({v for (_, v) in recog})]
-        flann = [f for f in flann if f[1] and f[2]]
+        flann = both("match_1thread", "match_flann")
         if flann:
             lines += ["Matching against FlannBasedMatcher: the same views, descriptors, ratio test (nearest other "
                       "label) and kd-tree parameters (4 trees, 64 checks) behind `FlannBasedMatcher`, which "
