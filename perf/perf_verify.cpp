@@ -13,6 +13,8 @@
 // (perf_scenarios.hpp), with homography3d as the strict classifier.
 // Hough/vote/<matches>/<inlier_pct>: the Hough voting alone on the Verify scenarios, the
 // part of recog3d's time that no verification can save (counter: clusters).
+// Hough/vote_hash/<matches>/<inlier_pct>: the same through the voting's hash table instead of
+// its dense grid (counter same_clusters: 1 when both give the same clusters).
 #include <benchmark/benchmark.h>
 
 #include "perf_scenarios.hpp"
@@ -138,6 +140,29 @@ void HoughVote(benchmark::State& state)
     state.counters["clusters"] = (double)clusters.size();
 }
 
+/** Hough/vote_hash/<matches>/<inlier_pct>: the same with the hash table that backs the grid
+(a cap of 16 x matches - 1 bins sends the view there; the cap does not bind: counter
+`same_clusters` is 1 when the clusters equal Hough/vote's). */
+void HoughVoteHash(benchmark::State& state)
+{
+    const PlaneScene& s = scenario((int)state.range(0), (int)state.range(1));
+    Ptr<SimilarityHough> grid = SimilarityHough::create(), hash = SimilarityHough::create();
+    hash->setMaxBinsPerView(16 * (int)s.matches.size() - 1);
+    std::vector<HoughCluster> expected, clusters;
+    grid->cluster(s.query, s.matches, { s.train }, { s.trainSize }, expected);
+    for (auto _ : state)
+    {
+        hash->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+        benchmark::DoNotOptimize(clusters);
+    }
+    bool same = expected.size() == clusters.size();
+    for (size_t k = 0; same && k < clusters.size(); k++)
+        same = expected[k].view == clusters[k].view && expected[k].bin == clusters[k].bin &&
+               expected[k].matches == clusters[k].matches;
+    state.counters["clusters"] = (double)clusters.size();
+    state.counters["same_clusters"] = same;
+}
+
 void registerAll()
 {
     const std::pair<const char*, int> methods[] = { { "recog3d_homography", kRecog3D },
@@ -157,7 +182,10 @@ void registerAll()
             }
     for (int n : { 100, 1000, 5000 })
         for (int pct : { 90, 50, 20, 5, 0 })
+        {
             benchmark::RegisterBenchmark("Hough/vote", HoughVote)->Args({ n, pct })->Unit(benchmark::kMicrosecond);
+            benchmark::RegisterBenchmark("Hough/vote_hash", HoughVoteHash)->Args({ n, pct })->Unit(benchmark::kMicrosecond);
+        }
     for (const auto& m : methods)
         for (int n : { 100, 1000, 5000 })
             for (int pct : { 90, 50, 20, 5, 0 })

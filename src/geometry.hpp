@@ -58,12 +58,21 @@ inline Mat selectRows(const Mat& m, const std::vector<int>& idx)
 
 inline double keypointAngle(const KeyPoint& k) { return k.angle < 0.f ? 0. : (double)k.angle; }
 
-//! Wraps an angle difference in degrees into [-180, 180).
+/** Wraps an angle difference in degrees into [-180, 180): fmod(a + 180, 360) - 180, with
+the usual range (a difference of two angles in [0, 360)) done without fmod. Bit for bit
+fmod's result: there fmod returns a + 180 or, above 360, a + 180 - 360, which double
+subtraction gives exactly (Sterbenz). */
 inline double wrapDegrees(double a)
 {
-    a = std::fmod(a + 180., 360.);
-    if (a < 0)
-        a += 360.;
+    a += 180.;
+    if (a > -360. && a < 720.)
+        a = a < 0. ? a + 360. : a < 360. ? a : a - 360.;
+    else
+    {
+        a = std::fmod(a, 360.);
+        if (a < 0)
+            a += 360.;
+    }
     return a - 180.;
 }
 

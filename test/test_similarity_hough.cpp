@@ -3,6 +3,7 @@
 #include "test_precomp.hpp"
 #include "test_synthetic.hpp"
 
+#include <map>
 #include <set>
 #include <tuple>
 
@@ -163,6 +164,186 @@ TEST(Recog3D_SimilarityHough, bad_input)
 namespace opencv_test { namespace {
 
 using namespace recog3d_test;
+
+/** The clusters of SimilarityHough::cluster() computed plainly, as its documentation states
+them: every usable match votes into its 16 bins, in match order, one std::map of bins per
+call; a view holding maxBinsPerView bins takes no new ones; the bins with minVotes distinct
+query keypoints, most votes first, ties by (view, x, y, scale, orientation). The pose
+arithmetic is written as the library writes it, so the bins agree bit for bit. */
+std::vector<HoughCluster> referenceClusters(double orientationBin, double scaleBin, double locationBin, int minVotes,
+                                            int maxBinsPerView, const std::vector<KeyPoint>& query,
+                                            const std::vector<DMatch>& matches,
+                                            const std::vector<std::vector<KeyPoint> >& views,
+                                            const std::vector<Size>& sizes)
+{
+    typedef std::tuple<int, int, int, int, int> Key;  // view, x, y, s, o
+    std::map<Key, std::vector<int> > bins;
+    std::vector<int> binsOfView(views.size(), 0);
+    const int nOrient = cvRound(360. / orientationBin);
+    const auto usable = [](const KeyPoint& k) {
+        return std::isfinite(k.pt.x) && std::isfinite(k.pt.y) && std::isfinite(k.size) && k.size > 0.f &&
+               std::isfinite(k.angle);
+    };
+    for (size_t i = 0; i < matches.size(); i++)
+    {
+        const DMatch& m = matches[i];
+        const KeyPoint &q = query[m.queryIdx], &t = views[m.imgIdx][m.trainIdx];
+        if (!usable(q) || !usable(t))
+            continue;
+        const Size vs = sizes[m.imgIdx];
+        const double maxDim = std::max(vs.width, vs.height);
+        const double scale = (double)q.size / t.size;
+        double theta = std::fmod((q.angle < 0.f ? 0. : q.angle) - (t.angle < 0.f ? 0. : t.angle) + 180., 360.);
+        if (theta < 0)
+            theta += 360.;
+        theta -= 180.;
+        const double c = scale * std::cos(theta * CV_PI / 180.), sn = scale * std::sin(theta * CV_PI / 180.);
+        const double dx = (vs.width - 1) * 0.5 - t.pt.x, dy = (vs.height - 1) * 0.5 - t.pt.y;
+        const double px = q.pt.x + c * dx + -sn * dy, py = q.pt.y + sn * dx + c * dy;
+        const int s0 = (int)std::floor(std::log(scale) / std::log(scaleBin) - 0.5);
+        const int o0 = (int)std::floor(theta / orientationBin - 0.5);
+        for (int ds = 0; ds < 2; ds++)
+        {
+            const double width = locationBin * maxDim * std::pow(scaleBin, s0 + ds + 0.5);
+            const double vx = px / width, vy = py / width;
+            if (!(std::abs(vx) < 1e6 && std::abs(vy) < 1e6))
+                continue;
+            const int x0 = (int)std::floor(vx - 0.5), y0 = (int)std::floor(vy - 0.5);
+            for (int bx = x0; bx <= x0 + 1; bx++)
+                for (int by = y0; by <= y0 + 1; by++)
+                    for (int bo = o0; bo <= o0 + 1; bo++)
+                    {
+                        const Key key(m.imgIdx, bx, by, s0 + ds, (bo % nOrient + nOrient) % nOrient);
+                        auto it = bins.find(key);
+                        if (it == bins.end())
+                        {
+                            if (binsOfView[m.imgIdx] >= maxBinsPerView)
+                                continue;
+                            binsOfView[m.imgIdx]++;
+                            it = bins.emplace(key, std::vector<int>()).first;
+                        }
+                        it->second.push_back((int)i);
+                    }
+        }
+    }
+    std::vector<std::pair<Key, const std::vector<int>*> > kept;
+    for (const auto& b : bins)
+    {
+        std::set<int> queries;
+        for (int i : b.second)
+            queries.insert(matches[i].queryIdx);
+        if ((int)queries.size() >= minVotes)
+            kept.emplace_back(b.first, &b.second);
+    }
+    std::stable_sort(kept.begin(), kept.end(), [](const std::pair<Key, const std::vector<int>*>& a,
+                                                  const std::pair<Key, const std::vector<int>*>& b) {
+        return a.second->size() > b.second->size();
+    });
+    std::vector<HoughCluster> out(kept.size());
+    for (size_t k = 0; k < kept.size(); k++)
+    {
+        out[k].view = std::get<0>(kept[k].first);
+        out[k].bin = Vec4i(std::get<1>(kept[k].first), std::get<2>(kept[k].first), std::get<3>(kept[k].first),
+                           std::get<4>(kept[k].first));
+        out[k].matches = *kept[k].second;
+    }
+    return out;
+}
+
+/** Seeded inputs: 1-6 views of random keypoints, a query with one consistent object in view 0
+among random matches, and now and then unusable keypoints, angle-less query keypoints and
+repeated matches. */
+void randomVotingInput(RNG& rng, int trial, std::vector<KeyPoint>& query, std::vector<DMatch>& matches,
+                       std::vector<std::vector<KeyPoint> >& views, std::vector<Size>& sizes)
+{
+    const int nViews = 1 + rng.uniform(0, 6);
+    views.assign(nViews, std::vector<KeyPoint>());
+    sizes.resize(nViews);
+    for (int v = 0; v < nViews; v++)
+    {
+        sizes[v] = Size(rng.uniform(50, 800), rng.uniform(50, 800));
+        const int n = rng.uniform(1, 300);
+        for (int i = 0; i < n; i++)
+            views[v].push_back(KeyPoint(rng.uniform(0.f, (float)sizes[v].width), rng.uniform(0.f, (float)sizes[v].height),
+                                        (float)std::exp(rng.uniform(0., 3.)), rng.uniform(0.f, 360.f)));
+        if (trial % 13 == 0)
+            views[v][0].size = 0;
+    }
+    query.clear();
+    const int nq = rng.uniform(1, 1500);
+    for (int i = 0; i < nq; i++)
+        query.push_back(KeyPoint(rng.uniform(0.f, 1000.f), rng.uniform(0.f, 1000.f), (float)std::exp(rng.uniform(0., 3.)),
+                                 trial % 17 == 3 ? -1.f : rng.uniform(0.f, 360.f)));
+    matches.clear();
+    const int nm = rng.uniform(0, 3000);
+    const double s = std::exp(rng.uniform(-1., 1.)), th = rng.uniform(0., 360.);
+    const double c = std::cos(th * CV_PI / 180), sn = std::sin(th * CV_PI / 180);
+    for (int i = 0; i < nm; i++)
+    {
+        const int v = rng.uniform(0, nViews);
+        const int t = rng.uniform(0, (int)views[v].size());
+        const int q = rng.uniform(0, nq);
+        if (v == 0 && i % 3 == 0)
+        {
+            const KeyPoint& k = views[0][t];
+            query[q].size = (float)(k.size * s * (1 + rng.gaussian(0.05)));
+            query[q].angle = (float)std::fmod(k.angle + th + rng.gaussian(5) + 360, 360.);
+            query[q].pt = Point2f((float)(300 + s * (c * k.pt.x - sn * k.pt.y) + rng.gaussian(2)),
+                                  (float)(300 + s * (sn * k.pt.x + c * k.pt.y) + rng.gaussian(2)));
+        }
+        matches.push_back(DMatch(q, t, v, 0.f));
+    }
+    if (trial % 19 == 7 && nm > 0)
+        for (int r = 0; r < 50; r++)
+            matches.push_back(matches[r % nm]);
+}
+
+void expectSameClusters(const std::vector<HoughCluster>& expected, const std::vector<HoughCluster>& actual,
+                        const std::string& what)
+{
+    ASSERT_EQ(expected.size(), actual.size()) << what;
+    for (size_t k = 0; k < expected.size(); k++)
+    {
+        ASSERT_EQ(expected[k].view, actual[k].view) << what << ", cluster " << k;
+        ASSERT_EQ(expected[k].bin, actual[k].bin) << what << ", cluster " << k;
+        ASSERT_EQ(expected[k].matches, actual[k].matches) << what << ", cluster " << k;
+    }
+}
+
+// The grid, the hash table and the bin cap give the bins and votes of the plain definition,
+// bin for bin and match for match, over seeded inputs and bin sizes (0.5-degree bins: a grid
+// too large, so the hash table; a cap below 16 votes per match: the hash table in vote order,
+// binding or not).
+TEST(Recog3D_SimilarityHough, votes_match_the_plain_definition)
+{
+    const double params[][4] = { { 30, 2, 0.25, 3 }, { 30, 2, 0.25, 1 }, { 120, 2, 0.25, 1 }, { 180, 2, 0.25, 2 },
+                                 { 10, 1.2, 0.1, 3 }, { 45, 4, 1.0, 5 }, { 0.5, 1.01, 0.01, 2 } };
+    RNG rng(12345);
+    int binding = 0;
+    for (int trial = 0; trial < 84; trial++)
+    {
+        const double* p = params[trial % 7];
+        std::vector<KeyPoint> query;
+        std::vector<DMatch> matches;
+        std::vector<std::vector<KeyPoint> > views;
+        std::vector<Size> sizes;
+        randomVotingInput(rng, trial, query, matches, views, sizes);
+        Ptr<SimilarityHough> hough = SimilarityHough::create(p[0], p[1], p[2], (int)p[3]);
+        const int cap = trial % 3 == 1 ? 16 * (int)matches.size() / (int)views.size() - 1 : 200000;
+        if (trial % 3 == 2)
+            hough->setMaxBinsPerView(std::max(1, 40 + trial));  // binds on most inputs
+        else
+            hough->setMaxBinsPerView(std::max(1, cap));
+        const int maxBins = hough->getMaxBinsPerView();
+        std::vector<HoughCluster> clusters;
+        hough->cluster(query, matches, views, sizes, clusters);
+        const std::vector<HoughCluster> expected =
+            referenceClusters(p[0], p[1], p[2], (int)p[3], maxBins, query, matches, views, sizes);
+        expectSameClusters(expected, clusters, cv::format("trial %d", trial));
+        binding += trial % 3 == 2 && !expected.empty();
+    }
+    EXPECT_GT(binding, 10);
+}
 
 // A view that reaches maxBinsPerView keeps voting into its existing bins only.
 TEST(Recog3D_SimilarityHough, bin_cap_per_view)
