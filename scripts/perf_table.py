@@ -17,7 +17,7 @@ def ms(b):
 def main(path, out):
     data = json.load(open(path))
     ctx = data["context"]
-    verify, two, recog, vote, internal = {}, {}, {}, {}, {}
+    verify, two, recog, vote, vote_hash, internal = {}, {}, {}, {}, {}, {}
     for b in data["benchmarks"]:
         if b.get("run_type", "iteration") != "iteration":
             continue
@@ -26,6 +26,8 @@ def main(path, out):
             verify[(parts[1], int(parts[2]), int(parts[3]))] = b
         elif parts[0] == "Hough" and parts[1] == "vote" and len(parts) >= 4:
             vote[(int(parts[2]), int(parts[3]))] = b
+        elif parts[0] == "Hough" and parts[1] == "vote_hash" and len(parts) >= 4:
+            vote_hash[(int(parts[2]), int(parts[3]))] = b
         elif parts[0] == "VerifyTwoPlane" and len(parts) >= 4:
             two[(parts[1], int(parts[2]), int(parts[3]))] = b
         elif parts[0] == "Recognize" and len(parts) >= 3:
@@ -67,6 +69,21 @@ def main(path, out):
             lines.append(f"| {n} | {pct} | {ms(ours):.3f} | {f'{ms(v):.3f}' if v else '-'} | {quality(ours)} | "
                          f"{f'{ms(h3):.3f}' if h3 else '-'} | " + " | ".join(cells) +
                          f" | {quality(mag) if mag else '-'} | {f'{ms(mag) / ms(v):.2f}' if mag and v else '-'} |")
+        lines.append("")
+    if vote_hash:
+        lines += ["## Hough voting: the dense grid against the hash table", "",
+                  "`Hough/vote` (each view on a dense grid of the bins its matches reach, the default) against "
+                  "`Hough/vote_hash` (the hash table the voting falls back to for a grid too large or a bin cap "
+                  "that could bind), on the Verify scenarios. Times in ms; `same` is whether both gave the same "
+                  "clusters, bin for bin and match for match.", "",
+                  "| matches | inliers % | grid ms | hash table ms | hash / grid | clusters | same |",
+                  "|---|---|---|---|---|---|---|"]
+        for n, pct in sorted(vote_hash, key=lambda k: (k[0], -k[1])):
+            g, hsh = vote.get((n, pct)), vote_hash[(n, pct)]
+            if not g:
+                continue
+            lines.append(f"| {n} | {pct} | {ms(g):.3f} | {ms(hsh):.3f} | {ms(hsh) / ms(g):.2f} | "
+                         f"{int(hsh['clusters'])} | {'yes' if hsh.get('same_clusters') else 'no'} |")
         lines.append("")
     if two:
         lines += ["## VerifyTwoPlane: two planes of one box corner, the same shuffled matches for every method", "",

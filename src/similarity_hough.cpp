@@ -531,6 +531,14 @@ radixSort(). */
                 h.byView[h.fill[h.grouped[i]]++] = (int)i;
     }
 
+    /** (int)std::floor(v) for v within int's range, without the library's floor: truncation
+    toward zero, one less for a negative non-integer. */
+    static int floorToInt(double v)
+    {
+        const int i = (int)v;
+        return i - (v < i);
+    }
+
     //! The bins of match m, whose keypoints are usable.
     MatchBins predict(const KeyPoint& q, const KeyPoint& t, Size vs, BinGeometry& geometry) const
     {
@@ -546,8 +554,8 @@ radixSort(). */
 
         // Nearest two bins in each dimension: floor(v - 0.5) and the one above.
         MatchBins b;
-        b.s = (int)std::floor(std::log(scale) / geometry.logScaleBin() - 0.5);
-        b.o = (int)std::floor(theta / orientationBin_ - 0.5) % nOrient;
+        b.s = floorToInt(std::log(scale) / geometry.logScaleBin() - 0.5);
+        b.o = floorToInt(theta / orientationBin_ - 0.5);  // in [-nOrient / 2 - 1, nOrient / 2): theta < 180
         if (b.o < 0)
             b.o += nOrient;
         for (int ds = 0; ds < 2; ds++)
@@ -555,8 +563,8 @@ radixSort(). */
             const double width = locationBin_ * maxDim * geometry.scalePower(b.s + ds);
             const double vx = p.x / width, vy = p.y / width;
             b.located[ds] = std::abs(vx) < kMaxBinIndex && std::abs(vy) < kMaxBinIndex;
-            b.x[ds] = b.located[ds] ? (int)std::floor(vx - 0.5) : 0;
-            b.y[ds] = b.located[ds] ? (int)std::floor(vy - 0.5) : 0;
+            b.x[ds] = b.located[ds] ? floorToInt(vx - 0.5) : 0;
+            b.y[ds] = b.located[ds] ? floorToInt(vy - 0.5) : 0;
         }
         return b;
     }
