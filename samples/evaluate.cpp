@@ -31,6 +31,7 @@ const char* kKeys =
     "{folds          | 5    | combined: its operating threshold for each fold is calibrated on the other folds }"
     "{peer-min-inliers | 10 | default acceptance of the opencv_* peers: at least this many inliers }"
     "{accept-fraction | -1  | HomographyHoughVerifier acceptFraction (-1: the library default) }"
+    "{ambiguity-ratio | -1  | HoughRecognizer ambiguityRatio, the object-level ratio test (-1: the library default) }"
     "{limit          | 0    | use only the first N test images (0: all) }";
 
 const char* kDefinitions =
@@ -415,7 +416,7 @@ struct Options
 {
     std::string dataset, outDir;
     int threads = -1, limit = 0, folds = 5, peerMinInliers = 10;
-    double costRatio = 1, acceptFraction = -1;
+    double costRatio = 1, acceptFraction = -1, ambiguityRatio = -1;
     std::vector<std::string> methods;  // lowe first when it was not asked for: added_over_lowe compares with it
     bool wantCombined = false;
 };
@@ -440,6 +441,7 @@ int parseOptions(int argc, char** argv, Options& o)
     o.costRatio = parser.get<double>("cost-ratio");
     o.peerMinInliers = parser.get<int>("peer-min-inliers");
     o.acceptFraction = parser.get<double>("accept-fraction");
+    o.ambiguityRatio = parser.get<double>("ambiguity-ratio");
     if (!parser.check() || !parseMethods(parser.get<std::string>("methods"), o.methods) || !(o.costRatio > 0) ||
         o.folds < 2)
     {
@@ -756,6 +758,8 @@ int main(int argc, char** argv)
         cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
         if (o.acceptFraction >= 0)
             rec->getHomographyVerifier()->setAcceptFraction(o.acceptFraction);
+        if (o.ambiguityRatio >= 0)
+            rec->setAmbiguityRatio(o.ambiguityRatio);
         const Prepared p = prepare(o, t, rec);
         std::vector<MethodResult> results;
         std::vector<Fold> combinedFolds;

@@ -133,6 +133,24 @@ README_BEGIN = "<!-- results:begin (scripts/results.sh writes this table) -->"
 README_END = "<!-- results:end -->"
 
 
+def ambiguity_table(s, path):
+    """Each of our methods with the object-level ratio test (ambiguityRatio 0.8) against the default (off)."""
+    if not os.path.exists(path):
+        return []
+    a = json.load(open(path))
+    lines = ["With the object-level ratio test (`setAmbiguityRatio(0.8)`; off by default): a detection goes "
+             "when another label's detection overlapping it has at least 0.8 times its inliers. "
+             "Each cell: off -> on.", "",
+             "| method | tpr_at_fpr0 | auc | product_accuracy | fpr_at_default |", "|---|---|---|---|---|"]
+    for m, v in a["methods"].items():
+        d = s["methods"].get(m)
+        if not d:
+            continue
+        cells = [f"{fmt(d[k])} -> {fmt(v[k])}" for k in ("tpr_at_fpr0", "auc", "product_accuracy", "fpr_at_default")]
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
 def readme_table(rec):
     """One table over the recognition sets: each method's TPR at FPR 0, its product accuracy and FPR at
     its default acceptance, and its verification time per query."""
@@ -204,6 +222,7 @@ def main(out, md):
                       ", ".join(best_tpr_within(os.path.join(rec, name, "roc.csv"), list(s["methods"]), half)) + ".",
                       ""]
         lines += eq7_recognition(os.path.join(rec, name, "detections.csv"))
+        lines += ambiguity_table(s, os.path.join(out, "ambiguity", name, "summary.json"))
     geo = os.path.join(out, "geometry")
     for name in sorted(os.listdir(geo)) if os.path.isdir(geo) else []:
         s = json.load(open(os.path.join(geo, name, "summary.json")))

@@ -22,8 +22,11 @@ namespace {
 
 using namespace recog3d;
 
-// 2: RECOG3D_COMBINED and its operating threshold. 3: per-view intrinsics.
-const int kRecognizerFormatVersion = 3;
+// 2: RECOG3D_COMBINED and its operating threshold. 3: per-view intrinsics. 4: the ambiguity ratio.
+const int kRecognizerFormatVersion = 4;
+// The object-level ratio test compares two detections whose outlines share this much of the
+// smaller one's area.
+const double kAmbiguityOverlap = 0.2;
 
 // Further clusters of the same view offered to the two-plane search, per H1.
 const int kCandidatesPerSecondCluster = 4;
@@ -245,6 +248,12 @@ public:
         });
         return calibrateDetections(best, labels, costRatio);
     }
+    double getAmbiguityRatio() const CV_OVERRIDE { return ambiguityRatio_; }
+    void setAmbiguityRatio(double ratio) CV_OVERRIDE
+    {
+        CV_Check(ratio, ratio >= 0 && ratio <= 1, "ambiguityRatio must be 0 (off) or in (0, 1]");
+        ambiguityRatio_ = ratio;
+    }
     int getMaxClusters() const CV_OVERRIDE { return maxClusters_; }
     void setMaxClusters(int n) CV_OVERRIDE
     {
@@ -274,7 +283,7 @@ public:
     {
         writeFormatHeader(fs, getDefaultName(), kRecognizerFormatVersion);
         fs << "method" << method_ << "maxClusters" << maxClusters_ << "operatingThreshold" << operatingThreshold_
-           << "hasIntrinsics" << (int)hasK_;
+           << "ambiguityRatio" << ambiguityRatio_ << "hasIntrinsics" << (int)hasK_;
         writeMatx(fs, "intrinsics", K_);
         fs << "viewIntrinsics" << "[";
         for (const std::pair<const int, Matx33d>& vk : viewK_)
@@ -297,9 +306,10 @@ public:
     {
         checkFormatHeader(fn, getDefaultName(), kRecognizerFormatVersion);
         int method = method_, maxClusters = maxClusters_, hasK = 0;
-        double threshold = operatingThreshold_;
+        double threshold = operatingThreshold_, ambiguity = 0.;  // formats 1-3: no ratio test
         readOptional(fn, "method", method);
         readOptional(fn, "operatingThreshold", threshold);
+        readOptional(fn, "ambiguityRatio", ambiguity);
         readOptional(fn, "maxClusters", maxClusters);
         readOptional(fn, "hasIntrinsics", hasK);
         Matx33d K = Matx33d::eye();
@@ -308,6 +318,7 @@ public:
         check.setMethod(method);
         check.setMaxClusters(maxClusters);
         check.setOperatingThreshold(threshold);
+        check.setAmbiguityRatio(ambiguity);
         if (hasK)
             checkIntrinsics(K);
         const FileNode dbNode = fn["database"];
@@ -328,6 +339,7 @@ public:
         method_ = method;
         maxClusters_ = maxClusters;
         operatingThreshold_ = threshold;
+        ambiguityRatio_ = ambiguity;
         hasK_ = hasK != 0;
         K_ = hasK_ ? K : Matx33d();
         viewK_ = viewK;
@@ -377,10 +389,59 @@ private:
         }
         std::stable_sort(detections.begin(), detections.end(),
                          [](const Detection& a, const Detection& b) { return a.score > b.score; });
+        dropAmbiguous(detections);
         if (method == RECOG3D_COMBINED)
             detections.erase(std::find_if(detections.begin(), detections.end(),
                                           [&](const Detection& d) { return d.score < operatingThreshold; }),
                              detections.end());
+    }
+
+    /** The object-level ratio test (setAmbiguityRatio()): drops, keeping the order, each
+    detection that an overlapping detection of another label matches within the ratio. */
+    void dropAmbiguous(std::vector<Detection>& detections) const
+    {
+        const int n = (int)detections.size();
+        if (ambiguityRatio_ <= 0 || n < 2)
+            return;
+        std::vector<std::vector<Point2f> > outlines(n);
+        std::vector<double> areas(n, 0.);
+        for (int k = 0; k < n; k++)
+        {
+            outlines[k] = viewOutline(detections[k].transform, db_->viewSizes()[detections[k].view]);
+            areas[k] = outlines[k].empty() ? 0. : contourArea(outlines[k]);
+        }
+        std::vector<char> ambiguous(n, 0);
+        std::vector<Point2f> common;
+        for (int a = 0; a < n; a++)
+            for (int b = 0; b < n && !ambiguous[a]; b++)
+                if (detections[b].label != detections[a].label && areas[a] > 0 && areas[b] > 0 &&
+                    detections[b].numInliers >= ambiguityRatio_ * detections[a].numInliers &&
+                    intersectConvexConvex(outlines[a], outlines[b], common) >=
+                        kAmbiguityOverlap * std::min(areas[a], areas[b]))
+                    ambiguous[a] = 1;
+        int kept = 0;
+        for (int k = 0; k < n; k++)
+            if (!ambiguous[k])
+                detections[kept++] = detections[k];
+        detections.resize(kept);
+    }
+
+    /** The view's rectangle mapped by T into the query, as a convex polygon; empty when a
+    corner maps to or behind infinity. */
+    static std::vector<Point2f> viewOutline(const Matx33d& T, Size viewSize)
+    {
+        std::vector<Point2f> corners;
+        for (const Point2d& c : { Point2d(0, 0), Point2d(viewSize.width, 0), Point2d(viewSize.width, viewSize.height),
+                                  Point2d(0, viewSize.height) })
+        {
+            const Vec3d p = T * Vec3d(c.x, c.y, 1.);
+            if (!(p[2] > 1e-12) || !std::isfinite(p[0] / p[2]) || !std::isfinite(p[1] / p[2]))
+                return std::vector<Point2f>();
+            corners.push_back(Point2f((float)(p[0] / p[2]), (float)(p[1] / p[2])));
+        }
+        std::vector<Point2f> hull;
+        convexHull(corners, hull);
+        return hull;
     }
 
     /** A detected cluster of view v becomes `det`, and its matches leave the pool: its
@@ -678,6 +739,7 @@ private:
     int method_;
     int maxClusters_;
     double operatingThreshold_;
+    double ambiguityRatio_ = 0.;
     Matx33d K_;
     bool hasK_;
     std::map<int, Matx33d> viewK_;

@@ -730,7 +730,7 @@ TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
 
     // A format-1 model (before RECOG3D_COMBINED) still loads, with the default threshold.
     std::string v1 = model;
-    const size_t at = v1.find("format_version: 3");
+    const size_t at = v1.find("format_version: 4");
     ASSERT_LT(at, v1.find("hough:")) << "the recognizer's own header comes first";
     ASSERT_NE(std::string::npos, at);
     v1.replace(at, 17, "format_version: 1");
@@ -744,6 +744,128 @@ TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
     std::string v9 = model;
     v9.replace(at, 17, "format_version: 9");
     EXPECT_THROW(HoughRecognizer::loadFromString(v9), cv::Exception);
+}
+
+/** Sibling packages: halves of blurred noise, side by side (the left half of one and the right
+half of another). */
+Mat package(const Mat& left, const Mat& right)
+{
+    Mat p;
+    hconcat(left, right, p);
+    return p;
+}
+
+// Two siblings in the database share their logo (the left half) and differ in their text.
+// A query of one is recognized with its own label. A query of a third sibling, whose logo is
+// the only thing it shares with the database, is scored below that true detection, on a few
+// percent of its inliers: the logo's matches tie between the two views and fail the ratio
+// test against the nearest other label (the few that pass sit by the seam, where the
+// siblings' descriptors differ).
+TEST(Recog3D_HoughRecognizer, siblings_sharing_a_logo)
+{
+    const Mat logo = noiseImage(Size(120, 180), 71);
+    const Mat a = package(logo, noiseImage(Size(120, 180), 72)), b = package(logo, noiseImage(Size(120, 180), 73));
+    const Mat c = package(logo, noiseImage(Size(120, 180), 74));
+    const Matx33d pose(0.9, 0.1, 200, -0.05, 0.95, 150, 0, 0, 1);  // affine: Lowe's model fits it exactly
+    for (int method : { RECOG3D_LOWE, RECOG3D_COMBINED })
+    {
+        Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+        rec->setMethod(method);
+        rec->addView(a, "A");
+        rec->addView(b, "B");
+        rec->train();
+        Mat query = texturedImage(Size(640, 480), 75);
+        pasteWarped(query, a, pose);
+        std::vector<Detection> dets;
+        rec->recognize(query, dets);
+        ASSERT_FALSE(dets.empty()) << "method " << method;
+        const Detection truth = dets[0];
+        EXPECT_EQ("A", truth.label) << "method " << method;
+        EXPECT_LT(maxCornerDistance(truth.transform, pose, a.size()), 2.) << "method " << method;
+        query = texturedImage(Size(640, 480), 75);
+        pasteWarped(query, c, pose);
+        rec->recognize(query, dets);
+        for (const Detection& d : dets)
+        {
+            std::cout << "third sibling, method " << method << ": " << d.label << ", " << d.numInliers
+                      << " inliers, score " << d.score << " (the true package: " << truth.numInliers << ", "
+                      << truth.score << ")" << std::endl;
+            EXPECT_LT(d.score, truth.score) << "method " << method;
+            EXPECT_LT(d.numInliers, 0.05 * truth.numInliers) << "method " << method;
+        }
+    }
+}
+
+// A chimera of two siblings (the left half of A, the right half of B) is explained by both
+// views, in the same place, on about as many inliers: without the object-level ratio test
+// both labels are returned, with it (0.8) the region gets none. The true package keeps its
+// label with the test on.
+TEST(Recog3D_HoughRecognizer, object_level_ratio_test_leaves_a_contested_region_unlabelled)
+{
+    const Mat p = noiseImage(Size(120, 180), 81), q = noiseImage(Size(120, 180), 82);
+    const Mat r = noiseImage(Size(120, 180), 83), s = noiseImage(Size(120, 180), 84);
+    const Matx33d pose(0.9, 0.1, 200, -0.05, 0.95, 150, 2e-4, 1e-4, 1);
+    Mat chimera = texturedImage(Size(640, 480), 85), genuine = chimera.clone();
+    pasteWarped(chimera, package(p, s), pose);
+    pasteWarped(genuine, package(p, q), pose);
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    EXPECT_EQ(0., rec->getAmbiguityRatio());
+    rec->addView(package(p, q), "A");
+    rec->addView(package(r, s), "B");
+    rec->train();
+    for (int method : { RECOG3D_LOWE, RECOG3D_HOMOGRAPHY, RECOG3D_COMBINED })
+    {
+        rec->setMethod(method);
+        rec->setAmbiguityRatio(0.);
+        std::vector<Detection> dets;
+        rec->recognize(chimera, dets);
+        ASSERT_EQ(2u, dets.size()) << "method " << method;
+        EXPECT_NE(dets[0].label, dets[1].label) << "method " << method;
+        const int weaker = std::min(dets[0].numInliers, dets[1].numInliers);
+        const int stronger = std::max(dets[0].numInliers, dets[1].numInliers);
+        std::cout << "chimera, method " << method << ": " << dets[0].label << " " << dets[0].numInliers << ", "
+                  << dets[1].label << " " << dets[1].numInliers << " inliers" << std::endl;
+        ASSERT_GE(weaker, 0.8 * stronger) << "the two halves must be about as strong";
+        rec->setAmbiguityRatio(0.8);
+        rec->recognize(chimera, dets);
+        EXPECT_TRUE(dets.empty()) << "method " << method;
+        rec->recognize(genuine, dets);
+        ASSERT_EQ(1u, dets.size()) << "method " << method;
+        EXPECT_EQ("A", dets[0].label) << "method " << method;
+        // At ratio 1 only a tie is ambiguous: the stronger half keeps its label, the weaker goes.
+        std::vector<Detection> all;
+        rec->setAmbiguityRatio(0.);
+        rec->recognize(chimera, all);
+        rec->setAmbiguityRatio(1.);
+        rec->recognize(chimera, dets);
+        if (weaker < stronger)
+        {
+            ASSERT_EQ(1u, dets.size()) << "method " << method;
+            EXPECT_EQ(all[0].numInliers > all[1].numInliers ? all[0].label : all[1].label, dets[0].label);
+        }
+        else
+            EXPECT_TRUE(dets.empty()) << "method " << method;
+    }
+    EXPECT_THROW(rec->setAmbiguityRatio(-0.1), cv::Exception);
+    EXPECT_THROW(rec->setAmbiguityRatio(1.5), cv::Exception);
+    EXPECT_THROW(rec->setAmbiguityRatio(std::numeric_limits<double>::quiet_NaN()), cv::Exception);
+
+    // The ratio is stored with the model; a format-3 model (without it) loads with the test off.
+    rec->setAmbiguityRatio(0.8);
+    const std::string path = cv::tempfile(".yml");
+    rec->save(path);
+    std::ifstream in(path);
+    std::string model((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::remove(path.c_str());
+    EXPECT_EQ(0.8, HoughRecognizer::loadFromString(model)->getAmbiguityRatio());
+    const size_t at = model.find("format_version: 4");
+    ASSERT_NE(std::string::npos, at);
+    model.replace(at, 17, "format_version: 3");
+    const size_t key = model.find("ambiguityRatio:");
+    ASSERT_NE(std::string::npos, key);
+    const size_t line = model.rfind('\n', key) + 1;
+    model.erase(line, model.find('\n', key) - line + 1);
+    EXPECT_EQ(0., HoughRecognizer::loadFromString(model)->getAmbiguityRatio());
 }
 
 // With intrinsics, a detection accepted on its inlier fraction alone still gets the

@@ -100,7 +100,7 @@ public:
     that is converted here. The model stores its detector's name, and its parameters only when
     Feature2D::write() gives them (AKAZE; not SIFT, ORB or BRISK in OpenCV 4.6): pass the
     detector the model was trained with to keep its parameters. A detector of another name is
-    refused. Everything else is stored: the method, operating threshold, every stage's
+    refused. Everything else is stored: the method, operating threshold, ambiguity ratio, every stage's
     parameters, the views and the global and per-view intrinsics.
     @param filepath the model file.
     @param features detector/extractor for queries, kept as given (empty: the model's detector,
@@ -170,6 +170,19 @@ public:
     CV_WRAP virtual RocOperatingPoint calibrate(InputArrayOfArrays images, const std::vector<String>& labels,
                                                 double costRatio = 1.) = 0;
 
+    /** @brief The object-level ratio test: Lowe's ratio test lifted from keypoints to objects.
+    A detection is dropped when a detection of another label overlaps it (the two views'
+    rectangles, mapped into the query by their transforms, share at least a fifth of the
+    smaller one's area) with at least `ratio` times its inliers. So one label explains a
+    query region: the weaker of two overlapping labels always goes, and both go when they are
+    within the ratio, an ambiguous region giving no detection instead of a confident wrong
+    label (sibling products that share their artwork). Detections of one label, and ones whose
+    outline maps to infinity, are never compared. Applies to every method, before
+    RECOG3D_COMBINED's operating threshold (and so to calibrate()). Default 0: off. 0.8 is
+    the keypoint ratio test's value; doc/results.md shows its effect on every dev set. */
+    CV_WRAP virtual double getAmbiguityRatio() const = 0;
+    //! Sets the object-level ratio: 0 (off) or in (0, 1]; throws for another value.
+    CV_WRAP virtual void setAmbiguityRatio(double ratio) = 0;
     //! Cap on the Hough clusters verified per query, in vote order (default 200).
     CV_WRAP virtual int getMaxClusters() const = 0;
     //! Sets the cap on the clusters verified per query (>= 1).

@@ -270,6 +270,29 @@ class recog3d_test(NewOpenCVTests):
         with self.assertRaises(cv.error):
             rec.calibrateDetections([d], ['box', ''], 1.0)
 
+    def test_ambiguity_ratio(self):
+        # The object-level ratio test: off by default, stored with the model, checked, and it
+        # drops no detection that another label does not contest.
+        box = self.load_gray('box.png')
+        scene = self.load_gray('box_in_scene.png')
+        rec = cv.HoughRecognizer.create()
+        self.assertEqual(0.0, rec.getAmbiguityRatio())
+        rec.addView(box, 'box')
+        rec.addView(cv.GaussianBlur(np.random.RandomState(7).randint(0, 256, (180, 240)).astype(np.uint8),
+                                    (0, 0), 1.5), 'noise')
+        rec.train()
+        expected = rec.recognize(scene)[0]
+        rec.setAmbiguityRatio(0.8)
+        d = rec.recognize(scene)[0]
+        self.assertEqual('box', d.label)
+        self.assertEqual(expected.numInliers, d.numInliers)
+        with self.assertRaises(cv.error):
+            rec.setAmbiguityRatio(1.5)
+        self.assertEqual(0.8, rec.getAmbiguityRatio())
+        path = os.path.join(tempfile.mkdtemp(), 'model.yml')
+        rec.save(path)
+        self.assertEqual(0.8, cv.HoughRecognizer.load(path).getAmbiguityRatio())
+
     def test_corrupt_model_raises(self):
         with self.assertRaises(cv.error):
             cv.HoughRecognizer.loadFromString('%YAML:1.0\n---\nrecognizer:\n   views: [ 1, 2')
