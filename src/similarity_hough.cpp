@@ -66,8 +66,8 @@ const int kMaxGridScaleBins = 64;
 const size_t kGridBinsPerVote = 8;
 
 // A key table starts at most this large (2.5 MB) and doubles when a view needs more.
-// Scratch arrays that grew beyond this many elements are released after the call.
-const size_t kMaxRetainedElements = size_t(1) << 20;
+// Scratch arrays that grew beyond this (16 MB) are released after the call.
+const size_t kMaxRetainedBytes = size_t(1) << 24;
 const size_t kMaxInitialSlots = size_t(1) << 17;
 
 /** An index of the bins of one view: an open-addressing hash table from
@@ -183,7 +183,7 @@ struct GridKept
 
 /** The scratch of one cluster() call. One per thread, reused across calls (and so across
 queries): after the first queries a call allocates nothing but its output. After a call
-that needed more than kMaxRetainedElements of an array, that array is released. */
+that needed more than kMaxRetainedBytes of an array, that array is released. */
 struct HoughScratch
 {
     std::vector<int> viewStart, byView;  // the usable matches of view v: byView[viewStart[v] .. viewStart[v + 1])
@@ -227,7 +227,7 @@ struct HoughScratch
     template <class T>
     static void release(std::vector<T>& v)
     {
-        if (v.capacity() > kMaxRetainedElements)
+        if (v.capacity() * sizeof(T) > kMaxRetainedBytes)
             std::vector<T>().swap(v);
     }
 };
