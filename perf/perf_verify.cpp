@@ -184,7 +184,9 @@ void registerAll()
         for (int pct : { 90, 50, 20, 5, 0 })
         {
             benchmark::RegisterBenchmark("Hough/vote", HoughVote)->Args({ n, pct })->Unit(benchmark::kMicrosecond);
-            benchmark::RegisterBenchmark("Hough/vote_hash", HoughVoteHash)->Args({ n, pct })->Unit(benchmark::kMicrosecond);
+            benchmark::RegisterBenchmark("Hough/vote_hash", HoughVoteHash)
+                ->Args({ n, pct })
+                ->Unit(benchmark::kMicrosecond);
         }
     for (const auto& m : methods)
         for (int n : { 100, 1000, 5000 })

@@ -31,7 +31,7 @@ const char* kKeys =
     "{folds          | 5    | combined: its operating threshold for each fold is calibrated on the other folds }"
     "{peer-min-inliers | 10 | default acceptance of the opencv_* peers: at least this many inliers }"
     "{accept-fraction | -1  | HomographyHoughVerifier acceptFraction (-1: the library default) }"
-    "{ambiguity-ratio | -1  | HoughRecognizer ambiguityRatio, the object-level ratio test (-1: the library default) }"
+    "{ambiguity-ratio | -1  | HoughRecognizer ambiguityRatio, the object-level ratio test (-1: the default) }"
     "{limit          | 0    | use only the first N test images (0: all) }";
 
 const char* kDefinitions =

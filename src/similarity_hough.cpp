@@ -276,7 +276,8 @@ public:
             for (int k = 0; k < view.size; k++)
             {
                 const DMatch& m = matches[view.idx[k]];
-                h.matchBins[k] = predict(queryKeypoints[m.queryIdx], viewKeypoints[v][m.trainIdx], view.imageSize, geometry);
+                h.matchBins[k] =
+                    predict(queryKeypoints[m.queryIdx], viewKeypoints[v][m.trainIdx], view.imageSize, geometry);
             }
             // The grid when it is small and the bin cap cannot bind (it counts the bins in vote order).
             if ((size_t)view.size * kVotesPerMatch > (size_t)maxBinsPerView_ || !voteOnGrid(view, matches, geometry, h))

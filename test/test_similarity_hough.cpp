@@ -256,24 +256,29 @@ repeated matches. */
 void randomVotingInput(RNG& rng, int trial, std::vector<KeyPoint>& query, std::vector<DMatch>& matches,
                        std::vector<std::vector<KeyPoint> >& views, std::vector<Size>& sizes)
 {
+    // One draw per statement: the order of a call's arguments is the compiler's choice.
+    const auto keypoint = [&rng](float width, float height, bool angleLess) {
+        const float x = rng.uniform(0.f, width), y = rng.uniform(0.f, height);
+        const float size = (float)std::exp(rng.uniform(0., 3.));
+        return KeyPoint(x, y, size, angleLess ? -1.f : rng.uniform(0.f, 360.f));
+    };
     const int nViews = 1 + rng.uniform(0, 6);
     views.assign(nViews, std::vector<KeyPoint>());
     sizes.resize(nViews);
     for (int v = 0; v < nViews; v++)
     {
-        sizes[v] = Size(rng.uniform(50, 800), rng.uniform(50, 800));
+        const int w = rng.uniform(50, 800);
+        sizes[v] = Size(w, rng.uniform(50, 800));
         const int n = rng.uniform(1, 300);
         for (int i = 0; i < n; i++)
-            views[v].push_back(KeyPoint(rng.uniform(0.f, (float)sizes[v].width), rng.uniform(0.f, (float)sizes[v].height),
-                                        (float)std::exp(rng.uniform(0., 3.)), rng.uniform(0.f, 360.f)));
+            views[v].push_back(keypoint((float)sizes[v].width, (float)sizes[v].height, false));
         if (trial % 13 == 0)
             views[v][0].size = 0;
     }
     query.clear();
     const int nq = rng.uniform(1, 1500);
     for (int i = 0; i < nq; i++)
-        query.push_back(KeyPoint(rng.uniform(0.f, 1000.f), rng.uniform(0.f, 1000.f), (float)std::exp(rng.uniform(0., 3.)),
-                                 trial % 17 == 3 ? -1.f : rng.uniform(0.f, 360.f)));
+        query.push_back(keypoint(1000.f, 1000.f, trial % 17 == 3));
     matches.clear();
     const int nm = rng.uniform(0, 3000);
     const double s = std::exp(rng.uniform(-1., 1.)), th = rng.uniform(0., 360.);
@@ -288,8 +293,9 @@ void randomVotingInput(RNG& rng, int trial, std::vector<KeyPoint>& query, std::v
             const KeyPoint& k = views[0][t];
             query[q].size = (float)(k.size * s * (1 + rng.gaussian(0.05)));
             query[q].angle = (float)std::fmod(k.angle + th + rng.gaussian(5) + 360, 360.);
-            query[q].pt = Point2f((float)(300 + s * (c * k.pt.x - sn * k.pt.y) + rng.gaussian(2)),
-                                  (float)(300 + s * (sn * k.pt.x + c * k.pt.y) + rng.gaussian(2)));
+            const double nx = rng.gaussian(2), ny = rng.gaussian(2);
+            query[q].pt = Point2f((float)(300 + s * (c * k.pt.x - sn * k.pt.y) + nx),
+                                  (float)(300 + s * (sn * k.pt.x + c * k.pt.y) + ny));
         }
         matches.push_back(DMatch(q, t, v, 0.f));
     }
