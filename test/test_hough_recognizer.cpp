@@ -696,6 +696,24 @@ TEST(Recog3D_HoughRecognizer, calibration_picks_the_hull_vertex_of_the_cost_rati
     EXPECT_THROW(rec->setOperatingThreshold(std::nan("")), cv::Exception);
 }
 
+/** `model` (a saved recognizer) as an older build wrote it: the recognizer's format version set
+to `version` and the line of `key` (a value that version lacks; empty: none) removed. */
+std::string olderModel(std::string model, int version, const std::string& key)
+{
+    const size_t at = model.find("format_version: ");
+    CV_Assert(at != std::string::npos && at < model.find("hough:"));  // the recognizer's own header comes first
+    const size_t end = model.find('\n', at);
+    model.replace(at, end - at, cv::format("format_version: %d", version));
+    if (!key.empty())
+    {
+        const size_t k = model.find(key + ":");
+        CV_Assert(k != std::string::npos);
+        const size_t line = model.rfind('\n', k) + 1;
+        model.erase(line, model.find('\n', k) - line + 1);
+    }
+    return model;
+}
+
 TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
 {
     RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
@@ -729,21 +747,10 @@ TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
     expectSameDetections(expected, got, "combined, calibrated");
 
     // A format-1 model (before RECOG3D_COMBINED) still loads, with the default threshold.
-    std::string v1 = model;
-    const size_t at = v1.find("format_version: 4");
-    ASSERT_LT(at, v1.find("hough:")) << "the recognizer's own header comes first";
-    ASSERT_NE(std::string::npos, at);
-    v1.replace(at, 17, "format_version: 1");
-    const size_t key = v1.find("operatingThreshold:");
-    ASSERT_NE(std::string::npos, key);
-    const size_t line = v1.rfind('\n', key) + 1;
-    v1.erase(line, v1.find('\n', key) - line + 1);
-    Ptr<HoughRecognizer> old = HoughRecognizer::loadFromString(v1);
+    Ptr<HoughRecognizer> old = HoughRecognizer::loadFromString(olderModel(model, 1, "operatingThreshold"));
     EXPECT_EQ(0., old->getOperatingThreshold());
     // A file from a newer build is refused, not misread.
-    std::string v9 = model;
-    v9.replace(at, 17, "format_version: 9");
-    EXPECT_THROW(HoughRecognizer::loadFromString(v9), cv::Exception);
+    EXPECT_THROW(HoughRecognizer::loadFromString(olderModel(model, 9, "")), cv::Exception);
 }
 
 /** Sibling packages: halves of blurred noise, side by side (the left half of one and the right
@@ -855,17 +862,10 @@ TEST(Recog3D_HoughRecognizer, object_level_ratio_test_leaves_a_contested_region_
     const std::string path = cv::tempfile(".yml");
     rec->save(path);
     std::ifstream in(path);
-    std::string model((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string model((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     std::remove(path.c_str());
     EXPECT_EQ(0.8, HoughRecognizer::loadFromString(model)->getAmbiguityRatio());
-    const size_t at = model.find("format_version: 4");
-    ASSERT_NE(std::string::npos, at);
-    model.replace(at, 17, "format_version: 3");
-    const size_t key = model.find("ambiguityRatio:");
-    ASSERT_NE(std::string::npos, key);
-    const size_t line = model.rfind('\n', key) + 1;
-    model.erase(line, model.find('\n', key) - line + 1);
-    EXPECT_EQ(0., HoughRecognizer::loadFromString(model)->getAmbiguityRatio());
+    EXPECT_EQ(0., HoughRecognizer::loadFromString(olderModel(model, 3, "ambiguityRatio"))->getAmbiguityRatio());
 }
 
 // With intrinsics, a detection accepted on its inlier fraction alone still gets the
