@@ -186,6 +186,7 @@ queries): after the first queries a call allocates nothing but its output. After
 that needed more than kMaxRetainedBytes of an array, that array is released. */
 struct HoughScratch
 {
+    std::vector<int> matchView;          // per match: its view, or -1 when unusable
     std::vector<int> viewStart, byView;  // the usable matches of view v: byView[viewStart[v] .. viewStart[v + 1])
     std::vector<MatchBins> matchBins;  // the bins of each match of the view being voted
     // voteOnGrid(): the grid and its boxes, the kept bins
@@ -218,6 +219,7 @@ struct HoughScratch
 
     void releaseLarge()
     {
+        release(matchView);
         release(matchBins);
         release(grid);
         release(votes);
@@ -427,7 +429,7 @@ private:
     /** Sorts h.kept: most votes first, then by view and bin key. When the call's ranges allow
     (the usual case), each bin is one 64-bit number: the fields, offset by their minima, from
     the most significant down, and last its index in h.kept (so no two are equal), sorted by
-radixSort(). */
+    radixSort(). */
     static void sortKept(HoughScratch& h)
     {
         const int n = (int)h.kept.size();
@@ -511,7 +513,7 @@ radixSort(). */
     {
         const int nViews = (int)viewKeypoints.size();
         h.viewStart.assign(nViews + 1, 0);
-        h.grouped.resize(matches.size());  // per match: its view, or -1 when unusable
+        h.matchView.resize(matches.size());
         for (size_t i = 0; i < matches.size(); i++)
         {
             const DMatch& m = matches[i];
@@ -520,7 +522,7 @@ radixSort(). */
                           ("match %d: imgIdx %d is not a view (%d views)", (int)i, m.imgIdx, nViews));
             checkMatch(m, i, queryKeypoints.size(), viewKeypoints[m.imgIdx].size());
             const bool usable = isUsable(queryKeypoints[m.queryIdx]) && isUsable(viewKeypoints[m.imgIdx][m.trainIdx]);
-            h.grouped[i] = usable ? m.imgIdx : -1;
+            h.matchView[i] = usable ? m.imgIdx : -1;
             h.viewStart[m.imgIdx + 1] += usable;
         }
         for (int v = 0; v < nViews; v++)
@@ -528,8 +530,8 @@ radixSort(). */
         h.byView.resize(h.viewStart[nViews] + 1);  // + 1: a valid address for an empty view
         h.fill.assign(h.viewStart.begin(), h.viewStart.end() - 1);
         for (size_t i = 0; i < matches.size(); i++)
-            if (h.grouped[i] >= 0)
-                h.byView[h.fill[h.grouped[i]]++] = (int)i;
+            if (h.matchView[i] >= 0)
+                h.byView[h.fill[h.matchView[i]]++] = (int)i;
     }
 
     /** (int)std::floor(v) for v within int's range, without the library's floor: truncation

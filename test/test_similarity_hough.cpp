@@ -351,6 +351,28 @@ TEST(Recog3D_SimilarityHough, votes_match_the_plain_definition)
     EXPECT_GT(binding, 10);
 }
 
+// Bins whose fields span more than a 64-bit key (views 0 and 65536, location bins half a
+// million apart) are sorted field by field, in the same order.
+TEST(Recog3D_SimilarityHough, clusters_beyond_a_packed_sort_key)
+{
+    const int nViews = 65537;
+    std::vector<std::vector<KeyPoint> > views(nViews);
+    const std::vector<Size> sizes(nViews, Size(100, 100));
+    views[0] = { KeyPoint(49.5f, 49.5f, 10.f, 0.f) };
+    views[nViews - 1] = { KeyPoint(49.5f, 49.5f, 10.f, 90.f) };
+    const std::vector<KeyPoint> query = { KeyPoint(-1.5e7f, -1.5e7f, 10.f, 0.f), KeyPoint(1.5e7f, 1.5e7f, 20.f, 0.f),
+                                          KeyPoint(1e7f, -1e7f, 10.f, 45.f) };
+    const std::vector<DMatch> matches = { DMatch(0, 0, 0, 0.f), DMatch(1, 0, nViews - 1, 0.f),
+                                          DMatch(2, 0, 0, 0.f) };
+    std::vector<HoughCluster> clusters;
+    SimilarityHough::create(30, 2, 0.25, 1)->cluster(query, matches, views, sizes, clusters);
+    ASSERT_EQ(48u, clusters.size());
+    expectSameClusters(referenceClusters(30, 2, 0.25, 1, 200000, query, matches, views, sizes), clusters,
+                       "fields beyond 64 bits");
+    EXPECT_LT(clusters.front().bin[0], -500000);
+    EXPECT_EQ(nViews - 1, clusters.back().view);
+}
+
 // A view that reaches maxBinsPerView keeps voting into its existing bins only.
 TEST(Recog3D_SimilarityHough, bin_cap_per_view)
 {
