@@ -143,7 +143,8 @@ public:
                 activeMatcher_->train();
                 // OpenCV's two matchers only read their state in knnMatch() once trained; any
                 // other class is called under a lock (see the class description).
-                const std::type_info& type = typeid(*activeMatcher_);
+                const DescriptorMatcher& trained = *activeMatcher_;
+                const std::type_info& type = typeid(trained);
                 lockMatcher_ = type != typeid(BFMatcher) && type != typeid(FlannBasedMatcher);
             }
             else

@@ -257,7 +257,9 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, second_search_masks_the_first_inliers_
         // Radius 0 masks the inliers themselves; a larger one masks more.
         EXPECT_LE(expected.size(), s.matches.size() - first.inliers.size());
         if (radius == 12.)
+        {
             EXPECT_LT(expected.size(), s.matches.size() - first.inliers.size());
+        }
     }
 }
 
