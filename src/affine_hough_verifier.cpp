@@ -131,7 +131,7 @@ public:
         }
         std::vector<int> set = usableSeed(seed, pool);
 
-        const double maxDim = trainSize.area() > 0 ? std::max(trainSize.width, trainSize.height) : 1.;
+        const double maxDim = hasArea(trainSize) ? std::max(trainSize.width, trainSize.height) : 1.;
         Matx33d A;
         std::vector<int> next;
         for (int it = 0; it < maxIterations_; it++)
@@ -242,7 +242,7 @@ private:
                     Size trainSize, Size querySize, double databaseShare, Verification& res) const
     {
         const Matx33d& A = res.transform;
-        const double maxDim = trainSize.area() > 0 ? std::max(trainSize.width, trainSize.height) : 1.;
+        const double maxDim = hasArea(trainSize) ? std::max(trainSize.width, trainSize.height) : 1.;
         const Rect2d bounds = queryBounds(querySize, queryKeypoints);
         int n = 0;
         for (const KeyPoint& k : trainKeypoints)

@@ -21,6 +21,9 @@ inline bool isFinite(const Matx33d& M)
     return true;
 }
 
+//! Whether both sides are positive (Size::area() > 0 overflows int for sizes read from a file).
+inline bool hasArea(Size s) { return s.width > 0 && s.height > 0; }
+
 //! A keypoint the Hough and verifiers can use: finite position, positive finite size.
 inline bool isUsable(const KeyPoint& k)
 {

@@ -540,7 +540,7 @@ private:
         // Over the whole training view: no flip, no crossing of the line at infinity,
         // bounded change of the local scale.
         Rect2d r;
-        if (trainSize.area() > 0)
+        if (hasArea(trainSize))
             r = Rect2d(0, 0, trainSize.width - 1, trainSize.height - 1);
         else
         {

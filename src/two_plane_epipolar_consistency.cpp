@@ -162,7 +162,7 @@ public:
         toPoints(points1, p1);
         toPoints(points2, p2);
         CV_CheckEQ(p1.size(), p2.size(), "points1 and points2 must have the same length");
-        if (p1.empty() && trainSize.area() > 0)
+        if (p1.empty() && hasArea(trainSize))
             viewGridPoints(H1, H2, trainSize, p1, p2);
         return evaluatePoints(H1, H2, p1, p2);
     }

@@ -127,6 +127,14 @@ TEST(Recog3D_AffineHoughVerifier, bad_input)
     EXPECT_EQ(VERIFY_REJECT, ver->verify(s.query, s.train, s.matches, { 0, 1 }, Size(640, 480), Size()).decision);
     EXPECT_THROW(ver->verify(s.query, s.train, { DMatch(5, 0, 0, 0.f) }, { 0 }, Size(640, 480), Size()), cv::Exception);
     EXPECT_THROW(AffineHoughVerifier::create(2), cv::Exception);
+    // A view size whose area overflows int (a model file's; found by fuzz_model_load): a
+    // normal result, no signed overflow under UBSan.
+    const PlaneScene big = makePlaneScene(Matx33d::eye(), 30, 0, 2);
+    std::vector<int> all(big.matches.size());
+    for (size_t i = 0; i < all.size(); i++)
+        all[i] = (int)i;
+    const Verification v = ver->verify(big.query, big.train, big.matches, all, Size(1995896566, 120), big.querySize);
+    EXPECT_TRUE(v.decision == VERIFY_REJECT || v.decision == VERIFY_ACCEPT);
 }
 
 }} // namespace
