@@ -186,7 +186,7 @@ queries): after the first queries a call allocates nothing but its output. After
 that needed more than kMaxRetainedBytes of an array, that array is released. */
 struct HoughScratch
 {
-    std::vector<int> matchView;          // per match: its view, or -1 when unusable
+    std::vector<std::pair<int, int> > viewMatches;  // (view, match) of each usable match
     std::vector<int> viewStart, byView;  // the usable matches of view v: byView[viewStart[v] .. viewStart[v + 1])
     std::vector<MatchBins> matchBins;  // the bins of each match of the view being voted
     // voteOnGrid(): the grid and its boxes, the kept bins
@@ -196,7 +196,7 @@ struct HoughScratch
     // voteIntoEveryBin(): the bins of the view and their votes, (bin, match) in match order
     KeyIndex bins;
     std::vector<std::pair<int, int> > votes;
-    std::vector<int> start, fill, grouped;  // votes grouped by key, see groupVotes()
+    std::vector<int> start, fill, grouped;  // votes grouped by bin, see groupByKey()
     std::vector<int> lastBin;         // per query keypoint: the last bin that counted it
     int binsCounted = 0;              // bins given to enoughQueries() in this call
     std::vector<Vec2d> orientCosSin;  // per orientation bin; cos > 1: not computed yet
@@ -219,7 +219,7 @@ struct HoughScratch
 
     void releaseLarge()
     {
-        release(matchView);
+        release(viewMatches);
         release(matchBins);
         release(grid);
         release(votes);
@@ -270,7 +270,7 @@ public:
         size_t refused = 0;
         for (int v = 0; v < (int)viewKeypoints.size(); v++)
         {
-            const View view{ v, &h.byView[0] + h.viewStart[v], h.viewStart[v + 1] - h.viewStart[v], viewSizes[v] };
+            const View view{ v, h.byView.data() + h.viewStart[v], h.viewStart[v + 1] - h.viewStart[v], viewSizes[v] };
             // A bin counts distinct query keypoints, so a view needs minVotes matches for any.
             if (view.size < minVotes_)
                 continue;
@@ -512,8 +512,7 @@ private:
                             const std::vector<std::vector<KeyPoint> >& viewKeypoints, HoughScratch& h)
     {
         const int nViews = (int)viewKeypoints.size();
-        h.viewStart.assign(nViews + 1, 0);
-        h.matchView.resize(matches.size());
+        h.viewMatches.clear();
         for (size_t i = 0; i < matches.size(); i++)
         {
             const DMatch& m = matches[i];
@@ -521,17 +520,10 @@ private:
                 CV_Error_(Error::StsOutOfRange,
                           ("match %d: imgIdx %d is not a view (%d views)", (int)i, m.imgIdx, nViews));
             checkMatch(m, i, queryKeypoints.size(), viewKeypoints[m.imgIdx].size());
-            const bool usable = isUsable(queryKeypoints[m.queryIdx]) && isUsable(viewKeypoints[m.imgIdx][m.trainIdx]);
-            h.matchView[i] = usable ? m.imgIdx : -1;
-            h.viewStart[m.imgIdx + 1] += usable;
+            if (isUsable(queryKeypoints[m.queryIdx]) && isUsable(viewKeypoints[m.imgIdx][m.trainIdx]))
+                h.viewMatches.emplace_back(m.imgIdx, (int)i);
         }
-        for (int v = 0; v < nViews; v++)
-            h.viewStart[v + 1] += h.viewStart[v];
-        h.byView.resize(h.viewStart[nViews] + 1);  // + 1: a valid address for an empty view
-        h.fill.assign(h.viewStart.begin(), h.viewStart.end() - 1);
-        for (size_t i = 0; i < matches.size(); i++)
-            if (h.matchView[i] >= 0)
-                h.byView[h.fill[h.matchView[i]]++] = (int)i;
+        groupByKey(h.viewMatches, nViews, h.viewStart, h.byView, h.fill);
     }
 
     /** (int)std::floor(v) for v within int's range, without the library's floor: truncation
@@ -707,7 +699,7 @@ private:
                         }
             }
         }
-        groupVotes(h.bins.size(), h);
+        groupByKey(h.votes, h.bins.size(), h.start, h.grouped, h.fill);
         for (int bin = 0; bin < h.bins.size(); bin++)
         {
             if (h.start[bin + 1] - h.start[bin] < minVotes_)
@@ -720,19 +712,20 @@ private:
         return refused;
     }
 
-    /** Groups h.votes by key with a counting sort: key k's matches are
-    h.grouped[h.start[k] .. h.start[k + 1]), in vote order (ascending match). */
-    static void groupVotes(int nKeys, HoughScratch& h)
+    /** Groups (key, value) pairs by key with a counting sort: key k's values are
+    out[start[k] .. start[k + 1]), in the pairs' order (`fill` is scratch). */
+    static void groupByKey(const std::vector<std::pair<int, int> >& pairs, int nKeys, std::vector<int>& start,
+                           std::vector<int>& out, std::vector<int>& fill)
     {
-        h.start.assign(nKeys + 1, 0);
-        for (const std::pair<int, int>& v : h.votes)
-            h.start[v.first + 1]++;
+        start.assign(nKeys + 1, 0);
+        for (const std::pair<int, int>& p : pairs)
+            start[p.first + 1]++;
         for (int k = 0; k < nKeys; k++)
-            h.start[k + 1] += h.start[k];
-        h.grouped.resize(h.votes.size());
-        h.fill.assign(h.start.begin(), h.start.end() - 1);
-        for (const std::pair<int, int>& v : h.votes)
-            h.grouped[h.fill[v.first]++] = v.second;
+            start[k + 1] += start[k];
+        out.resize(pairs.size());
+        fill.assign(start.begin(), start.end() - 1);
+        for (const std::pair<int, int>& p : pairs)
+            out[fill[p.first]++] = p.second;
     }
 
     /** Keeps the bin whose `size` matches are h.keptMatches[begin ..) when they hold minVotes
