@@ -29,7 +29,8 @@ namespace {
 using namespace recog3d;
 
 // 2: the detector's parameters, when Feature2D::write() stores any (featureParameters).
-const int kDatabaseFormatVersion = 2;
+// 3: distinctiveness, the training-side ratio test.
+const int kDatabaseFormatVersion = 3;
 
 Ptr<Feature2D> featuresByName(const String& name)
 {
@@ -124,6 +125,7 @@ public:
         kdTree_.reset();
         merged_.release();
         viewStart_.clear();
+        otherLabelDistance_.clear();
         if (used.empty())
         {
             trained_ = true;
@@ -156,6 +158,7 @@ public:
             throw;
         }
         theRNG() = saved;
+        findOtherLabelDistances();
         trained_ = true;
     }
 
@@ -173,6 +176,7 @@ public:
         kdTree_.reset();
         merged_.release();
         viewStart_.clear();
+        otherLabelDistance_.clear();
         trained_ = false;
     }
 
@@ -227,20 +231,8 @@ public:
                                          q.type(), q.cols, descType_, descCols_));
         if (q.type() == CV_32F && !checkRange(q))
             CV_Error(Error::StsBadArg, "ViewDatabase::match: query descriptors contain NaN or Inf");
-        // FLANN refuses k above the index size (a database of one or two keypoints).
-        int total = 0;
-        for (int v : matcherView_)
-            total += descriptors_[v].rows;
         std::vector<std::vector<DMatch> > knn;
-        if (kdTree_)
-            kdTreeKnn(q, std::min(knn_, total), knn);
-        else if (lockMatcher_)
-        {
-            std::lock_guard<std::mutex> lock(*matcherMutex_);
-            activeMatcher_->knnMatch(q, knn, std::min(knn_, total));
-        }
-        else
-            activeMatcher_->knnMatch(q, knn, std::min(knn_, total));
+        searchKnn(q, knn);
         matches.reserve(knn.size());
         for (const std::vector<DMatch>& nn : knn)
         {
@@ -256,6 +248,9 @@ public:
             if (!reference && nn.size() > 1)
                 reference = &nn[1];
             if (reference && !(best.distance < ratio_ * reference->distance))
+                continue;
+            if (!otherLabelDistance_.empty() &&
+                !(best.distance < distinctiveness_ * otherLabelDistance_[best.imgIdx][best.trainIdx]))
                 continue;
             matches.push_back(best);
         }
@@ -274,6 +269,13 @@ public:
     {
         CV_Check(ratio, ratio > 0 && ratio <= 1, "ratio must be in (0, 1]");
         ratio_ = ratio;
+    }
+    double getDistinctiveness() const CV_OVERRIDE { return distinctiveness_; }
+    void setDistinctiveness(double ratio) CV_OVERRIDE
+    {
+        CV_Check(ratio, ratio == 0 || (ratio > 0 && ratio <= 1), "distinctiveness must be 0 (off) or in (0, 1]");
+        distinctiveness_ = ratio;
+        trained_ = false;
     }
     int getKnn() const CV_OVERRIDE { return knn_; }
     void setKnn(int knn) CV_OVERRIDE
@@ -298,7 +300,8 @@ public:
     void write(FileStorage& fs) const CV_OVERRIDE
     {
         writeFormatHeader(fs, getDefaultName(), kDatabaseFormatVersion);
-        fs << "ratio" << ratio_ << "knn" << knn_ << "maxKeypoints" << maxKeypoints_;
+        fs << "ratio" << ratio_ << "knn" << knn_ << "maxKeypoints" << maxKeypoints_ << "distinctiveness"
+           << distinctiveness_;
         fs << "features" << String(features_->getDefaultName());
         fs << "featureParameters" << "{";
         features_->write(fs);
@@ -326,6 +329,9 @@ public:
         readOptional(fn, "ratio", ratio);
         readOptional(fn, "knn", knn);
         readOptional(fn, "maxKeypoints", maxKeypoints);
+        double distinctiveness = 0.;  // format 2 and older: off
+        readOptional(fn, "distinctiveness", distinctiveness);
+        next.setDistinctiveness(distinctiveness);
         next.setRatio(ratio);
         next.setKnn(knn);
         next.setMaxKeypoints(maxKeypoints);
@@ -411,6 +417,52 @@ private:
         desc = selectRows(desc, keep);
     }
 
+    //! The k (knn_, at most the database's size) nearest training descriptors of each row of q.
+    void searchKnn(const Mat& q, std::vector<std::vector<DMatch> >& knn) const
+    {
+        // FLANN refuses k above the index size (a database of one or two keypoints).
+        int total = 0;
+        for (int v : matcherView_)
+            total += descriptors_[v].rows;
+        const int k = std::min(knn_, total);
+        if (kdTree_)
+            kdTreeKnn(q, k, knn);
+        else if (lockMatcher_)
+        {
+            std::lock_guard<std::mutex> lock(*matcherMutex_);
+            activeMatcher_->knnMatch(q, knn, k);
+        }
+        else
+            activeMatcher_->knnMatch(q, knn, k);
+    }
+
+    /** With distinctiveness on: each training keypoint's distance to the nearest descriptor of
+    another label among its k neighbours (+inf when there is none), by view. Off, or with one
+    label, there is nothing to compare and nothing is stored. */
+    void findOtherLabelDistances()
+    {
+        otherLabelDistance_.clear();
+        if (distinctiveness_ <= 0 || matcherView_.empty() ||
+            std::find_if(labelIds_.begin(), labelIds_.end(), [&](int id) { return id != labelIds_[0]; }) ==
+                labelIds_.end())
+            return;
+        std::vector<std::vector<float> > distance(labels_.size());
+        for (int v : matcherView_)
+        {
+            distance[v].assign(descriptors_[v].rows, std::numeric_limits<float>::infinity());
+            std::vector<std::vector<DMatch> > knn;
+            searchKnn(descriptors_[v], knn);
+            for (size_t i = 0; i < knn.size(); i++)
+                for (const DMatch& n : knn[i])
+                    if (labelIds_[matcherView_[n.imgIdx]] != labelIds_[v])
+                    {
+                        distance[v][i] = n.distance;
+                        break;
+                    }
+        }
+        otherLabelDistance_.swap(distance);
+    }
+
     typedef cvflann::L2<float> KdDistance;
     typedef cvflann::Index<KdDistance> KdTree;
 
@@ -493,6 +545,9 @@ private:
     std::vector<int> viewStart_;      // first row in merged_ of each matcher view, and the total
     double ratio_;
     int knn_;
+    double distinctiveness_ = 0.;     // the training-side ratio, 0: off
+    // With distinctiveness on, by view: each keypoint's distance to the nearest other label.
+    std::vector<std::vector<float> > otherLabelDistance_;
     std::vector<std::vector<KeyPoint> > keypoints_;
     std::vector<Mat> descriptors_;
     std::vector<String> labels_;

@@ -767,7 +767,8 @@ Mat package(const Mat& left, const Mat& right)
 // the only thing it shares with the database, is scored below that true detection, on a few
 // percent of its inliers: the logo's matches tie between the two views and fail the ratio
 // test against the nearest other label (the few that pass sit by the seam, where the
-// siblings' descriptors differ).
+// siblings' descriptors differ). The same with the training-side ratio test
+// (ViewDatabase::setDistinctiveness), which is stored with the model.
 TEST(Recog3D_HoughRecognizer, siblings_sharing_a_logo)
 {
     const Mat logo = noiseImage(Size(120, 180), 71);
@@ -775,32 +776,53 @@ TEST(Recog3D_HoughRecognizer, siblings_sharing_a_logo)
     const Mat c = package(logo, noiseImage(Size(120, 180), 74));
     const Matx33d pose(0.9, 0.1, 200, -0.05, 0.95, 150, 0, 0, 1);  // affine: Lowe's model fits it exactly
     for (int method : { RECOG3D_LOWE, RECOG3D_COMBINED })
-    {
-        Ptr<HoughRecognizer> rec = HoughRecognizer::create();
-        rec->setMethod(method);
-        rec->addView(a, "A");
-        rec->addView(b, "B");
-        rec->train();
-        Mat query = texturedImage(Size(640, 480), 75);
-        pasteWarped(query, a, pose);
-        std::vector<Detection> dets;
-        rec->recognize(query, dets);
-        ASSERT_FALSE(dets.empty()) << "method " << method;
-        const Detection truth = dets[0];
-        EXPECT_EQ("A", truth.label) << "method " << method;
-        EXPECT_LT(maxCornerDistance(truth.transform, pose, a.size()), 2.) << "method " << method;
-        query = texturedImage(Size(640, 480), 75);
-        pasteWarped(query, c, pose);
-        rec->recognize(query, dets);
-        for (const Detection& d : dets)
+        for (double distinctiveness : { 0., 0.8 })
         {
-            std::cout << "third sibling, method " << method << ": " << d.label << ", " << d.numInliers
-                      << " inliers, score " << d.score << " (the true package: " << truth.numInliers << ", "
-                      << truth.score << ")" << std::endl;
-            EXPECT_LT(d.score, truth.score) << "method " << method;
-            EXPECT_LT(d.numInliers, 0.05 * truth.numInliers) << "method " << method;
+            SCOPED_TRACE(cv::format("method %d, distinctiveness %g", method, distinctiveness));
+            Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+            rec->setMethod(method);
+            rec->getDatabase()->setDistinctiveness(distinctiveness);
+            rec->addView(a, "A");
+            rec->addView(b, "B");
+            rec->train();
+            Mat queryA = texturedImage(Size(640, 480), 75);
+            pasteWarped(queryA, a, pose);
+            std::vector<Detection> dets;
+            rec->recognize(queryA, dets);
+            ASSERT_FALSE(dets.empty());
+            const Detection truth = dets[0];
+            EXPECT_EQ("A", truth.label);
+            EXPECT_LT(maxCornerDistance(truth.transform, pose, a.size()), 2.);
+            Mat queryC = texturedImage(Size(640, 480), 75);
+            pasteWarped(queryC, c, pose);
+            rec->recognize(queryC, dets);
+            for (const Detection& d : dets)
+            {
+                std::cout << "third sibling, method " << method << ", distinctiveness " << distinctiveness << ": "
+                          << d.label << ", " << d.numInliers << " inliers, score " << d.score << " (the true package: " << truth.numInliers << ", "
+                          << truth.score << ")" << std::endl;
+                EXPECT_LT(d.score, truth.score);
+                EXPECT_LT(d.numInliers, 0.05 * truth.numInliers);
+            }
+            if (distinctiveness > 0)
+            {
+                // The training-side ratio is stored with the model, and the loaded model finds the same.
+                const std::string path = cv::tempfile(".yml");
+                rec->save(path);
+                std::ifstream in(path);
+                const std::string model((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+                std::remove(path.c_str());
+                Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(model);
+                EXPECT_EQ(distinctiveness, back->getDatabase()->getDistinctiveness());
+                for (const Mat& query : { queryA, queryC })
+                {
+                    std::vector<Detection> expected, again;
+                    rec->recognize(query, expected);
+                    back->recognize(query, again);
+                    expectSameDetections(expected, again, "distinctiveness, loaded");
+                }
+            }
         }
-    }
 }
 
 // A chimera of two siblings (the left half of A, the right half of B) is explained by both

@@ -48,6 +48,63 @@ TEST(Recog3D_ViewDatabase, ratio_test_uses_nearest_other_label)
     EXPECT_TRUE(matches.empty());
 }
 
+// The training-side ratio test. A's keypoint has B's at distance 1; a query 0.9 from A (and
+// 1.9 from B) passes the query's ratio test (0.9 < 0.8 x 1.9) but, with distinctiveness 0.8,
+// not the keypoint's own (0.9 >= 0.8 x 1): A's keypoint is about as close to another product
+// as the query is to it. Closer queries still match, and so does everything at 1.
+// Each view holds two distant descriptors besides: OpenCV 4.6's BFMatcher returns no more
+// neighbours than a training image has rows.
+TEST(Recog3D_ViewDatabase, distinctiveness_drops_matches_to_keypoints_another_label_shares)
+{
+    for (int brute = 0; brute < 2; brute++)
+    {
+        Ptr<ViewDatabase> db =
+            ViewDatabase::create(Ptr<Feature2D>(), brute ? Ptr<DescriptorMatcher>(BFMatcher::create(NORM_L2))
+                                                         : Ptr<DescriptorMatcher>());
+        EXPECT_EQ(0., db->getDistinctiveness());
+        const std::vector<KeyPoint> three = { KeyPoint(5.f, 5.f, 4.f), KeyPoint(1.f, 1.f, 4.f), KeyPoint(8.f, 2.f, 4.f) };
+        int filler = 0;
+        for (const std::pair<Mat, String>& view : { std::make_pair(row(10.f, 0.f), String("A")),
+                                                     std::make_pair(row(11.f, 0.f), String("B")),
+                                                     std::make_pair(row(0.f, 10.f), String("C")) })
+        {
+            Mat rows = view.first.clone();
+            for (int k = 0; k < 2; k++, filler++)
+                rows.push_back(row(100.f + 30.f * filler, -100.f));
+            db->addViewFeatures(three, rows, view.second, Size(10, 10));
+        }
+        db->train();
+        Mat queries;
+        vconcat(row(9.1f, 0.f), row(9.5f, 0.f), queries);
+        std::vector<DMatch> matches;
+        db->match(queries, matches);
+        ASSERT_EQ(2u, matches.size()) << "off, brute " << brute;
+        for (double d : { 0.8, 1. })
+        {
+            db->setDistinctiveness(d);
+            EXPECT_FALSE(db->isTrained());
+            EXPECT_THROW(db->match(queries, matches), cv::Exception) << "train() computes the distances";
+            db->train();
+            db->match(queries, matches);
+            ASSERT_EQ(d == 1. ? 2u : 1u, matches.size()) << "distinctiveness " << d << ", brute " << brute;
+            EXPECT_EQ(d == 1. ? 0 : 1, matches[0].queryIdx);
+            EXPECT_EQ(0, matches[0].imgIdx);
+        }
+    }
+    // One label: no other label to be confused with, nothing is dropped.
+    Ptr<ViewDatabase> db = ViewDatabase::create();
+    db->setDistinctiveness(0.5);
+    db->addViewFeatures(oneKeypoint(), row(10.f, 0.f), "A", Size(10, 10));
+    db->addViewFeatures(oneKeypoint(), row(11.f, 0.f), "A", Size(10, 10));
+    db->train();
+    std::vector<DMatch> matches;
+    db->match(row(9.1f, 0.f), matches);
+    EXPECT_EQ(1u, matches.size());
+    for (double bad : { -0.1, 1.5, std::numeric_limits<double>::quiet_NaN() })
+        EXPECT_THROW(db->setDistinctiveness(bad), cv::Exception);
+    EXPECT_EQ(0.5, db->getDistinctiveness());
+}
+
 TEST(Recog3D_ViewDatabase, float_and_binary_descriptors)
 {
     RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
@@ -214,6 +271,27 @@ TEST(Recog3D_ViewDatabase, persistence_round_trip)
     EXPECT_EQ(5, back->getKnn());
     EXPECT_EQ(0., cv::norm(back->getViewDescriptors(1), db->getViewDescriptors(1), NORM_INF));
     EXPECT_FLOAT_EQ(45.f, back->getViewKeypoints(1)[0].angle);
+    EXPECT_EQ(0., back->getDistinctiveness());
+
+    // The training-side ratio is stored; a format-2 model (without it) loads with it off.
+    db->setDistinctiveness(0.75);
+    FileStorage fs2(".yml", FileStorage::WRITE | FileStorage::MEMORY);
+    fs2 << "db" << "{";
+    db->write(fs2);
+    fs2 << "}";
+    std::string text2 = fs2.releaseAndGetString();
+    FileStorage in2(text2, FileStorage::READ | FileStorage::MEMORY);
+    back->read(in2["db"]);
+    EXPECT_EQ(0.75, back->getDistinctiveness());
+    const size_t version = text2.find("format_version: 3"), key = text2.find("distinctiveness:");
+    ASSERT_NE(std::string::npos, version);
+    ASSERT_NE(std::string::npos, key);
+    const size_t line = text2.rfind('\n', key) + 1;
+    text2.erase(line, text2.find('\n', key) - line + 1);
+    text2.replace(version, 17, "format_version: 2");
+    FileStorage in3(text2, FileStorage::READ | FileStorage::MEMORY);
+    back->read(in3["db"]);
+    EXPECT_EQ(0., back->getDistinctiveness());
 }
 
 }} // namespace

@@ -21,6 +21,15 @@ Lowe's ratio test @cite Lowe04 against the nearest neighbour that carries a
 evidence against the match. When none of the k neighbours has another label (for
 example a single-label database), the ordinary second-neighbour test is used.
 
+Optionally (setDistinctiveness(), off by default) the test also runs on the training
+side, against confusing features in the spirit of Knopp et al. (2010) and Turcot & Lowe
+(2009): train() finds, for each training keypoint, its distance to the nearest
+descriptor of another label among its k neighbours in the database, and a match to it is
+kept only when the query descriptor is closer to it than `distinctiveness` times that
+distance. Artwork that sibling products share (logos, brand bands, nutrition tables) has
+close neighbours under other labels, so it stops matching; a keypoint without another label
+among its k neighbours is always distinctive.
+
 Matches come back as DMatch with `imgIdx` = view index, `trainIdx` = keypoint of
 that view, `queryIdx` = query keypoint.
 
@@ -42,8 +51,8 @@ BFMatcher and FlannBasedMatcher are searched concurrently (after train() they on
 their state); a matcher of any other class is called under a lock, one query at a time,
 because DescriptorMatcher::knnMatch() is not const and such a class promises nothing.
 
-Persistence (Algorithm::save(), read()): the views, the ratio-test parameters, the keypoint
-cap, the detector's name and, when its Feature2D::write() stores any (AKAZE in OpenCV 4.6;
+Persistence (Algorithm::save(), read()): the views, the ratio-test parameters (the
+distinctiveness too; a format-2 model loads with it off), the keypoint cap, the detector's name and, when its Feature2D::write() stores any (AKAZE in OpenCV 4.6;
 SIFT, ORB and BRISK store none), its parameters. read() keeps a detector that the caller
 gave (create() or setFeature2D()) and throws when the model names another one; without one
 it creates the model's (SIFT, ORB, AKAZE or BRISK, with the stored parameters, else the
@@ -119,6 +128,15 @@ public:
     CV_WRAP virtual int getMaxKeypoints() const = 0;
     //! Sets the keypoint cap (>= 0; 0: none); see getMaxKeypoints().
     CV_WRAP virtual void setMaxKeypoints(int n) = 0;
+    /** The training-side ratio (see the class description): a match to training keypoint t is
+    kept only when its distance is below distinctiveness x (t's distance to the nearest
+    descriptor of another label among its k neighbours); 0 (the default) turns the test off.
+    On grocery-dev it did not win on every figure (doc/results.md), hence off. Takes effect
+    at the next train(), which computes those distances: one kNN search of every training
+    descriptor, about the cost of matching a query with all of them (doc/perf.md). */
+    CV_WRAP virtual double getDistinctiveness() const = 0;
+    //! Sets the training-side ratio: 0 (off) or in (0, 1]; throws for another value. Train again after it.
+    CV_WRAP virtual void setDistinctiveness(double ratio) = 0;
     //! The detector and extractor used on images (default SIFT::create()).
     CV_WRAP virtual Ptr<Feature2D> getFeature2D() const = 0;
     //! Replaces the detector and extractor (not null); views already added keep their features,

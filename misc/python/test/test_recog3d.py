@@ -293,6 +293,32 @@ class recog3d_test(NewOpenCVTests):
         rec.save(path)
         self.assertEqual(0.8, cv.HoughRecognizer.load(path).getAmbiguityRatio())
 
+    def test_distinctiveness(self):
+        # The training-side ratio test: off by default, checked, stored with the model, and a
+        # database trained with it still finds the box, on no more inliers than without it.
+        box = self.load_gray('box.png')
+        scene = self.load_gray('box_in_scene.png')
+        rec = cv.HoughRecognizer.create()
+        db = rec.getDatabase()
+        self.assertEqual(0.0, db.getDistinctiveness())
+        rec.addView(box, 'box')
+        rec.addView(cv.GaussianBlur(np.random.RandomState(7).randint(0, 256, (180, 240)).astype(np.uint8),
+                                    (0, 0), 1.5), 'noise')
+        rec.train()
+        expected = rec.recognize(scene)[0]
+        db.setDistinctiveness(0.8)
+        with self.assertRaises(cv.error):
+            db.setDistinctiveness(1.5)
+        self.assertEqual(0.8, db.getDistinctiveness())
+        rec.train()
+        d = rec.recognize(scene)[0]
+        self.assertEqual('box', d.label)
+        self.assertLessEqual(d.numInliers, expected.numInliers)
+        self.assertGreater(d.numInliers, 0.5 * expected.numInliers)
+        path = os.path.join(tempfile.mkdtemp(), 'model.yml')
+        rec.save(path)
+        self.assertEqual(0.8, cv.HoughRecognizer.load(path).getDatabase().getDistinctiveness())
+
     def test_corrupt_model_raises(self):
         with self.assertRaises(cv.error):
             cv.HoughRecognizer.loadFromString('%YAML:1.0\n---\nrecognizer:\n   views: [ 1, 2')
