@@ -32,6 +32,7 @@ const char* kKeys =
     "{peer-min-inliers | 10 | default acceptance of the opencv_* peers: at least this many inliers }"
     "{accept-fraction | -1  | HomographyHoughVerifier acceptFraction (-1: the library default) }"
     "{ambiguity-ratio | -1  | HoughRecognizer ambiguityRatio, the object-level ratio test (-1: the default) }"
+    "{distinctiveness | -1  | ViewDatabase distinctiveness, the training-side ratio test (-1: the default) }"
     "{limit          | 0    | use only the first N test images (0: all) }";
 
 const char* kDefinitions =
@@ -416,7 +417,7 @@ struct Options
 {
     std::string dataset, outDir;
     int threads = -1, limit = 0, folds = 5, peerMinInliers = 10;
-    double costRatio = 1, acceptFraction = -1, ambiguityRatio = -1;
+    double costRatio = 1, acceptFraction = -1, ambiguityRatio = -1, distinctiveness = -1;
     std::vector<std::string> methods;  // lowe first when it was not asked for: added_over_lowe compares with it
     bool wantCombined = false;
 };
@@ -442,6 +443,7 @@ int parseOptions(int argc, char** argv, Options& o)
     o.peerMinInliers = parser.get<int>("peer-min-inliers");
     o.acceptFraction = parser.get<double>("accept-fraction");
     o.ambiguityRatio = parser.get<double>("ambiguity-ratio");
+    o.distinctiveness = parser.get<double>("distinctiveness");
     if (!parser.check() || !parseMethods(parser.get<std::string>("methods"), o.methods) || !(o.costRatio > 0) ||
         o.folds < 2)
     {
@@ -497,6 +499,7 @@ struct Prepared
 {
     std::vector<Features> trainF, testF;
     std::vector<double> extractMs, matchMs;
+    double trainMs = 0;  // HoughRecognizer::train() on the extracted features
     std::vector<std::vector<cv::DMatch> > matches;
 };
 
@@ -515,7 +518,9 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
     });
     for (size_t i = 0; i < t.train.size(); i++)
         rec->addViewFeatures(p.trainF[i].keypoints, p.trainF[i].descriptors, t.train[i].at("label"), p.trainF[i].size);
+    const double trainStart = nowMs();
     rec->train();
+    p.trainMs = nowMs() - trainStart;
     runParallel("test images", t.nTest, [&](int i) {
         const double t0 = nowMs();
         p.testF[i] = extract(db, joinPath(o.dataset, t.test[i].at("image")));
@@ -689,7 +694,7 @@ void writeOutputs(const Options& o, const TestSet& t, const Prepared& p, const s
        << ",\n  \"n_test\": " << t.nTest << ",\n  \"n_positive\": " << t.nPos << ",\n  \"n_negative\": " << t.nNeg
        << ",\n  \"threads\": " << cv::getNumThreads() << ",\n  \"timing\": {\"extract_ms_per_image\": "
        << jsonNumber(extractSum / p.extractMs.size()) << ", \"match_ms_per_query\": " << jsonNumber(matchSum / t.nTest)
-       << "},\n";
+       << ", \"train_ms\": " << jsonNumber(p.trainMs) << "},\n";
     if (o.wantCombined)
         writeCalibration(js, combinedFolds, o.costRatio);
     js << "  \"methods\": {";
@@ -733,8 +738,8 @@ void writeOutputs(const Options& o, const TestSet& t, const Prepared& p, const s
     closeWritten(det, o.outDir + "/detections.csv");
     writeTextFile(o.outDir + "/summary.json", js.str());
     drawRoc(results, hull->hull(), o.outDir + "/roc.png");
-    std::cout << "extract " << extractSum / p.extractMs.size() << " ms/image, match " << matchSum / t.nTest
-              << " ms/query; wrote " << o.outDir << "/{summary.json,roc.csv,detections.csv,roc.png}" << std::endl;
+    std::cout << "extract " << extractSum / p.extractMs.size() << " ms/image, train " << p.trainMs << " ms, match "
+              << matchSum / t.nTest << " ms/query; wrote " << o.outDir << "/{summary.json,roc.csv,detections.csv,roc.png}" << std::endl;
 }
 
 } // namespace
@@ -760,6 +765,8 @@ int main(int argc, char** argv)
             rec->getHomographyVerifier()->setAcceptFraction(o.acceptFraction);
         if (o.ambiguityRatio >= 0)
             rec->setAmbiguityRatio(o.ambiguityRatio);
+        if (o.distinctiveness >= 0)
+            rec->getDatabase()->setDistinctiveness(o.distinctiveness);
         const Prepared p = prepare(o, t, rec);
         std::vector<MethodResult> results;
         std::vector<Fold> combinedFolds;

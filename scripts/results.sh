@@ -19,6 +19,8 @@ for set in "$data"/recognition/*/; do
   # The object-level ratio test (HoughRecognizer::setAmbiguityRatio, off by default) at 0.8.
   "$bin/example_recog3d_evaluate" --dataset="$set" --out="$out/ambiguity/$name" --ambiguity-ratio=0.8 \
     --methods=lowe,homography,homography3d,combined
+  # The training-side ratio test (ViewDatabase::setDistinctiveness, off by default) at 0.8.
+  "$bin/example_recog3d_evaluate" --dataset="$set" --out="$out/distinctiveness/$name" --distinctiveness=0.8
 done
 for set in "$data"/geometry/*/; do
   name="$(basename "$set")"

@@ -133,14 +133,12 @@ README_BEGIN = "<!-- results:begin (scripts/results.sh writes this table) -->"
 README_END = "<!-- results:end -->"
 
 
-def ambiguity_table(s, path):
-    """Each of our methods with the object-level ratio test (ambiguityRatio 0.8) against the default (off)."""
+def option_table(s, path, intro):
+    """Each method of an evaluation run with one option set (summary.json at `path`) against the default."""
     if not os.path.exists(path):
         return []
     a = json.load(open(path))
-    lines = ["With the object-level ratio test (`setAmbiguityRatio(0.8)`; off by default): a detection goes "
-             "when another label's detection overlapping it has at least 0.8 times its inliers. "
-             "Each cell: off -> on.", "",
+    lines = [intro + " Each cell: off -> on.", "",
              "| method | tpr_at_fpr0 | auc | product_accuracy | fpr_at_default |", "|---|---|---|---|---|"]
     for m, v in a["methods"].items():
         d = s["methods"].get(m)
@@ -149,6 +147,26 @@ def ambiguity_table(s, path):
         cells = [f"{fmt(d[k])} -> {fmt(v[k])}" for k in ("tpr_at_fpr0", "auc", "product_accuracy", "fpr_at_default")]
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     return lines + [""]
+
+
+def ambiguity_table(s, path):
+    """Our methods with the object-level ratio test (ambiguityRatio 0.8) against the default (off)."""
+    return option_table(s, path, "With the object-level ratio test (`setAmbiguityRatio(0.8)`; off by default): a "
+                        "detection goes when another label's detection overlapping it has at least 0.8 times its "
+                        "inliers.")
+
+
+def distinctiveness_table(s, path):
+    """Every method with the training-side ratio test (distinctiveness 0.8) against the default (off)."""
+    if not os.path.exists(path):
+        return []
+    train = json.load(open(path))["timing"].get("train_ms")
+    cost = (f" train() {fmt(s['timing'].get('train_ms'))} -> {fmt(train)} ms."
+            if train is not None and s["timing"].get("train_ms") is not None else "")
+    return option_table(s, path, "With the training-side ratio test (`ViewDatabase::setDistinctiveness(0.8)`; off by "
+                        "default): a match to a training keypoint is kept only when it is closer than 0.8 times that "
+                        "keypoint's distance to the nearest descriptor of another label. It filters the matches, so "
+                        "the findHomography peers see it too." + cost)
 
 
 def readme_table(rec):
@@ -223,6 +241,7 @@ def main(out, md):
                       ""]
         lines += eq7_recognition(os.path.join(rec, name, "detections.csv"))
         lines += ambiguity_table(s, os.path.join(out, "ambiguity", name, "summary.json"))
+        lines += distinctiveness_table(s, os.path.join(out, "distinctiveness", name, "summary.json"))
     geo = os.path.join(out, "geometry")
     for name in sorted(os.listdir(geo)) if os.path.isdir(geo) else []:
         s = json.load(open(os.path.join(geo, name, "summary.json")))
