@@ -153,6 +153,35 @@ void Recognize(benchmark::State& state, Stage stage, int method)
     state.counters["matches"] = (double)s.matches.size();
 }
 
+/** Recognize/train[_distinctive]/<views>: ViewDatabase::train() on the same views (each its own
+label) and features, without and with the training-side ratio test (distinctiveness 0.8, which
+train() prepares with one kNN search of every training descriptor). Counters: the heap the
+trained database holds per view, and the bytes per view of its saved model (YAML). */
+void Train(benchmark::State& state, double distinctiveness)
+{
+    const Setup& s = setup((int)state.range(0));
+    const Ptr<ViewDatabase> src = s.rec->getDatabase();
+    const int views = src->getNumViews();
+    const double heapBefore = heapInUse();
+    Ptr<ViewDatabase> db = ViewDatabase::create();
+    db->setDistinctiveness(distinctiveness);
+    for (int v = 0; v < views; v++)
+        db->addViewFeatures(src->getViewKeypoints(v), src->getViewDescriptors(v), src->getLabel(v),
+                            src->getViewSize(v));
+    for (auto _ : state)
+    {
+        db->train();
+        benchmark::ClobberMemory();
+    }
+    if (heapBefore >= 0)
+        state.counters["heap_bytes_per_view"] = (heapInUse() - heapBefore) / views;
+    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
+    fs << "db" << "{";
+    db->write(fs);
+    fs << "}";
+    state.counters["model_bytes_per_view"] = (double)fs.releaseAndGetString().size() / views;
+}
+
 void registerAll()
 {
     struct Entry
@@ -180,6 +209,12 @@ void registerAll()
                 ->Arg(views)
                 ->Unit(benchmark::kMillisecond);
         }
+    for (int views : { 10, 100 })
+        for (double distinctiveness : { 0., 0.8 })
+            benchmark::RegisterBenchmark(distinctiveness > 0 ? "Recognize/train_distinctive" : "Recognize/train",
+                                         [distinctiveness](benchmark::State& st) { Train(st, distinctiveness); })
+                ->Arg(views)
+                ->Unit(benchmark::kMillisecond);
 }
 
 const bool registered = (registerAll(), true);

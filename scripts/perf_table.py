@@ -165,6 +165,23 @@ def main(path, out):
                 lines.append(f"| {views} | {ms(ours):.1f} | {ms(fb):.1f} | {ms(fb) / ms(ours):.2f} | "
                              f"{ours['matches']:.0f} | {fb['matches_kept']:.0f} | {heap_ours} | {heap_fb} |")
             lines.append("")
+    if recog:
+        train = [(views, recog.get(("train", views)), recog.get(("train_distinctive", views)))
+                 for views in sorted({v for (_, v) in recog})]
+        train = [r for r in train if r[1] and r[2]]
+        if train:
+            lines += ["Training (`ViewDatabase::train()`, the same views and features, each view its own label) "
+                      "without and with the training-side ratio test (`setDistinctiveness(0.8)`): milliseconds, "
+                      "the heap the trained database holds per view and the size of its saved model (YAML) per "
+                      "view.", "",
+                      "| views | train ms | with distinctiveness | ratio | database KB per view | with | "
+                      "model KB per view | with |", "|---|---|---|---|---|---|---|---|"]
+            for views, off, on in train:
+                heap = (f"{off['heap_bytes_per_view'] / 1024:.0f} | {on['heap_bytes_per_view'] / 1024:.0f}"
+                        if "heap_bytes_per_view" in off and "heap_bytes_per_view" in on else "- | -")
+                lines.append(f"| {views} | {ms(off):.1f} | {ms(on):.1f} | {ms(on) / ms(off):.2f} | {heap} | "
+                             f"{off['model_bytes_per_view'] / 1024:.0f} | {on['model_bytes_per_view'] / 1024:.0f} |")
+            lines.append("")
     if internal:
         lines += ["## Internal: hand-written kernels against the library calls that could replace them", "",
                   "CPU microseconds per 1000 calls on the same seeded inputs (perf/perf_internals.cpp), the ratio "
