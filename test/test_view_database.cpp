@@ -15,13 +15,26 @@ Mat row(float a, float b)
 
 std::vector<KeyPoint> oneKeypoint() { return { KeyPoint(5.f, 5.f, 4.f) }; }
 
+/** Adds a view of `descriptor` and two distant descriptors of its own (the n-th view's):
+OpenCV 4.6's BFMatcher returns no more neighbours than a training image has rows, so a
+one-row view would leave it one neighbour and nothing to compare with. */
+void addViewWithFillers(ViewDatabase& db, const Mat& descriptor, const String& label)
+{
+    const int n = db.getNumViews();
+    Mat rows = descriptor.clone();
+    for (int k = 0; k < 2; k++)
+        rows.push_back(row(100.f + 30.f * (2 * n + k), -100.f));
+    db.addViewFeatures({ KeyPoint(5.f, 5.f, 4.f), KeyPoint(1.f, 1.f, 4.f), KeyPoint(8.f, 2.f, 4.f) }, rows, label,
+                       Size(10, 10));
+}
+
 //! Views: object A's descriptor, a near-duplicate of it labelled `secondLabel`, and a distant one of B.
 Ptr<ViewDatabase> threeViews(const Ptr<DescriptorMatcher>& matcher, const String& secondLabel)
 {
     Ptr<ViewDatabase> db = ViewDatabase::create(Ptr<Feature2D>(), matcher);
-    db->addViewFeatures(oneKeypoint(), row(10.f, 0.f), "A", Size(10, 10));
-    db->addViewFeatures(oneKeypoint(), row(10.f, 0.1f), secondLabel, Size(10, 10));
-    db->addViewFeatures(oneKeypoint(), row(0.f, 10.f), "B", Size(10, 10));
+    addViewWithFillers(*db, row(10.f, 0.f), "A");
+    addViewWithFillers(*db, row(10.f, 0.1f), secondLabel);
+    addViewWithFillers(*db, row(0.f, 10.f), "B");
     db->train();
     return db;
 }
@@ -43,17 +56,19 @@ TEST(Recog3D_ViewDatabase, ratio_test_uses_nearest_other_label)
         EXPECT_EQ(0, matches[0].queryIdx);
     }
     // The same near-duplicate under another label is evidence against the match.
-    std::vector<DMatch> matches;
-    threeViews(Ptr<DescriptorMatcher>(), "C")->match(row(9.9f, 0.05f), matches);
-    EXPECT_TRUE(matches.empty());
+    for (int brute = 0; brute < 2; brute++)
+    {
+        std::vector<DMatch> matches;
+        threeViews(brute ? Ptr<DescriptorMatcher>(BFMatcher::create(NORM_L2)) : Ptr<DescriptorMatcher>(), "C")
+            ->match(row(9.9f, 0.05f), matches);
+        EXPECT_TRUE(matches.empty()) << "brute " << brute;
+    }
 }
 
 // The training-side ratio test. A's keypoint has B's at distance 1; a query 0.9 from A (and
 // 1.9 from B) passes the query's ratio test (0.9 < 0.8 x 1.9) but, with distinctiveness 0.8,
 // not the keypoint's own (0.9 >= 0.8 x 1): A's keypoint is about as close to another product
 // as the query is to it. Closer queries still match, and so does everything at 1.
-// Each view holds two distant descriptors besides: OpenCV 4.6's BFMatcher returns no more
-// neighbours than a training image has rows.
 TEST(Recog3D_ViewDatabase, distinctiveness_drops_matches_to_keypoints_another_label_shares)
 {
     for (int brute = 0; brute < 2; brute++)
@@ -62,17 +77,9 @@ TEST(Recog3D_ViewDatabase, distinctiveness_drops_matches_to_keypoints_another_la
             ViewDatabase::create(Ptr<Feature2D>(), brute ? Ptr<DescriptorMatcher>(BFMatcher::create(NORM_L2))
                                                          : Ptr<DescriptorMatcher>());
         EXPECT_EQ(0., db->getDistinctiveness());
-        const std::vector<KeyPoint> three = { KeyPoint(5.f, 5.f, 4.f), KeyPoint(1.f, 1.f, 4.f), KeyPoint(8.f, 2.f, 4.f) };
-        int filler = 0;
-        for (const std::pair<Mat, String>& view : { std::make_pair(row(10.f, 0.f), String("A")),
-                                                     std::make_pair(row(11.f, 0.f), String("B")),
-                                                     std::make_pair(row(0.f, 10.f), String("C")) })
-        {
-            Mat rows = view.first.clone();
-            for (int k = 0; k < 2; k++, filler++)
-                rows.push_back(row(100.f + 30.f * filler, -100.f));
-            db->addViewFeatures(three, rows, view.second, Size(10, 10));
-        }
+        addViewWithFillers(*db, row(10.f, 0.f), "A");
+        addViewWithFillers(*db, row(11.f, 0.f), "B");
+        addViewWithFillers(*db, row(0.f, 10.f), "C");
         db->train();
         Mat queries;
         vconcat(row(9.1f, 0.f), row(9.5f, 0.f), queries);
