@@ -161,7 +161,7 @@ def distinctiveness_table(s, path):
     if not os.path.exists(path):
         return []
     train = json.load(open(path))["timing"].get("train_ms")
-    cost = (f" train() {fmt(s['timing'].get('train_ms'))} -> {fmt(train)} ms."
+    cost = (f" train() {fmt(s['timing'].get('train_ms'), 1)} -> {fmt(train, 1)} ms."
             if train is not None and s["timing"].get("train_ms") is not None else "")
     return option_table(s, path, "With the training-side ratio test (`ViewDatabase::setDistinctiveness(0.8)`; off by "
                         "default): a match to a training keypoint is kept only when it is closer than 0.8 times that "
@@ -243,6 +243,9 @@ def main(out, md):
         lines += ambiguity_table(s, os.path.join(out, "ambiguity", name, "summary.json"))
         lines += distinctiveness_table(s, os.path.join(out, "distinctiveness", name, "summary.json"))
     geo = os.path.join(out, "geometry")
+    if os.path.isdir(geo):
+        lines += ["The geometry sets below match one image against one other, a single label: the object-level "
+                  "and the training-side ratio tests compare labels, so neither can act there.", ""]
     for name in sorted(os.listdir(geo)) if os.path.isdir(geo) else []:
         s = json.load(open(os.path.join(geo, name, "summary.json")))
         lines += [f"## geometry/{name}", "", f"{s['n_pairs']} pairs.", "",

@@ -131,7 +131,8 @@ public:
     /** The training-side ratio (see the class description): a match to training keypoint t is
     kept only when its distance is below distinctiveness x (t's distance to the nearest
     descriptor of another label among its k neighbours); 0 (the default) turns the test off.
-    On grocery-dev it did not win on every figure (doc/results.md), hence off. Takes effect
+    At 0.8 it lowered TPR at FPR 0 and AUC on both recognition dev sets, while fewer absent
+    products were accepted (doc/results.md), hence off by default. Takes effect
     at the next train(), which computes those distances: one kNN search of every training
     descriptor, about the cost of matching a query with all of them (doc/perf.md). */
     CV_WRAP virtual double getDistinctiveness() const = 0;
