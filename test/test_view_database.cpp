@@ -16,8 +16,8 @@ Mat row(float a, float b)
 std::vector<KeyPoint> oneKeypoint() { return { KeyPoint(5.f, 5.f, 4.f) }; }
 
 /** Adds a view of `descriptor` and two distant descriptors of its own (the n-th view's):
-OpenCV 4.6's BFMatcher returns no more neighbours than a training image has rows, so a
-one-row view would leave it one neighbour and nothing to compare with. */
+OpenCV 4.6's BFMatcher returns no more neighbours than its largest training image has rows, so
+one-row views would leave it one neighbour and nothing to compare with. */
 void addViewWithFillers(ViewDatabase& db, const Mat& descriptor, const String& label)
 {
     const int n = db.getNumViews();
