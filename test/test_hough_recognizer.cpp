@@ -696,6 +696,18 @@ TEST(Recog3D_HoughRecognizer, calibration_picks_the_hull_vertex_of_the_cost_rati
     EXPECT_THROW(rec->setOperatingThreshold(std::nan("")), cv::Exception);
 }
 
+//! What rec->save() writes, as text.
+std::string savedModel(const Ptr<HoughRecognizer>& rec)
+{
+    const std::string path = cv::tempfile(".yml");
+    rec->save(path);
+    std::ifstream in(path);
+    const std::string model((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    in.close();
+    std::remove(path.c_str());
+    return model;
+}
+
 /** `model` (a saved recognizer) as an older build wrote it: the recognizer's format version set
 to `version` and the line of `key` (a value that version lacks; empty: none) removed. */
 std::string olderModel(std::string model, int version, const std::string& key)
@@ -734,11 +746,7 @@ TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
     // No candidate below the box's: the threshold is the bottom of its tier.
     EXPECT_EQ(std::floor(expected[0].score), threshold);
 
-    const std::string path = cv::tempfile(".yml");
-    rec->save(path);
-    std::ifstream in(path);
-    const std::string model((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    std::remove(path.c_str());
+    const std::string model = savedModel(rec);
     Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(model);
     EXPECT_EQ(threshold, back->getOperatingThreshold());
     EXPECT_EQ(RECOG3D_COMBINED, back->getMethod());
@@ -807,12 +815,7 @@ TEST(Recog3D_HoughRecognizer, siblings_sharing_a_logo)
             if (distinctiveness > 0)
             {
                 // The training-side ratio is stored with the model, and the loaded model finds the same.
-                const std::string path = cv::tempfile(".yml");
-                rec->save(path);
-                std::ifstream in(path);
-                const std::string model((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-                std::remove(path.c_str());
-                Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(model);
+                Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(savedModel(rec));
                 EXPECT_EQ(distinctiveness, back->getDatabase()->getDistinctiveness());
                 for (const Mat& query : { queryA, queryC })
                 {
@@ -881,11 +884,7 @@ TEST(Recog3D_HoughRecognizer, object_level_ratio_test_leaves_a_contested_region_
 
     // The ratio is stored with the model; a format-3 model (without it) loads with the test off.
     rec->setAmbiguityRatio(0.8);
-    const std::string path = cv::tempfile(".yml");
-    rec->save(path);
-    std::ifstream in(path);
-    const std::string model((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    std::remove(path.c_str());
+    const std::string model = savedModel(rec);
     EXPECT_EQ(0.8, HoughRecognizer::loadFromString(model)->getAmbiguityRatio());
     EXPECT_EQ(0., HoughRecognizer::loadFromString(olderModel(model, 3, "ambiguityRatio"))->getAmbiguityRatio());
 }

@@ -270,17 +270,20 @@ class recog3d_test(NewOpenCVTests):
         with self.assertRaises(cv.error):
             rec.calibrateDetections([d], ['box', ''], 1.0)
 
-    def test_ambiguity_ratio(self):
-        # The object-level ratio test: off by default, stored with the model, checked, and it
-        # drops no detection that another label does not contest.
-        box = self.load_gray('box.png')
-        scene = self.load_gray('box_in_scene.png')
+    def box_and_noise(self):
+        """A recognizer trained on box.png and a view of blurred noise, and box_in_scene.png."""
         rec = cv.HoughRecognizer.create()
-        self.assertEqual(0.0, rec.getAmbiguityRatio())
-        rec.addView(box, 'box')
+        rec.addView(self.load_gray('box.png'), 'box')
         rec.addView(cv.GaussianBlur(np.random.RandomState(7).randint(0, 256, (180, 240)).astype(np.uint8),
                                     (0, 0), 1.5), 'noise')
         rec.train()
+        return rec, self.load_gray('box_in_scene.png')
+
+    def test_ambiguity_ratio(self):
+        # The object-level ratio test: off by default, stored with the model, checked, and it
+        # drops no detection that another label does not contest.
+        rec, scene = self.box_and_noise()
+        self.assertEqual(0.0, rec.getAmbiguityRatio())
         expected = rec.recognize(scene)[0]
         rec.setAmbiguityRatio(0.8)
         d = rec.recognize(scene)[0]
@@ -296,15 +299,9 @@ class recog3d_test(NewOpenCVTests):
     def test_distinctiveness(self):
         # The training-side ratio test: off by default, checked, stored with the model, and a
         # database trained with it still finds the box, on no more inliers than without it.
-        box = self.load_gray('box.png')
-        scene = self.load_gray('box_in_scene.png')
-        rec = cv.HoughRecognizer.create()
+        rec, scene = self.box_and_noise()
         db = rec.getDatabase()
         self.assertEqual(0.0, db.getDistinctiveness())
-        rec.addView(box, 'box')
-        rec.addView(cv.GaussianBlur(np.random.RandomState(7).randint(0, 256, (180, 240)).astype(np.uint8),
-                                    (0, 0), 1.5), 'noise')
-        rec.train()
         expected = rec.recognize(scene)[0]
         db.setDistinctiveness(0.8)
         with self.assertRaises(cv.error):
