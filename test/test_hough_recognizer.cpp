@@ -804,6 +804,10 @@ TEST(Recog3D_HoughRecognizer, siblings_sharing_a_logo)
             Mat queryC = texturedImage(Size(640, 480), 75);
             pasteWarped(queryC, c, pose);
             rec->recognize(queryC, dets);
+            // With the training-side test the logo's keypoints, which both database siblings hold,
+            // match nothing: the third sibling gets no detection at all.
+            if (distinctiveness > 0)
+                EXPECT_TRUE(dets.empty());
             for (const Detection& d : dets)
             {
                 std::cout << "third sibling, method " << method << ", distinctiveness " << distinctiveness << ": "
