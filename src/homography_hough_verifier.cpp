@@ -108,7 +108,8 @@ public:
             all2.push_back(e.p2);
         }
         std::vector<int> set = usableSeed(seed, pool);
-        if (set.empty() || !isFinite(seedTransform))
+        // Fewer usable matches than minInliers can only be rejected, and are, without a fit.
+        if (set.empty() || !isFinite(seedTransform) || (int)all1.size() < minInliers_)
             return res;
 
         const Matx33d T1 = hartleyTransform(all1.data(), (int)all1.size());

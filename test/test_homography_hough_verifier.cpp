@@ -657,6 +657,26 @@ TEST(Recog3D_HomographyHoughVerifier, numerically_stable_for_large_coordinates)
     EXPECT_LE(v.numInliers - tp, 2);
 }
 
+// A pool of fewer usable matches than minInliers can only be rejected: it is, without a fit
+// (iterations 0). The same five matches, with minInliers 5, are fitted and accepted.
+TEST(Recog3D_HomographyHoughVerifier, pool_below_min_inliers_is_rejected_without_a_fit)
+{
+    const Matx33d H(1.1, 0.05, 20, -0.03, 0.95, 10, 1e-4, 2e-5, 1);
+    const PlaneScene s = makePlaneScene(H, 5, 0, 7);
+    Ptr<HomographyHoughVerifier> ver = HomographyHoughVerifier::create();
+    ASSERT_EQ(6, ver->getMinInliers());
+    const Verification few = ver->verify(s.query, s.train, s.matches, { 0, 1, 2, 3, 4 });
+    EXPECT_EQ(VERIFY_REJECT, few.decision);
+    EXPECT_EQ(0, few.iterations);
+    EXPECT_TRUE(few.inliers.empty());
+    ver->setMinInliers(5);
+    ver->setMinVisible(0);
+    const Verification enough = ver->verify(s.query, s.train, s.matches, { 0, 1, 2, 3, 4 });
+    EXPECT_EQ(VERIFY_ACCEPT, enough.decision);
+    EXPECT_GE(enough.iterations, 1);
+    EXPECT_EQ(5, enough.numInliers);
+}
+
 TEST(Recog3D_HomographyHoughVerifier, bad_input_rejects_or_throws)
 {
     Ptr<HomographyHoughVerifier> ver = HomographyHoughVerifier::create();

@@ -46,7 +46,8 @@ matches collapsed to less than half of it, the halves of the seed are tried the 
 way (a seed holding both faces of a box corner otherwise keeps a few matches of one
 face, or is rejected). A restart whose inliers differ from the first solution's in at most 10% is in
 the same basin: it stops there and is dropped.
-`iterations` counts the rounds of all runs.
+`iterations` counts the rounds of all runs; it is 0 for a pool with fewer usable matches
+than `minInliers`, which is rejected without a fit.
 
 Large supports are fitted on samples (every k-th match) where a sample finds the
 basin as well as the whole: the first round fits at most 256 of the seed's matches, a
