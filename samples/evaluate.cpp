@@ -739,7 +739,8 @@ void writeOutputs(const Options& o, const TestSet& t, const Prepared& p, const s
     writeTextFile(o.outDir + "/summary.json", js.str());
     drawRoc(results, hull->hull(), o.outDir + "/roc.png");
     std::cout << "extract " << extractSum / p.extractMs.size() << " ms/image, train " << p.trainMs << " ms, match "
-              << matchSum / t.nTest << " ms/query; wrote " << o.outDir << "/{summary.json,roc.csv,detections.csv,roc.png}" << std::endl;
+              << matchSum / t.nTest << " ms/query; wrote " << o.outDir
+              << "/{summary.json,roc.csv,detections.csv,roc.png}" << std::endl;
 }
 
 } // namespace

@@ -811,8 +811,8 @@ TEST(Recog3D_HoughRecognizer, siblings_sharing_a_logo)
             for (const Detection& d : dets)
             {
                 std::cout << "third sibling, method " << method << ", distinctiveness " << distinctiveness << ": "
-                          << d.label << ", " << d.numInliers << " inliers, score " << d.score << " (the true package: " << truth.numInliers << ", "
-                          << truth.score << ")" << std::endl;
+                          << d.label << ", " << d.numInliers << " inliers, score " << d.score
+                          << " (the true package: " << truth.numInliers << ", " << truth.score << ")" << std::endl;
                 EXPECT_LT(d.score, truth.score);
                 EXPECT_LT(d.numInliers, 0.05 * truth.numInliers);
             }

@@ -52,8 +52,9 @@ their state); a matcher of any other class is called under a lock, one query at 
 because DescriptorMatcher::knnMatch() is not const and such a class promises nothing.
 
 Persistence (Algorithm::save(), read()): the views, the ratio-test parameters (the
-distinctiveness too; a format-2 model loads with it off), the keypoint cap, the detector's name and, when its Feature2D::write() stores any (AKAZE in OpenCV 4.6;
-SIFT, ORB and BRISK store none), its parameters. read() keeps a detector that the caller
+distinctiveness too; a format-2 model loads with it off), the keypoint cap, the detector's
+name and, when its Feature2D::write() stores any (AKAZE in OpenCV 4.6; SIFT, ORB and BRISK
+store none), its parameters. read() keeps a detector that the caller
 gave (create() or setFeature2D()) and throws when the model names another one; without one
 it creates the model's (SIFT, ORB, AKAZE or BRISK, with the stored parameters, else the
 defaults) and throws for another name. read() has the strong guarantee: on any error the
