@@ -158,7 +158,7 @@ public:
             throw;
         }
         theRNG() = saved;
-        findOtherLabelDistances();
+        findOtherLabelDistances((int)ids.size());
         trained_ = true;
     }
 
@@ -438,13 +438,11 @@ private:
 
     /** With distinctiveness on: each training keypoint's distance to the nearest descriptor of
     another label among its k neighbours (+inf when there is none), by view. Off, or with one
-    label, there is nothing to compare and nothing is stored. */
-    void findOtherLabelDistances()
+    of the `labels`, there is nothing to compare and nothing is stored. */
+    void findOtherLabelDistances(int labels)
     {
         otherLabelDistance_.clear();
-        if (distinctiveness_ <= 0 || matcherView_.empty() ||
-            std::find_if(labelIds_.begin(), labelIds_.end(), [&](int id) { return id != labelIds_[0]; }) ==
-                labelIds_.end())
+        if (distinctiveness_ <= 0 || matcherView_.empty() || labels < 2)
             return;
         std::vector<std::vector<float> > distance(labels_.size());
         for (int v : matcherView_)

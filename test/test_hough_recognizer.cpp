@@ -710,20 +710,10 @@ std::string savedModel(const Ptr<HoughRecognizer>& rec)
 
 /** `model` (a saved recognizer) as an older build wrote it: the recognizer's format version set
 to `version` and the line of `key` (a value that version lacks; empty: none) removed. */
-std::string olderModel(std::string model, int version, const std::string& key)
+std::string olderModel(const std::string& model, int version, const std::string& key)
 {
-    const size_t at = model.find("format_version: ");
-    CV_Assert(at != std::string::npos && at < model.find("hough:"));  // the recognizer's own header comes first
-    const size_t end = model.find('\n', at);
-    model.replace(at, end - at, cv::format("format_version: %d", version));
-    if (!key.empty())
-    {
-        const size_t k = model.find(key + ":");
-        CV_Assert(k != std::string::npos);
-        const size_t line = model.rfind('\n', k) + 1;
-        model.erase(line, model.find('\n', k) - line + 1);
-    }
-    return model;
+    CV_Assert(model.find("format_version: ") < model.find("hough:"));  // the recognizer's own header comes first
+    return olderFormat(model, version, key);
 }
 
 TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)

@@ -59,14 +59,44 @@ inline std::string docImage(const std::string& name)
     return std::string();
 }
 
-//! `from` written to an in-memory YAML file and read back into `into`, which is returned.
-template <typename T> inline cv::Ptr<T> throughFileStorage(const cv::Ptr<T>& from, const cv::Ptr<T>& into)
+//! What from->write() stores, as in-memory YAML text.
+template <typename T> inline std::string yamlOf(const cv::Ptr<T>& from)
 {
     cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
     from->write(fs);
-    cv::FileStorage in(fs.releaseAndGetString(), cv::FileStorage::READ | cv::FileStorage::MEMORY);
+    return fs.releaseAndGetString();
+}
+
+//! `text` (YAML from yamlOf()) read into `into`, which is returned.
+template <typename T> inline cv::Ptr<T> readYaml(const std::string& text, const cv::Ptr<T>& into)
+{
+    cv::FileStorage in(text, cv::FileStorage::READ | cv::FileStorage::MEMORY);
     into->read(in.root());
     return into;
+}
+
+//! `from` written to an in-memory YAML file and read back into `into`, which is returned.
+template <typename T> inline cv::Ptr<T> throughFileStorage(const cv::Ptr<T>& from, const cv::Ptr<T>& into)
+{
+    return readYaml(yamlOf(from), into);
+}
+
+/** `text` (a saved model) as an older build wrote it: its first format version set to
+`version`, and the line of `key` (a value that version lacks; empty: none) removed. */
+inline std::string olderFormat(std::string text, int version, const std::string& key)
+{
+    const size_t at = text.find("format_version: ");
+    CV_Assert(at != std::string::npos);
+    const size_t end = text.find('\n', at);
+    text.replace(at, end - at, cv::format("format_version: %d", version));
+    if (!key.empty())
+    {
+        const size_t k = text.find(key + ":");
+        CV_Assert(k != std::string::npos);
+        const size_t line = text.rfind('\n', k) + 1;
+        text.erase(line, text.find('\n', k) - line + 1);
+    }
+    return text;
 }
 
 } // namespace recog3d_test

@@ -5,6 +5,8 @@
 
 namespace opencv_test { namespace {
 
+using namespace recog3d_test;
+
 Mat row(float a, float b)
 {
     Mat m = Mat::zeros(1, 8, CV_32F);
@@ -263,14 +265,7 @@ TEST(Recog3D_ViewDatabase, persistence_round_trip)
     db->addViewFeatures(oneKeypoint(), row(10.f, 0.f), "A", Size(10, 12));
     db->addViewFeatures({ KeyPoint(1.f, 2.f, 3.f, 45.f), KeyPoint(4.f, 5.f, 6.f, 90.f) },
                         Mat((Mat_<float>(2, 8) << 0, 10, 0, 0, 0, 0, 0, 0, 3, 3, 3, 0, 0, 0, 0, 0)), "B", Size(20, 30));
-    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
-    fs << "db" << "{";
-    db->write(fs);
-    fs << "}";
-    const String text = fs.releaseAndGetString();
-    FileStorage in(text, FileStorage::READ | FileStorage::MEMORY);
-    Ptr<ViewDatabase> back = ViewDatabase::create();
-    back->read(in["db"]);
+    Ptr<ViewDatabase> back = throughFileStorage(db, ViewDatabase::create());
     ASSERT_EQ(2, back->getNumViews());
     EXPECT_EQ("B", back->getLabel(1));
     EXPECT_EQ(Size(20, 30), back->getViewSize(1));
@@ -282,30 +277,12 @@ TEST(Recog3D_ViewDatabase, persistence_round_trip)
 
     // The training-side ratio is stored; a format-2 model (without it) loads with it off.
     db->setDistinctiveness(0.75);
-    FileStorage fs2(".yml", FileStorage::WRITE | FileStorage::MEMORY);
-    fs2 << "db" << "{";
-    db->write(fs2);
-    fs2 << "}";
-    std::string text2 = fs2.releaseAndGetString();
-    FileStorage in2(text2, FileStorage::READ | FileStorage::MEMORY);
-    back->read(in2["db"]);
-    EXPECT_EQ(0.75, back->getDistinctiveness());
-    const size_t version = text2.find("format_version: 3"), key = text2.find("distinctiveness:");
-    ASSERT_NE(std::string::npos, version);
-    ASSERT_NE(std::string::npos, key);
-    const size_t line = text2.rfind('\n', key) + 1;
-    text2.erase(line, text2.find('\n', key) - line + 1);
-    text2.replace(version, 17, "format_version: 2");
-    FileStorage in3(text2, FileStorage::READ | FileStorage::MEMORY);
-    back->read(in3["db"]);
-    EXPECT_EQ(0., back->getDistinctiveness());
+    const std::string text = yamlOf(db);
+    ASSERT_NE(std::string::npos, text.find("format_version: 3"));
+    EXPECT_EQ(0.75, readYaml(text, back)->getDistinctiveness());
+    EXPECT_EQ(0., readYaml(olderFormat(text, 2, "distinctiveness"), back)->getDistinctiveness());
 }
 
-}} // namespace
-
-namespace opencv_test { namespace {
-
-using namespace recog3d_test;
 
 // The keypoint cap keeps the strongest keypoints of an image and their descriptor rows.
 TEST(Recog3D_ViewDatabase, keypoint_cap_keeps_the_strongest)
