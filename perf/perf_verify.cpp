@@ -131,10 +131,12 @@ void HoughVote(benchmark::State& state)
 {
     const PlaneScene& s = scenario((int)state.range(0), (int)state.range(1));
     Ptr<SimilarityHough> hough = SimilarityHough::create();
+    const std::vector<std::vector<KeyPoint> > views{ s.train };
+    const std::vector<Size> sizes{ s.trainSize };
     std::vector<HoughCluster> clusters;
     for (auto _ : state)
     {
-        hough->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+        hough->cluster(s.query, s.matches, views, sizes, clusters);
         benchmark::DoNotOptimize(clusters);
     }
     state.counters["clusters"] = (double)clusters.size();
@@ -148,11 +150,13 @@ void HoughVoteHash(benchmark::State& state)
     const PlaneScene& s = scenario((int)state.range(0), (int)state.range(1));
     Ptr<SimilarityHough> grid = SimilarityHough::create(), hash = SimilarityHough::create();
     hash->setMaxBinsPerView(16 * (int)s.matches.size() - 1);
+    const std::vector<std::vector<KeyPoint> > views{ s.train };
+    const std::vector<Size> sizes{ s.trainSize };
     std::vector<HoughCluster> expected, clusters;
-    grid->cluster(s.query, s.matches, { s.train }, { s.trainSize }, expected);
+    grid->cluster(s.query, s.matches, views, sizes, expected);
     for (auto _ : state)
     {
-        hash->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
+        hash->cluster(s.query, s.matches, views, sizes, clusters);
         benchmark::DoNotOptimize(clusters);
     }
     bool same = expected.size() == clusters.size();

@@ -258,48 +258,18 @@ public:
                  const std::vector<std::vector<KeyPoint> >& viewKeypoints, const std::vector<Size>& viewSizes,
                  std::vector<HoughCluster>& clusters) const CV_OVERRIDE
     {
-        clusters.clear();
-        CV_CheckEQ(viewKeypoints.size(), viewSizes.size(), "one size per view is required");
-        HoughScratch& h = threadScratch();
-        groupByView(queryKeypoints, matches, viewKeypoints, h);
-        BinGeometry geometry(*this, h.orientCosSin);
-        h.kept.clear();
-        h.keptMatches.clear();
-        h.lastBin.assign(queryKeypoints.size(), -1);
-        h.binsCounted = 0;
-        size_t refused = 0;
-        for (int v = 0; v < (int)viewKeypoints.size(); v++)
+        // `clusters` keeps its elements until the end, so that a caller's vector, reused
+        // from call to call, keeps the capacity of their match lists: no allocation per
+        // cluster once it has grown. An exception leaves it empty, as before.
+        try
         {
-            const View view{ v, h.byView.data() + h.viewStart[v], h.viewStart[v + 1] - h.viewStart[v], viewSizes[v] };
-            // A bin counts distinct query keypoints, so a view needs minVotes matches for any.
-            if (view.size < minVotes_)
-                continue;
-            h.matchBins.resize(view.size);
-            for (int k = 0; k < view.size; k++)
-            {
-                const DMatch& m = matches[view.idx[k]];
-                h.matchBins[k] =
-                    predict(queryKeypoints[m.queryIdx], viewKeypoints[v][m.trainIdx], view.imageSize, geometry);
-            }
-            // The grid when it is small and the bin cap cannot bind (it counts the bins in vote order).
-            if ((size_t)view.size * kVotesPerMatch > (size_t)maxBinsPerView_ || !voteOnGrid(view, matches, geometry, h))
-                refused += voteIntoEveryBin(view, matches, geometry, h);
+            clusterInto(queryKeypoints, matches, viewKeypoints, viewSizes, clusters);
         }
-        if (refused)
-            CV_LOG_WARNING(NULL, "recog3d: SimilarityHough: a view reached maxBinsPerView (" << maxBinsPerView_ << "); "
-                                 << refused << " votes for new bins were dropped");
-        sortKept(h);
-        clusters.resize(h.kept.size());
-        for (size_t k = 0; k < h.kept.size(); k++)
+        catch (...)
         {
-            const HoughScratch::Kept& kept = h.kept[k];
-            HoughCluster& c = clusters[k];
-            c.view = kept.view;
-            c.bin = Vec4i(kept.key.x, kept.key.y, kept.key.s, kept.key.o);
-            c.matches.assign(h.keptMatches.begin() + kept.begin, h.keptMatches.begin() + kept.begin + kept.size);
-            c.similarity = geometry.binSimilarity(kept.key, viewSizes[kept.view]);
+            clusters.clear();
+            throw;
         }
-        h.releaseLarge();
     }
 
     double getOrientationBin() const CV_OVERRIDE { return orientationBin_; }
@@ -364,6 +334,54 @@ public:
     }
 
 private:
+    //! cluster() without its guarantee for `clusters` on exceptions.
+    void clusterInto(const std::vector<KeyPoint>& queryKeypoints, const std::vector<DMatch>& matches,
+                     const std::vector<std::vector<KeyPoint> >& viewKeypoints, const std::vector<Size>& viewSizes,
+                     std::vector<HoughCluster>& clusters) const
+    {
+        CV_CheckEQ(viewKeypoints.size(), viewSizes.size(), "one size per view is required");
+        HoughScratch& h = threadScratch();
+        groupByView(queryKeypoints, matches, viewKeypoints, h);
+        BinGeometry geometry(*this, h.orientCosSin);
+        h.kept.clear();
+        h.keptMatches.clear();
+        h.lastBin.assign(queryKeypoints.size(), -1);
+        h.binsCounted = 0;
+        size_t refused = 0;
+        for (int v = 0; v < (int)viewKeypoints.size(); v++)
+        {
+            const View view{ v, h.byView.data() + h.viewStart[v], h.viewStart[v + 1] - h.viewStart[v], viewSizes[v] };
+            // A bin counts distinct query keypoints, so a view needs minVotes matches for any.
+            if (view.size < minVotes_)
+                continue;
+            h.matchBins.resize(view.size);
+            for (int k = 0; k < view.size; k++)
+            {
+                const DMatch& m = matches[view.idx[k]];
+                h.matchBins[k] =
+                    predict(queryKeypoints[m.queryIdx], viewKeypoints[v][m.trainIdx], view.imageSize, geometry);
+            }
+            // The grid when it is small and the bin cap cannot bind (it counts the bins in vote order).
+            if ((size_t)view.size * kVotesPerMatch > (size_t)maxBinsPerView_ || !voteOnGrid(view, matches, geometry, h))
+                refused += voteIntoEveryBin(view, matches, geometry, h);
+        }
+        if (refused)
+            CV_LOG_WARNING(NULL, "recog3d: SimilarityHough: a view reached maxBinsPerView (" << maxBinsPerView_ << "); "
+                                 << refused << " votes for new bins were dropped");
+        sortKept(h);
+        clusters.resize(h.kept.size());
+        for (size_t k = 0; k < h.kept.size(); k++)
+        {
+            const HoughScratch::Kept& kept = h.kept[k];
+            HoughCluster& c = clusters[k];
+            c.view = kept.view;
+            c.bin = Vec4i(kept.key.x, kept.key.y, kept.key.s, kept.key.o);
+            c.matches.assign(h.keptMatches.begin() + kept.begin, h.keptMatches.begin() + kept.begin + kept.size);
+            c.similarity = geometry.binSimilarity(kept.key, viewSizes[kept.view]);
+        }
+        h.releaseLarge();
+    }
+
     /** The bins' geometry for one call: the location bin width of a scale bin and the
     cos and sin of an orientation bin's centre, each computed once per bin met (every
     match needs two of each). */

@@ -143,10 +143,19 @@ TEST(Recog3D_SimilarityHough, bad_input)
     const std::vector<Size> sizes = { Size(50, 50) };
     std::vector<HoughCluster> clusters;
     Ptr<SimilarityHough> hough = SimilarityHough::create(30, 2, 0.25, 1);
+    // A throwing call leaves the clusters empty, whatever they held before.
+    clusters.assign(2, HoughCluster());
     EXPECT_THROW(hough->cluster({ KeyPoint(1.f, 1.f, 5.f) }, { DMatch(0, 0, 1, 0.f) }, views, sizes, clusters),
                  cv::Exception);
+    EXPECT_TRUE(clusters.empty());
+    clusters.assign(2, HoughCluster());
     EXPECT_THROW(hough->cluster({ KeyPoint(1.f, 1.f, 5.f) }, { DMatch(0, 3, 0, 0.f) }, views, sizes, clusters),
                  cv::Exception);
+    EXPECT_TRUE(clusters.empty());
+    clusters.assign(2, HoughCluster());
+    EXPECT_THROW(hough->cluster({ KeyPoint(1.f, 1.f, 5.f) }, { DMatch(0, 0, 0, 0.f) }, views, {}, clusters),
+                 cv::Exception);
+    EXPECT_TRUE(clusters.empty());
     // Unusable keypoints (NaN position, zero or negative size) are skipped.
     const float nan = std::numeric_limits<float>::quiet_NaN();
     for (const KeyPoint& bad : { KeyPoint(nan, 1.f, 5.f), KeyPoint(1.f, 1.f, 0.f), KeyPoint(1.f, 1.f, -3.f) })
@@ -326,6 +335,9 @@ TEST(Recog3D_SimilarityHough, votes_match_the_plain_definition)
                                  { 10, 1.2, 0.1, 3 }, { 45, 4, 1.0, 5 }, { 0.5, 1.01, 0.01, 2 } };
     RNG rng(12345);
     int binding = 0;
+    // One vector through every trial, as a caller's loop keeps it: a call overwrites what the
+    // previous one left (more clusters or fewer, longer match lists or shorter).
+    std::vector<HoughCluster> reused;
     for (int trial = 0; trial < 84; trial++)
     {
         const double* p = params[trial % 7];
@@ -346,6 +358,10 @@ TEST(Recog3D_SimilarityHough, votes_match_the_plain_definition)
         const std::vector<HoughCluster> expected =
             referenceClusters(p[0], p[1], p[2], (int)p[3], maxBins, query, matches, views, sizes);
         expectSameClusters(expected, clusters, cv::format("trial %d", trial));
+        hough->cluster(query, matches, views, sizes, reused);
+        expectSameClusters(clusters, reused, cv::format("trial %d, reused vector", trial));
+        for (size_t k = 0; k < clusters.size(); k++)
+            ASSERT_EQ(norm(clusters[k].similarity, reused[k].similarity, NORM_INF), 0.) << "trial " << trial;
         binding += trial % 3 == 2 && !expected.empty();
     }
     EXPECT_GT(binding, 10);

@@ -59,7 +59,9 @@ public:
     @param matches matches as described above.
     @param viewKeypoints keypoints of each view, indexed by DMatch::imgIdx.
     @param viewSizes image size of each view.
-    @param clusters output, most votes first. */
+    @param clusters output, most votes first. Whatever it held is replaced; a vector reused
+    from call to call keeps its elements' match-list capacity, so a loop over queries stops
+    allocating per cluster once it has grown. On an exception it is left empty. */
     CV_WRAP virtual void cluster(const std::vector<KeyPoint>& queryKeypoints, const std::vector<DMatch>& matches,
                                  const std::vector<std::vector<KeyPoint> >& viewKeypoints,
                                  const std::vector<Size>& viewSizes,
