@@ -31,7 +31,6 @@ inline bool isUsable(const KeyPoint& k)
            std::isfinite(k.angle);
 }
 
-//! Keypoint angle in degrees; detectors without orientation report -1, read as 0.
 /** Indices (ascending) of the `cap` keypoints with the strongest response; ties keep
 the earlier keypoint, so the choice depends only on the input. All when within the cap. */
 inline std::vector<int> strongestKeypoints(const std::vector<KeyPoint>& keypoints, int cap)
@@ -59,6 +58,7 @@ inline Mat selectRows(const Mat& m, const std::vector<int>& idx)
     return out;
 }
 
+//! Keypoint angle in degrees; detectors without orientation report -1, read as 0.
 inline double keypointAngle(const KeyPoint& k) { return k.angle < 0.f ? 0. : (double)k.angle; }
 
 /** Wraps an angle difference in degrees into [-180, 180): fmod(a + 180, 360) - 180, with
