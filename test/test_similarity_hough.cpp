@@ -361,7 +361,7 @@ TEST(Recog3D_SimilarityHough, votes_match_the_plain_definition)
         hough->cluster(query, matches, views, sizes, reused);
         expectSameClusters(clusters, reused, cv::format("trial %d, reused vector", trial));
         for (size_t k = 0; k < clusters.size(); k++)
-            ASSERT_EQ(norm(clusters[k].similarity, reused[k].similarity, NORM_INF), 0.) << "trial " << trial;
+            ASSERT_EQ(cv::norm(clusters[k].similarity, reused[k].similarity, NORM_INF), 0.) << "trial " << trial;
         binding += trial % 3 == 2 && !expected.empty();
     }
     EXPECT_GT(binding, 10);
