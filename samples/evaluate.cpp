@@ -33,6 +33,7 @@ const char* kKeys =
     "{accept-fraction | -1  | HomographyHoughVerifier acceptFraction (-1: the library default) }"
     "{ambiguity-ratio | -1  | HoughRecognizer ambiguityRatio, the object-level ratio test (-1: the default) }"
     "{distinctiveness | -1  | ViewDatabase distinctiveness, the training-side ratio test (-1: the default) }"
+    "{second-plane   | 1    | 0: no second-plane search (TwoPlaneEpipolarConsistency maxSecondClusters 0, no robust seed) }"
     "{limit          | 0    | use only the first N test images (0: all) }";
 
 const char* kDefinitions =
@@ -418,6 +419,7 @@ struct Options
     std::string dataset, outDir;
     int threads = -1, limit = 0, folds = 5, peerMinInliers = 10;
     double costRatio = 1, acceptFraction = -1, ambiguityRatio = -1, distinctiveness = -1;
+    bool secondPlane = true;
     std::vector<std::string> methods;  // lowe first when it was not asked for: added_over_lowe compares with it
     bool wantCombined = false;
 };
@@ -444,6 +446,7 @@ int parseOptions(int argc, char** argv, Options& o)
     o.acceptFraction = parser.get<double>("accept-fraction");
     o.ambiguityRatio = parser.get<double>("ambiguity-ratio");
     o.distinctiveness = parser.get<double>("distinctiveness");
+    o.secondPlane = parser.get<int>("second-plane") != 0;
     if (!parser.check() || !parseMethods(parser.get<std::string>("methods"), o.methods) || !(o.costRatio > 0) ||
         o.folds < 2)
     {
@@ -768,6 +771,11 @@ int main(int argc, char** argv)
             rec->setAmbiguityRatio(o.ambiguityRatio);
         if (o.distinctiveness >= 0)
             rec->getDatabase()->setDistinctiveness(o.distinctiveness);
+        if (!o.secondPlane)
+        {
+            rec->getTwoPlane()->setMaxSecondClusters(0);
+            rec->getTwoPlane()->setRobustSecondSeed(false);
+        }
         const Prepared p = prepare(o, t, rec);
         std::vector<MethodResult> results;
         std::vector<Fold> combinedFolds;

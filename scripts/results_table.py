@@ -169,6 +169,40 @@ def distinctiveness_table(s, path):
                         "the findHomography peers see it too." + cost)
 
 
+def true_3d(path, method):
+    """The positives that `method` labels right in a detections.csv (best detection per image, at any score):
+    how many of those detections carry 3D evidence, and how many there are."""
+    rows = [r for r in csv.DictReader(open(path))
+            if r["method"] == method and r["label"] and r["detected_label"] == r["label"]]
+    return sum(r["verified_3d"] == "1" for r in rows), len(rows)
+
+
+def second_plane_table(s, run, path):
+    """Our 3D methods without the second-plane search against the default (with it), in time and quality."""
+    if not os.path.exists(path):
+        return []
+    a = json.load(open(path))
+    lines = ["Without the second-plane search (`getTwoPlane()->setMaxSecondClusters(0)` and "
+             "`setRobustSecondSeed(false)`; on by default): the strict verdict then comes from H1 alone, and no "
+             "detection has 3D evidence or a pose. verify ms over opencv_magsac's, each run its own. Each cell: "
+             "search on -> off.", "",
+             "| method | tpr_at_fpr0 | auc | product_accuracy | fpr_at_default | verify ms/query | over opencv_magsac "
+             "| right labels with 3D evidence |", "|---|---|---|---|---|---|---|---|"]
+    for m in ("homography3d", "combined"):
+        d, v = s["methods"].get(m), a["methods"].get(m)
+        if not d or not v:
+            continue
+        cells = [f"{fmt(d[k])} -> {fmt(v[k])}" for k in ("tpr_at_fpr0", "auc", "product_accuracy", "fpr_at_default")]
+        cells.append(f"{fmt(d['verify_ms_per_query'], 2)} -> {fmt(v['verify_ms_per_query'], 2)}")
+        peers = [x["methods"].get("opencv_magsac", {}).get("verify_ms_per_query") for x in (s, a)]
+        cells.append(" -> ".join(fmt(x["methods"][m]["verify_ms_per_query"] / p, 2) if p else "-"
+                                 for x, p in zip((s, a), peers)))
+        counts = [true_3d(os.path.join(f, "detections.csv"), m) for f in (run, os.path.dirname(path))]
+        cells.append(" -> ".join(f"{k} of {n}" for k, n in counts))
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
 def readme_table(rec):
     """One table over the recognition sets: each method's TPR at FPR 0, its product accuracy and FPR at
     its default acceptance, and its verification time per query."""
@@ -242,6 +276,8 @@ def main(out, md):
         lines += eq7_recognition(os.path.join(rec, name, "detections.csv"))
         lines += ambiguity_table(s, os.path.join(out, "ambiguity", name, "summary.json"))
         lines += distinctiveness_table(s, os.path.join(out, "distinctiveness", name, "summary.json"))
+        lines += second_plane_table(s, os.path.join(rec, name),
+                                    os.path.join(out, "no_second_plane", name, "summary.json"))
     geo = os.path.join(out, "geometry")
     if os.path.isdir(geo):
         lines += ["The geometry sets below match one image against one other, a single label: the object-level "

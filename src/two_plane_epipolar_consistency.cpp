@@ -176,7 +176,7 @@ public:
         TwoPlaneResult best;
         best.H1 = first.transform;
         best.flags = TWO_PLANE_NO_SECOND;
-        if (first.inliers.empty())
+        if (first.inliers.empty() || !searchesSecondPlane())
             return best;
 
         // Mask an epsilon region around every H1 inlier, in both images.
@@ -352,9 +352,11 @@ public:
         minEigenGap_ = g;
     }
     int getMaxSecondClusters() const CV_OVERRIDE { return maxSecondClusters_; }
+    //! Whether verify() tries any seed for H2.
+    bool searchesSecondPlane() const { return maxSecondClusters_ > 0 || robustSecondSeed_; }
     void setMaxSecondClusters(int n) CV_OVERRIDE
     {
-        CV_CheckGE(n, 1, "maxSecondClusters must be at least 1");
+        CV_CheckGE(n, 0, "maxSecondClusters must be >= 0");
         maxSecondClusters_ = n;
     }
     double getMaskRadius() const CV_OVERRIDE { return maskRadius_; }

@@ -300,6 +300,27 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, robust_second_seed_finds_the_plane_no_
     EXPECT_EQ(TWO_PLANE_NO_3D_EVIDENCE, none.decision);
     EXPECT_EQ(TWO_PLANE_NO_SECOND, none.flags);
     EXPECT_FALSE(throughFileStorage(tp, TwoPlaneEpipolarConsistency::create())->getRobustSecondSeed());
+
+    // Plane B as a candidate cluster finds it too; with maxSecondClusters 0 no candidate is
+    // tried, so only the robust seed can, and with that off the search does nothing.
+    std::vector<int> planeB;
+    for (size_t i = 0; i < s.matches.size(); i++)
+        if (s.isInlier[i] && s.train[s.matches[i].trainIdx].pt.x >= 320.f)
+            planeB.push_back((int)i);
+    const TwoPlaneResult fromBin =
+        tp->verify(s.query, s.train, s.matches, first, { planeB }, ver, s.trainSize, s.querySize);
+    EXPECT_EQ(TWO_PLANE_CONSISTENT, fromBin.decision);
+    tp->setMaxSecondClusters(0);
+    const TwoPlaneResult off =
+        tp->verify(s.query, s.train, s.matches, first, { planeB }, ver, s.trainSize, s.querySize);
+    EXPECT_EQ(TWO_PLANE_NO_3D_EVIDENCE, off.decision);
+    EXPECT_EQ(TWO_PLANE_NO_SECOND, off.flags);
+    EXPECT_EQ(0, off.secondSeeds);
+    tp->setRobustSecondSeed(true);
+    const TwoPlaneResult robustOnly =
+        tp->verify(s.query, s.train, s.matches, first, { planeB }, ver, s.trainSize, s.querySize);
+    EXPECT_EQ(TWO_PLANE_CONSISTENT, robustOnly.decision);
+    EXPECT_EQ(1, robustOnly.secondSeeds);
 }
 
 TEST(Recog3D_TwoPlaneEpipolarConsistency, exact_geometry_recovers_F)

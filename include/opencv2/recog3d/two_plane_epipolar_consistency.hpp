@@ -119,8 +119,10 @@ public:
     /** @param maxError largest Eq. 7 error (dimensionless, normalised coordinates) of a consistent pair, > 0.
     @param minEigenGap relative eigen-gap of G (and its distance from a multiple of the identity)
            below which the pair gives no 3D evidence, >= 0.
-    @param maxSecondClusters how many further clusters verify() tries for H2, >= 1. An object votes
-           into up to 16 bins, and many of the next ones re-find H1.
+    @param maxSecondClusters how many further clusters verify() tries for H2, >= 0. An object votes
+           into up to 16 bins, and many of the next ones re-find H1. 0 tries none; with the robust
+           second seed off too (setRobustSecondSeed()), verify() searches nothing and the
+           recognizer skips the search (see setMaxSecondClusters()).
     @param maskRadius radius (px) masked around every H1 inlier, in both images, before fitting H2, >= 0.
     @param maxRelativeError largest Eq. 7 error over the parallax (`relativeError`) of a consistent pair, > 0.
     Every setter throws (cv::Exception) on a value out of its range. */
@@ -191,7 +193,13 @@ public:
     CV_WRAP virtual void setMinEigenGap(double gap) = 0;
     //! How many further clusters verify() tries for H2 (default 10).
     CV_WRAP virtual int getMaxSecondClusters() const = 0;
-    //! Sets how many further clusters verify() tries for H2 (>= 1).
+    /** @brief Sets how many further clusters verify() tries for H2 (>= 0; throws below).
+    0 with setRobustSecondSeed(false) turns the second-plane search off: verify() returns
+    TWO_PLANE_NO_3D_EVIDENCE with TWO_PLANE_NO_SECOND at once, and HoughRecognizer does not call
+    it, so RECOG3D_COMBINED and RECOG3D_HOMOGRAPHY_3D are strict only where H1 alone is accepted,
+    and give no 3D evidence or pose. On scenes3d-dev this left every recognition figure of
+    RECOG3D_COMBINED as it was, at 0.44x its time per query, and took the 3D evidence from 8 of
+    its 24 true detections (doc/results.md); where 3D evidence decides, it is lost. */
     CV_WRAP virtual void setMaxSecondClusters(int n) = 0;
     //! Radius (px) masked around every H1 inlier before H2 is fitted (default 4).
     CV_WRAP virtual double getMaskRadius() const = 0;
