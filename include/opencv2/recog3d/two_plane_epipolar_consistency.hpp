@@ -198,8 +198,9 @@ public:
     TWO_PLANE_NO_3D_EVIDENCE with TWO_PLANE_NO_SECOND at once, and HoughRecognizer does not call
     it, so RECOG3D_COMBINED and RECOG3D_HOMOGRAPHY_3D are strict only where H1 alone is accepted,
     and give no 3D evidence or pose. On scenes3d-dev this left every recognition figure of
-    RECOG3D_COMBINED as it was, at 0.44x its time per query, and took the 3D evidence from 8 of
-    its 24 true detections (doc/results.md); where 3D evidence decides, it is lost. */
+    RECOG3D_COMBINED as it was, at 0.39x its time per query, and took the 3D evidence from 8 of
+    its 24 right labels; RECOG3D_HOMOGRAPHY_3D's TPR at FPR 0 fell from 0.625 to 0.083
+    (doc/results.md). Where 3D evidence decides, it is lost. */
     CV_WRAP virtual void setMaxSecondClusters(int n) = 0;
     //! Radius (px) masked around every H1 inlier before H2 is fitted (default 4).
     CV_WRAP virtual double getMaskRadius() const = 0;
