@@ -180,6 +180,12 @@ class recog3d_test(NewOpenCVTests):
         F = np.asarray(g.F)
         self.assertLess(np.linalg.norm(F.dot(np.asarray(g.epipole1).ravel())), 1e-6)
         self.assertLess(np.linalg.norm(F.T.dot(np.asarray(g.epipole2).ravel())), 1e-6)
+        # With the second-plane search off, the 3D check is gone: H1 alone is not accepted here.
+        rec.getTwoPlane().setMaxSecondClusters(0)
+        rec.getTwoPlane().setRobustSecondSeed(False)
+        self.assertEqual(0, len(rec.recognize(query)))
+        with self.assertRaises(cv.error):
+            rec.getTwoPlane().setMaxSecondClusters(-1)
 
     def test_two_plane_evaluate_exact(self):
         # Homographies of two planes under one motion are consistent (Eq. 7 ~ 0);
