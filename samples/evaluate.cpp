@@ -33,7 +33,7 @@ const char* kKeys =
     "{accept-fraction | -1  | HomographyHoughVerifier acceptFraction (-1: the library default) }"
     "{ambiguity-ratio | -1  | HoughRecognizer ambiguityRatio, the object-level ratio test (-1: the default) }"
     "{distinctiveness | -1  | ViewDatabase distinctiveness, the training-side ratio test (-1: the default) }"
-    "{second-plane   | 1    | 0: no second-plane search (TwoPlaneEpipolarConsistency maxSecondClusters 0, no robust seed) }"
+    "{second-plane   | 1    | 0: no second-plane search (maxSecondClusters 0, no robust second seed) }"
     "{limit          | 0    | use only the first N test images (0: all) }";
 
 const char* kDefinitions =
