@@ -176,7 +176,7 @@ public:
         TwoPlaneResult best;
         best.H1 = first.transform;
         best.flags = TWO_PLANE_NO_SECOND;
-        if (first.inliers.empty() || !searchesSecondPlane())
+        if (first.inliers.empty())
             return best;
 
         // Mask an epsilon region around every H1 inlier, in both images.
@@ -352,8 +352,6 @@ public:
         minEigenGap_ = g;
     }
     int getMaxSecondClusters() const CV_OVERRIDE { return maxSecondClusters_; }
-    //! Whether verify() tries any seed for H2.
-    bool searchesSecondPlane() const { return maxSecondClusters_ > 0 || robustSecondSeed_; }
     void setMaxSecondClusters(int n) CV_OVERRIDE
     {
         CV_CheckGE(n, 0, "maxSecondClusters must be >= 0");

@@ -194,8 +194,8 @@ public:
     //! How many further clusters verify() tries for H2 (default 10).
     CV_WRAP virtual int getMaxSecondClusters() const = 0;
     /** @brief Sets how many further clusters verify() tries for H2 (>= 0; throws below).
-    0 with setRobustSecondSeed(false) turns the second-plane search off: verify() returns
-    TWO_PLANE_NO_3D_EVIDENCE with TWO_PLANE_NO_SECOND at once, and HoughRecognizer does not call
+    0 with setRobustSecondSeed(false) turns the second-plane search off: verify() tries no seed
+    and returns TWO_PLANE_NO_3D_EVIDENCE with TWO_PLANE_NO_SECOND, and HoughRecognizer does not call
     it, so RECOG3D_COMBINED and RECOG3D_HOMOGRAPHY_3D are strict only where H1 alone is accepted,
     and give no 3D evidence or pose. On scenes3d-dev this left every recognition figure of
     RECOG3D_COMBINED as it was, at 0.39x its time per query, and took the 3D evidence from 8 of
