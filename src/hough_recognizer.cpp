@@ -23,7 +23,12 @@ namespace {
 using namespace recog3d;
 
 // 2: RECOG3D_COMBINED and its operating threshold. 3: per-view intrinsics. 4: the ambiguity ratio.
-const int kRecognizerFormatVersion = 4;
+// 5: the operating classifier and the calibrated probabilities.
+const int kRecognizerFormatVersion = 5;
+
+// Names of the CombinedClassifier values, in their order: the hull's points and the model file use them.
+const char* const kClassifierNames[COMBINED_NUM_CLASSIFIERS] = { "tiered", "lowe", "h1_inliers", "h1_accepted",
+                                                                 "strict" };
 // The object-level ratio test compares two detections whose outlines share this much of the
 // smaller one's area.
 const double kAmbiguityOverlap = 0.2;
@@ -147,13 +152,132 @@ struct ClusterOutcome
     TwoPlaneResult geometry;
     double lenientScore = 0;
     int support = 0;
+    int h1Decision = VERIFY_REJECT; // RECOG3D_COMBINED: H1's own decision
+    int h1Inliers = 0;
 };
 
-//! RECOG3D_COMBINED's score: strict candidates above lenient-only ones, each tier by Lowe's log-odds.
+//! COMBINED_TIERED's score: strict candidates above lenient-only ones, each tier by Lowe's log-odds.
 double combinedScore(double lenientScore, bool strict)
 {
     const double L = std::max(lenientScore, 0.);
     return L / (1. + L) + (strict ? 1. : 0.);
+}
+
+//! Every CombinedClassifier's score of a RECOG3D_COMBINED candidate (NaN: not reported by it).
+std::vector<double> classifierScoresOf(const ClusterOutcome& out)
+{
+    const double none = std::numeric_limits<double>::quiet_NaN();
+    const bool strict = (out.support & DETECTION_STRICT) != 0;
+    std::vector<double> scores(COMBINED_NUM_CLASSIFIERS, none);
+    scores[COMBINED_TIERED] = combinedScore(out.lenientScore, strict);
+    scores[COMBINED_LOWE] = out.lenientScore;
+    if (out.h1Decision != VERIFY_REJECT)
+        scores[COMBINED_H1_INLIERS] = out.h1Inliers;
+    if (out.h1Decision == VERIFY_ACCEPT)
+        scores[COMBINED_H1_ACCEPTED] = 1.;
+    if (strict)
+        scores[COMBINED_STRICT] = 1.;
+    return scores;
+}
+
+//! A detection's score under `classifier` (NaN: not reported); see applyOperatingPoint() in the header.
+double classifierScore(const Detection& d, int classifier)
+{
+    if (d.classifierScores.empty())
+    {
+        CV_Check(d.score, !cvIsNaN(d.score), "a detection's score is NaN");
+        return classifier == COMBINED_TIERED ? d.score : std::numeric_limits<double>::quiet_NaN();
+    }
+    CV_CheckEQ((int)d.classifierScores.size(), (int)COMBINED_NUM_CLASSIFIERS,
+               "a detection's classifierScores must hold one score per CombinedClassifier");
+    return d.classifierScores[classifier];
+}
+
+/** RECOG3D_COMBINED's decision rule: a classifier, a threshold on its score, and the calibrated
+probability of a right label as a function of that score (knots of a piecewise linear,
+non-decreasing function; none: uncalibrated). */
+struct OperatingPoint
+{
+    int classifier = COMBINED_TIERED;
+    double threshold = 0.;
+    std::vector<double> probabilityScores, probabilities;
+
+    double probability(double score) const
+    {
+        if (probabilityScores.empty())
+            return -1.;
+        const std::vector<double>::const_iterator hi =
+            std::lower_bound(probabilityScores.begin(), probabilityScores.end(), score);
+        if (hi == probabilityScores.begin())
+            return probabilities.front();
+        if (hi == probabilityScores.end())
+            return probabilities.back();
+        const size_t k = hi - probabilityScores.begin();
+        const double u = (score - probabilityScores[k - 1]) / (probabilityScores[k] - probabilityScores[k - 1]);
+        return probabilities[k - 1] + u * (probabilities[k] - probabilities[k - 1]);
+    }
+};
+
+/** Isotonic regression of the outcomes (1: right) on the scores by pooling adjacent violators; the
+knots are each pooled block's mean score and its share of right outcomes, scores ascending. Equal
+scores start as one block: the fit is a function of the score. */
+void fitIsotonic(std::vector<std::pair<double, double> > scoredOutcomes, std::vector<double>& knotScores,
+                 std::vector<double>& knotValues)
+{
+    std::sort(scoredOutcomes.begin(), scoredOutcomes.end());
+    struct Block
+    {
+        double scoreSum, outcomeSum;
+        int n;
+    };
+    std::vector<Block> blocks;
+    for (size_t i = 0; i < scoredOutcomes.size();)
+    {
+        Block b = { 0., 0., 0 };
+        const double score = scoredOutcomes[i].first;
+        for (; i < scoredOutcomes.size() && scoredOutcomes[i].first == score; i++)
+            b = { b.scoreSum + score, b.outcomeSum + scoredOutcomes[i].second, b.n + 1 };
+        blocks.push_back(b);
+        // Pool while the last block's share is not above the one before it.
+        while (blocks.size() >= 2 && blocks[blocks.size() - 2].outcomeSum * blocks.back().n >=
+                                         blocks.back().outcomeSum * blocks[blocks.size() - 2].n)
+        {
+            const Block last = blocks.back();
+            blocks.pop_back();
+            blocks.back() = { blocks.back().scoreSum + last.scoreSum, blocks.back().outcomeSum + last.outcomeSum,
+                              blocks.back().n + last.n };
+        }
+    }
+    knotScores.clear();
+    knotValues.clear();
+    for (const Block& b : blocks)
+    {
+        knotScores.push_back(b.scoreSum / b.n);
+        knotValues.push_back(b.outcomeSum / b.n);
+    }
+}
+
+//! What a report is, against the image's true label.
+enum ReportKind
+{
+    REPORT_NONE, REPORT_RIGHT, REPORT_ON_NEGATIVE, REPORT_WRONG_LABEL
+};
+
+ReportKind reportKind(const String& reported, const String& label)
+{
+    if (reported.empty())
+        return REPORT_NONE;
+    if (label.empty())
+        return REPORT_ON_NEGATIVE;
+    return reported == label ? REPORT_RIGHT : REPORT_WRONG_LABEL;
+}
+
+//! The rates of RecognitionRates' counts.
+void setRates(RecognitionRates& r)
+{
+    r.tpr = r.positives ? (double)r.truePositives / r.positives : 0.;
+    r.fpr = r.negatives ? (double)r.falsePositives / r.negatives : 0.;
+    r.wrongLabelRate = r.positives ? (double)r.wrongLabels / r.positives : 0.;
 }
 
 class HoughRecognizerImpl CV_FINAL : public HoughRecognizer
@@ -163,7 +287,7 @@ public:
         : db_(ViewDatabase::create(features, matcher)), hough_(SimilarityHough::create()),
           affine_(AffineHoughVerifier::create()), homography_(HomographyHoughVerifier::create()),
           twoPlane_(TwoPlaneEpipolarConsistency::create()), method_(RECOG3D_COMBINED), maxClusters_(200),
-          operatingThreshold_(0.), hasK_(false)
+          hasK_(false)
     {
     }
 
@@ -198,7 +322,7 @@ public:
                           std::vector<Detection>& detections) const CV_OVERRIDE
     {
         checkTrained();
-        recognizeWith(method_, operatingThreshold_, keypoints, matches, imageSize, detections);
+        recognizeWith(method_, operating_, keypoints, matches, imageSize, detections);
     }
 
     int getMethod() const CV_OVERRIDE { return method_; }
@@ -208,19 +332,45 @@ public:
                  "method must be RECOG3D_LOWE, RECOG3D_HOMOGRAPHY, RECOG3D_HOMOGRAPHY_3D or RECOG3D_COMBINED");
         method_ = method;
     }
-    double getOperatingThreshold() const CV_OVERRIDE { return operatingThreshold_; }
+    int getOperatingClassifier() const CV_OVERRIDE { return operating_.classifier; }
+    void setOperatingClassifier(int classifier) CV_OVERRIDE
+    {
+        checkClassifier(classifier);
+        if (classifier == operating_.classifier)
+            return;
+        operating_.classifier = classifier;
+        operating_.probabilityScores.clear();
+        operating_.probabilities.clear();
+    }
+    double getOperatingThreshold() const CV_OVERRIDE { return operating_.threshold; }
     void setOperatingThreshold(double threshold) CV_OVERRIDE
     {
         CV_Check(threshold, !cvIsNaN(threshold), "the operating threshold must not be NaN");
-        operatingThreshold_ = threshold;
+        operating_.threshold = threshold;
+    }
+
+    void applyOperatingPoint(std::vector<Detection>& candidates) const CV_OVERRIDE
+    {
+        applyOperatingPoint(operating_, candidates);
+    }
+
+    RocOperatingPoint calibrateCandidates(const std::vector<std::vector<Detection> >& candidates,
+                                          const std::vector<String>& labels, double costRatio) CV_OVERRIDE
+    {
+        OperatingPoint chosen;
+        const RocOperatingPoint op = chooseOperatingPoint(candidates, labels, costRatio, chosen);
+        operating_ = chosen;
+        return op;
     }
 
     RocOperatingPoint calibrateDetections(const std::vector<Detection>& best, const std::vector<String>& labels,
                                           double costRatio) CV_OVERRIDE
     {
-        const RocOperatingPoint op = chooseOperatingPoint(best, labels, costRatio);
-        operatingThreshold_ = op.first.threshold;
-        return op;
+        std::vector<std::vector<Detection> > candidates(best.size());
+        for (size_t i = 0; i < best.size(); i++)
+            if (best[i].view >= 0)
+                candidates[i].push_back(best[i]);
+        return calibrateCandidates(candidates, labels, costRatio);
     }
 
     RocOperatingPoint calibrate(InputArrayOfArrays images, const std::vector<String>& labels,
@@ -230,8 +380,10 @@ public:
         std::vector<Mat> imgs;
         images.getMatVector(imgs);
         CV_CheckEQ(imgs.size(), labels.size(), "one label per calibration image is required");
-        // Every candidate of the combined method, whatever the method in use and the current threshold.
-        std::vector<Detection> best(imgs.size());
+        // Every candidate of the combined method, whatever the method in use and the operating point.
+        OperatingPoint everyCandidate;
+        everyCandidate.threshold = -DBL_MAX;
+        std::vector<std::vector<Detection> > candidates(imgs.size());
         parallel_for_(Range(0, (int)imgs.size()), [&](const Range& r) {
             for (int i = r.start; i < r.end; i++)
             {
@@ -240,13 +392,10 @@ public:
                 std::vector<DMatch> matches;
                 db_->detectAndCompute(imgs[i], kps, desc);
                 matchQuery(kps, desc, matches);
-                std::vector<Detection> dets;
-                recognizeWith(RECOG3D_COMBINED, -DBL_MAX, kps, matches, imgs[i].size(), dets);
-                if (!dets.empty())
-                    best[i] = dets[0];
+                recognizeWith(RECOG3D_COMBINED, everyCandidate, kps, matches, imgs[i].size(), candidates[i]);
             }
         });
-        return calibrateDetections(best, labels, costRatio);
+        return calibrateCandidates(candidates, labels, costRatio);
     }
     double getAmbiguityRatio() const CV_OVERRIDE { return ambiguityRatio_; }
     void setAmbiguityRatio(double ratio) CV_OVERRIDE
@@ -282,8 +431,10 @@ public:
     void write(FileStorage& fs) const CV_OVERRIDE
     {
         writeFormatHeader(fs, getDefaultName(), kRecognizerFormatVersion);
-        fs << "method" << method_ << "maxClusters" << maxClusters_ << "operatingThreshold" << operatingThreshold_
-           << "ambiguityRatio" << ambiguityRatio_ << "hasIntrinsics" << (int)hasK_;
+        fs << "method" << method_ << "maxClusters" << maxClusters_ << "operatingThreshold" << operating_.threshold
+           << "operatingClassifier" << kClassifierNames[operating_.classifier] << "probabilityScores"
+           << operating_.probabilityScores << "probabilities" << operating_.probabilities << "ambiguityRatio"
+           << ambiguityRatio_ << "hasIntrinsics" << (int)hasK_;
         writeMatx(fs, "intrinsics", K_);
         fs << "viewIntrinsics" << "[";
         for (const std::pair<const int, Matx33d>& vk : viewK_)
@@ -306,9 +457,9 @@ public:
     {
         checkFormatHeader(fn, getDefaultName(), kRecognizerFormatVersion);
         int method = method_, maxClusters = maxClusters_, hasK = 0;
-        double threshold = operatingThreshold_, ambiguity = 0.;  // formats 1-3: no ratio test
+        double ambiguity = 0.;  // formats 1-3: no ratio test
         readOptional(fn, "method", method);
-        readOptional(fn, "operatingThreshold", threshold);
+        const OperatingPoint operating = readOperatingPoint(fn);
         readOptional(fn, "ambiguityRatio", ambiguity);
         readOptional(fn, "maxClusters", maxClusters);
         readOptional(fn, "hasIntrinsics", hasK);
@@ -317,7 +468,6 @@ public:
         HoughRecognizerImpl check{ Ptr<Feature2D>(), Ptr<DescriptorMatcher>() };
         check.setMethod(method);
         check.setMaxClusters(maxClusters);
-        check.setOperatingThreshold(threshold);
         check.setAmbiguityRatio(ambiguity);
         if (hasK)
             checkIntrinsics(K);
@@ -338,7 +488,7 @@ public:
         readChild(fn, "twoPlane", twoPlane_);
         method_ = method;
         maxClusters_ = maxClusters;
-        operatingThreshold_ = threshold;
+        operating_ = operating;
         ambiguityRatio_ = ambiguity;
         hasK_ = hasK != 0;
         K_ = hasK_ ? K : Matx33d();
@@ -346,8 +496,8 @@ public:
     }
 
 private:
-    //! recognizeMatches() with a given method and (RECOG3D_COMBINED) operating threshold.
-    void recognizeWith(int method, double operatingThreshold, const std::vector<KeyPoint>& keypoints,
+    //! recognizeMatches() with a given method and (RECOG3D_COMBINED) operating point.
+    void recognizeWith(int method, const OperatingPoint& operating, const std::vector<KeyPoint>& keypoints,
                        const std::vector<DMatch>& matches, Size imageSize, std::vector<Detection>& detections) const
     {
         detections.clear();
@@ -391,9 +541,27 @@ private:
                          [](const Detection& a, const Detection& b) { return a.score > b.score; });
         dropAmbiguous(detections);
         if (method == RECOG3D_COMBINED)
-            detections.erase(std::find_if(detections.begin(), detections.end(),
-                                          [&](const Detection& d) { return d.score < operatingThreshold; }),
-                             detections.end());
+            applyOperatingPoint(operating, detections);
+    }
+
+    //! applyOperatingPoint() of the header, at a given operating point.
+    static void applyOperatingPoint(const OperatingPoint& operating, std::vector<Detection>& candidates)
+    {
+        size_t kept = 0;
+        for (size_t k = 0; k < candidates.size(); k++)
+        {
+            const double s = classifierScore(candidates[k], operating.classifier);
+            if (cvIsNaN(s) || s < operating.threshold)
+                continue;
+            Detection& d = candidates[kept++];
+            if (kept - 1 != k)
+                d = std::move(candidates[k]);
+            d.score = s;
+            d.probability = operating.probability(s);
+        }
+        candidates.resize(kept);
+        std::stable_sort(candidates.begin(), candidates.end(),
+                         [](const Detection& a, const Detection& b) { return a.score > b.score; });
     }
 
     /** The object-level ratio test (setAmbiguityRatio()): drops, keeping the order, each
@@ -471,8 +639,12 @@ private:
         det.transform = ver.transform;
         det.numInliers = ver.numInliers;
         det.inlierFraction = ver.inlierFraction;
-        det.score = method == RECOG3D_COMBINED ? combinedScore(out.lenientScore, out.support & DETECTION_STRICT)
-                                                : ver.score;
+        det.score = ver.score;
+        if (method == RECOG3D_COMBINED)
+        {
+            det.classifierScores = classifierScoresOf(out);
+            det.score = det.classifierScores[COMBINED_TIERED];
+        }
         for (int i : ver.inliers)
             det.inliers.push_back(pool[i]);
         st.consume(v, ver.inliers);
@@ -560,6 +732,8 @@ private:
             return out;
         }
         // RECOG3D_COMBINED: Lowe's model on the affinity and on H1, the better one counts.
+        out.h1Decision = h1;
+        out.h1Inliers = out.ver.numInliers;
         const Verification affine = affine_->verify(keypoints, viewKps, pool, seed, viewSize, imageSize, share);
         out.alsoExplained = affine.inliers;
         out.lenientScore = affine.score;
@@ -581,55 +755,135 @@ private:
         return out;
     }
 
-    //! The hull vertex of calibrateDetections(); see the header.
-    static RocOperatingPoint chooseOperatingPoint(const std::vector<Detection>& best, const std::vector<String>& labels,
-                                                  double costRatio)
+    /** Each image's report under `classifier`: its candidate of highest score there (the first of
+    equals), as applyOperatingPoint() would rank it first. */
+    static void reportsOf(const std::vector<std::vector<Detection> >& candidates, int classifier,
+                          std::vector<String>& reported, std::vector<double>& scores)
     {
-        CV_CheckEQ(best.size(), labels.size(), "one label per calibration image is required");
-        CV_Check(costRatio, costRatio > 0 && std::isfinite(costRatio), "costRatio must be positive and finite");
-        const int n = (int)labels.size();
-        int positives = 0;
-        for (const String& l : labels)
-            positives += !l.empty();
-        CV_Check(positives, positives > 0, "calibration needs at least one positive image (a non-empty label)");
-        // (score, true positive?) of each image's candidate, most confident first.
-        std::vector<std::pair<double, bool> > scored;
-        for (int i = 0; i < n; i++)
-            if (best[i].view >= 0)
+        reported.assign(candidates.size(), String());
+        scores.assign(candidates.size(), 0.);
+        for (size_t i = 0; i < candidates.size(); i++)
+            for (const Detection& d : candidates[i])
             {
-                CV_Check(best[i].score, !cvIsNaN(best[i].score), "a detection's score is NaN");
-                scored.push_back(std::make_pair(best[i].score, !labels[i].empty() && best[i].label == labels[i]));
+                const double s = classifierScore(d, classifier);
+                if (!cvIsNaN(s) && (reported[i].empty() || s > scores[i]))
+                {
+                    CV_Check(d.view, d.view >= 0 && !d.label.empty(), "a candidate must name its view and label");
+                    reported[i] = d.label;
+                    scores[i] = s;
+                }
             }
-        std::sort(scored.begin(), scored.end(),
-                  [](const std::pair<double, bool>& a, const std::pair<double, bool>& b) { return a.first > b.first; });
-        std::vector<double> fpr, tpr, thresholds;
-        int tp = 0, fr = 0;
-        for (size_t k = 0; k < scored.size(); k++)
-        {
-            (scored[k].second ? tp : fr)++;
-            if (k + 1 < scored.size() && scored[k + 1].first == scored[k].first)
-                continue;
-            thresholds.push_back(scored[k].first);
-            fpr.push_back((double)fr / n);
-            tpr.push_back((double)tp / positives);
-        }
+    }
+
+    //! The hull vertex and probabilities of calibrateCandidates(); see the header.
+    static RocOperatingPoint chooseOperatingPoint(const std::vector<std::vector<Detection> >& candidates,
+                                                  const std::vector<String>& labels, double costRatio,
+                                                  OperatingPoint& chosen)
+    {
+        CV_CheckEQ(candidates.size(), labels.size(), "one label per calibration image is required");
+        CV_Check(costRatio, costRatio > 0 && std::isfinite(costRatio), "costRatio must be positive and finite");
+        const RecognitionRates counts = recognitionRates(std::vector<String>(labels.size()), labels);
+        CV_Check(counts.positives, counts.positives > 0,
+                 "calibration needs at least one positive image (a non-empty label)");
+        // Every classifier's curve in one hull; `achievable` keeps its points for the corner (1, 1).
         const Ptr<RocConvexHull> hull = RocConvexHull::create();
-        hull->addCurve("combined", fpr, tpr, thresholds);
-        RocOperatingPoint op = hull->optimalPoint(RocConvexHull::isoPerformanceSlope(costRatio, 1., n, positives));
+        std::vector<RocPoint> achievable = { RocPoint("never", 0., 0., DBL_MAX) };
+        std::vector<std::vector<double> > curveScores(COMBINED_NUM_CLASSIFIERS);
+        for (int c = 0; c < COMBINED_NUM_CLASSIFIERS; c++)
+        {
+            std::vector<String> reported;
+            std::vector<double> scores;
+            reportsOf(candidates, c, reported, scores);
+            for (const RecognitionRates& r : recognitionRoc(reported, scores, labels))
+            {
+                hull->addPoint(kClassifierNames[c], r.fpr, r.tpr, r.threshold);
+                achievable.push_back(RocPoint(kClassifierNames[c], r.fpr, r.tpr, r.threshold));
+                curveScores[c].push_back(r.threshold);
+            }
+        }
+        const double m = RocConvexHull::isoPerformanceSlope(costRatio, 1., counts.negatives, counts.positives);
+        RocOperatingPoint op = hull->optimalPoint(m);
         if (op.weightFirst < 1. && op.second.fpr < op.first.fpr)
             op.first = op.second;
-        // Halfway to the next lower candidate, or down to the bottom of the vertex's tier when none
-        // is lower: every such threshold gives the vertex on the validation images, and the vertex's
-        // own score would sit on one of them.
-        const std::vector<double>::const_iterator next =
-            std::upper_bound(thresholds.begin(), thresholds.end(), op.first.threshold, std::greater<double>());
-        if (op.first.threshold < DBL_MAX && op.first.threshold > -DBL_MAX)
-            op.first.threshold = next != thresholds.end() ? 0.5 * (op.first.threshold + *next)
-                                                          : std::floor(op.first.threshold);
+        if (op.first.classifier == "always")
+        {
+            // Best achievable: the highest TPR - m FPR, the lowest FPR and then the first added among equals.
+            const std::vector<RocPoint>::const_iterator best =
+                std::min_element(achievable.begin(), achievable.end(), [m](const RocPoint& a, const RocPoint& b) {
+                    const double va = a.tpr - m * a.fpr, vb = b.tpr - m * b.fpr;
+                    return va != vb ? va > vb : a.fpr < b.fpr;
+                });
+            op.first = *best;
+        }
+        const int c = op.first.classifier == "never" ? (int)COMBINED_TIERED : classifierByName(op.first.classifier);
+        chosen = OperatingPoint();
+        chosen.classifier = c;
+        chosen.threshold = op.first.threshold;
+        if (op.first.classifier != "never")
+        {
+            // Halfway to the next lower report, or down to the bottom of the vertex's tier when none
+            // is lower: every such threshold gives the vertex on these images, and the vertex's own
+            // score would sit on one of them.
+            const std::vector<double>& t = curveScores[c];
+            const std::vector<double>::const_iterator next =
+                std::upper_bound(t.begin(), t.end(), op.first.threshold, std::greater<double>());
+            chosen.threshold = next != t.end()        ? 0.5 * (op.first.threshold + *next)
+                               : c == COMBINED_TIERED ? std::floor(op.first.threshold)
+                                                      : -DBL_MAX;
+        }
+        op.first.threshold = chosen.threshold;
         op.second = op.first;
         op.weightFirst = 1.;
         op.fpr = op.first.fpr;
         op.tpr = op.first.tpr;
+        // P(right | score) of the chosen classifier, over every image's report.
+        std::vector<String> reported;
+        std::vector<double> scores;
+        reportsOf(candidates, c, reported, scores);
+        std::vector<std::pair<double, double> > scoredOutcomes;
+        for (size_t i = 0; i < labels.size(); i++)
+            if (!reported[i].empty())
+                scoredOutcomes.push_back(std::make_pair(scores[i], reportKind(reported[i], labels[i]) == REPORT_RIGHT));
+        fitIsotonic(scoredOutcomes, chosen.probabilityScores, chosen.probabilities);
+        return op;
+    }
+
+    static int classifierByName(const String& name)
+    {
+        for (int c = 0; c < COMBINED_NUM_CLASSIFIERS; c++)
+            if (name == kClassifierNames[c])
+                return c;
+        CV_Error(Error::StsParseError, "unknown RECOG3D_COMBINED classifier '" + name + "'");
+    }
+
+    static void checkClassifier(int classifier)
+    {
+        CV_Check(classifier, classifier >= 0 && classifier < COMBINED_NUM_CLASSIFIERS,
+                 "the operating classifier must be a CombinedClassifier");
+    }
+
+    /** The operating point of a model: formats 1-4 have a threshold on COMBINED_TIERED only (format 1
+    none); the probabilities must be a non-decreasing function in [0, 1] of increasing scores. */
+    static OperatingPoint readOperatingPoint(const FileNode& fn)
+    {
+        OperatingPoint op;
+        readOptional(fn, "operatingThreshold", op.threshold);
+        if (cvIsNaN(op.threshold))
+            CV_Error(Error::StsParseError, "HoughRecognizer::read: the operating threshold is NaN");
+        String name = kClassifierNames[COMBINED_TIERED];
+        readOptional(fn, "operatingClassifier", name);
+        op.classifier = classifierByName(name);
+        readOptional(fn, "probabilityScores", op.probabilityScores);
+        readOptional(fn, "probabilities", op.probabilities);
+        const std::vector<double>& x = op.probabilityScores;
+        const std::vector<double>& p = op.probabilities;
+        bool valid = x.size() == p.size();
+        for (size_t k = 0; valid && k < x.size(); k++)
+            valid = std::isfinite(x[k]) && p[k] >= 0. && p[k] <= 1. && (k == 0 || (x[k] > x[k - 1] && p[k] >= p[k - 1]));
+        if (!valid)
+            CV_Error(Error::StsParseError, "HoughRecognizer::read: 'probabilityScores' and 'probabilities' must be as "
+                                           "long as each other, the scores finite and increasing, the probabilities "
+                                           "non-decreasing in [0, 1]");
         return op;
     }
 
@@ -740,7 +994,7 @@ private:
     Ptr<TwoPlaneEpipolarConsistency> twoPlane_;
     int method_;
     int maxClusters_;
-    double operatingThreshold_;
+    OperatingPoint operating_;
     double ambiguityRatio_ = 0.;
     Matx33d K_;
     bool hasK_;
@@ -777,6 +1031,57 @@ Ptr<HoughRecognizer> readModel(const String& source, int flags, const Ptr<Featur
 }
 
 } // namespace
+
+std::vector<RecognitionRates> recognitionRoc(const std::vector<String>& reported, const std::vector<double>& scores,
+                                             const std::vector<String>& labels)
+{
+    CV_CheckEQ(reported.size(), labels.size(), "one reported label per true label is required");
+    CV_CheckEQ(scores.size(), labels.size(), "one score per true label is required");
+    RecognitionRates counts;
+    std::vector<std::pair<double, ReportKind> > reports;
+    for (size_t i = 0; i < labels.size(); i++)
+    {
+        (labels[i].empty() ? counts.negatives : counts.positives)++;
+        const ReportKind kind = reportKind(reported[i], labels[i]);
+        if (kind == REPORT_NONE)
+            continue;
+        CV_Check(scores[i], !cvIsNaN(scores[i]), "a reported score is NaN");
+        reports.push_back(std::make_pair(scores[i], kind));
+    }
+    std::stable_sort(reports.begin(), reports.end(),
+                     [](const std::pair<double, ReportKind>& a, const std::pair<double, ReportKind>& b) {
+                         return a.first > b.first;
+                     });
+    std::vector<RecognitionRates> curve;
+    for (size_t k = 0; k < reports.size(); k++)
+    {
+        counts.truePositives += reports[k].second == REPORT_RIGHT;
+        counts.falsePositives += reports[k].second == REPORT_ON_NEGATIVE;
+        counts.wrongLabels += reports[k].second == REPORT_WRONG_LABEL;
+        if (k + 1 < reports.size() && reports[k + 1].first == reports[k].first)
+            continue;
+        counts.threshold = reports[k].first;
+        setRates(counts);
+        curve.push_back(counts);
+    }
+    return curve;
+}
+
+RecognitionRates recognitionRates(const std::vector<String>& reported, const std::vector<String>& labels)
+{
+    // One definition: the ROC curve's last point when every report has the same score.
+    const std::vector<RecognitionRates> curve = recognitionRoc(reported, std::vector<double>(labels.size()), labels);
+    RecognitionRates r;
+    if (curve.empty())
+    {
+        for (const String& l : labels)
+            (l.empty() ? r.negatives : r.positives)++;
+    }
+    else
+        r = curve.back();
+    r.threshold = -DBL_MAX;
+    return r;
+}
 
 Ptr<HoughRecognizer> HoughRecognizer::load(const String& filepath, const Ptr<Feature2D>& features,
                                            const Ptr<DescriptorMatcher>& matcher, const String& nodeName)

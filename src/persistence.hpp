@@ -44,6 +44,15 @@ inline bool nodeHasType(const FileNode& n, const String*) { return n.isString();
 inline bool nodeHasType(const FileNode& n, const Size*) { return n.isSeq() && n.size() == 2; }
 inline bool nodeHasType(const FileNode& n, const Mat*) { return n.isMap() || n.isNone(); }
 inline bool nodeHasType(const FileNode& n, const Matx33d*) { return n.isSeq() && n.size() == 9; }
+inline bool nodeHasType(const FileNode& n, const std::vector<double>*)
+{
+    if (!n.isSeq())
+        return false;
+    for (FileNodeIterator it = n.begin(); it != n.end(); ++it)
+        if (!(*it).isReal() && !(*it).isInt())
+            return false;
+    return true;
+}
 
 inline void readValue(const FileNode& n, bool& v)
 {

@@ -26,6 +26,21 @@ enum RecognitionMethod
     RECOG3D_COMBINED = 3       //!< both verdicts from one pass, combined by the ROC hull (paper 3.3); the default
 };
 
+/** @brief The classifiers that one RECOG3D_COMBINED pass computes for every candidate
+(Detection::classifierScores), whose ROC convex hull calibrate() fits (@cite Recog3D, 3.3). */
+enum CombinedClassifier
+{
+    /** Strict candidates above lenient-only ones, each tier by Lowe's log-odds:
+    L / (1 + L) with L = max(lenientScore, 0), plus 1 when strict. Scores every candidate; the
+    default operating classifier. */
+    COMBINED_TIERED = 0,
+    COMBINED_LOWE = 1,        //!< Lowe's log10 odds, Detection::lenientScore; scores every candidate
+    COMBINED_H1_INLIERS = 2,  //!< the inlier count of H1; scores the candidates whose H1 was not rejected
+    COMBINED_H1_ACCEPTED = 3, //!< 1 where HomographyHoughVerifier accepted H1 (a single ROC point)
+    COMBINED_STRICT = 4,      //!< 1 where the strict verdict supports the candidate (a single ROC point)
+    COMBINED_NUM_CLASSIFIERS = 5
+};
+
 //! Which verdicts support a Detection (bits of Detection::support).
 enum DetectionSupport
 {
@@ -36,15 +51,21 @@ enum DetectionSupport
 /** @brief One recognized object instance. */
 struct CV_EXPORTS_W_SIMPLE Detection
 {
-    CV_WRAP Detection() : view(-1), score(0.), lenientScore(0.), support(0), numInliers(0), inlierFraction(0.),
-        method(RECOG3D_LOWE), decision(VERIFY_REJECT), transform(Matx33d::eye()), has3D(false) {}
+    CV_WRAP Detection() : view(-1), score(0.), probability(-1.), lenientScore(0.), support(0), numInliers(0),
+        inlierFraction(0.), method(RECOG3D_LOWE), decision(VERIFY_REJECT), transform(Matx33d::eye()), has3D(false) {}
     CV_PROP_RW int view;          //!< training view index (-1: no detection, as calibrateDetections() takes it)
     CV_PROP_RW String label;      //!< label of the view
     /** Confidence, higher is better: Lowe's log-odds (RECOG3D_LOWE), or the inlier count of H1
     (RECOG3D_HOMOGRAPHY; RECOG3D_HOMOGRAPHY_3D adds the H2 inliers when the 3D check passed).
-    RECOG3D_COMBINED: L / (1 + L) with L = max(lenientScore, 0), plus 1 when the strict verdict
-    supports it; so in [0, 1) for lenient-only detections and in [1, 2) for strict ones. */
+    RECOG3D_COMBINED: the operating classifier's score (classifierScores; by default COMBINED_TIERED,
+    so in [0, 1) for lenient-only detections and in [1, 2) for strict ones). */
     CV_PROP_RW double score;
+    /** RECOG3D_COMBINED after calibration: the probability that this detection's label is right,
+    fitted on the calibration images (HoughRecognizer::calibrateCandidates()); -1 before. */
+    CV_PROP_RW double probability;
+    /** RECOG3D_COMBINED: this candidate's score under each CombinedClassifier, in that order; NaN
+    where that classifier does not report it. Empty for the other methods. */
+    CV_PROP_RW std::vector<double> classifierScores;
     /** Lowe's log10 odds of P(m|f) (AffineHoughVerifier): RECOG3D_LOWE, of the affinity;
     RECOG3D_COMBINED, of the better of the affinity and H1 (AffineHoughVerifier::evaluate()). */
     CV_PROP_RW double lenientScore;
@@ -59,6 +80,47 @@ struct CV_EXPORTS_W_SIMPLE Detection
     CV_PROP_RW TwoPlaneResult geometry; //!< the two-plane result when has3D
 };
 
+/** @brief The rates of a recognizer's reports on labelled images: the one definition that
+calibration and evaluation share.
+
+Each image has at most one report (its best detection: a label and a score) and a true label
+(empty: the image shows none of the trained objects, a negative). A report counts at a
+threshold t when its score >= t. Then, over the images:
+- TPR = positives whose report has their label / positives;
+- FPR = negatives with a report / negatives;
+- wrong-label rate = positives whose report has another label / positives.
+A rate whose denominator is 0 is 0. */
+struct CV_EXPORTS_W_SIMPLE RecognitionRates
+{
+    CV_WRAP RecognitionRates() : threshold(0.), positives(0), negatives(0), truePositives(0), falsePositives(0),
+        wrongLabels(0), tpr(0.), fpr(0.), wrongLabelRate(0.) {}
+    CV_PROP_RW double threshold; //!< reports with a score >= threshold count
+    CV_PROP_RW int positives;    //!< images with a non-empty label
+    CV_PROP_RW int negatives;    //!< images with an empty label
+    CV_PROP_RW int truePositives;  //!< positives reported with their label
+    CV_PROP_RW int falsePositives; //!< negatives with a report
+    CV_PROP_RW int wrongLabels;    //!< positives reported with another label
+    CV_PROP_RW double tpr;         //!< truePositives / positives
+    CV_PROP_RW double fpr;         //!< falsePositives / negatives
+    CV_PROP_RW double wrongLabelRate; //!< wrongLabels / positives
+};
+
+/** @brief RecognitionRates of every report.
+@param reported per image, the label reported (empty: no report).
+@param labels per image, its true label (empty: a negative).
+Throws when the lengths differ. `threshold` is -DBL_MAX. */
+CV_EXPORTS_W RecognitionRates recognitionRates(const std::vector<String>& reported, const std::vector<String>& labels);
+
+/** @brief The ROC curve of the reports: RecognitionRates at each distinct score, highest first
+(a threshold at each score in turn), so the last point counts every report.
+@param reported per image, the label reported (empty: no report; its score is ignored).
+@param scores per image, its report's score (not NaN where reported).
+@param labels per image, its true label (empty: a negative).
+Throws when the lengths differ or a reported score is NaN. No report gives an empty curve. */
+CV_EXPORTS_W std::vector<RecognitionRates> recognitionRoc(const std::vector<String>& reported,
+                                                          const std::vector<double>& scores,
+                                                          const std::vector<String>& labels);
+
 /** @brief Lowe's SIFT recognizer @cite Lowe04 with the extensions of @cite Recog3D.
 
 Composes ViewDatabase (matching), SimilarityHough (voting) and one verifier per
@@ -72,12 +134,14 @@ cluster, in vote order:
   outcome does not change their acceptance.
 - RECOG3D_COMBINED (default): every cluster gets both verdicts in one pass. The lenient
   one is Lowe's probability model on the better of the affinity and H1; the strict one is
-  RECOG3D_HOMOGRAPHY_3D's. A cluster that either supports is a candidate, scored so that
-  strict candidates rank above lenient-only ones (Detection::score); candidates whose
-  score reaches the operating threshold are returned. calibrate() chooses that threshold
-  on labelled validation images by the ROC convex hull and Eq. 8 of @cite Recog3D;
-  without calibration it is 0: every candidate, that is Lowe's acceptance plus the
-  strict detections.
+  RECOG3D_HOMOGRAPHY_3D's. A cluster that either supports is a candidate, and carries the score
+  of every CombinedClassifier (Detection::classifierScores). An operating point, a classifier
+  and a threshold on its score, decides: the candidates it scores at or above the threshold
+  are returned, ranked by that score. calibrate() chooses the operating point on labelled
+  validation images by the ROC convex hull of all the classifiers and Eq. 8 of @cite Recog3D,
+  and fits the probability that a detection is right. Without calibration the operating point
+  is COMBINED_TIERED at 0: every candidate, that is Lowe's acceptance plus the strict
+  detections, strict ones first.
 
 Clusters whose matches are mostly explained by an earlier detection of the same
 view are skipped, and a detection's inliers leave the pool, so several instances
@@ -100,7 +164,7 @@ public:
     that is converted here. The model stores its detector's name, and its parameters only when
     Feature2D::write() gives them (AKAZE; not SIFT, ORB or BRISK in OpenCV 4.6): pass the
     detector the model was trained with to keep its parameters. A detector of another name is
-    refused. Everything else is stored: the method, operating threshold, ambiguity ratio, every stage's
+    refused. Everything else is stored: the method, operating point and probabilities, ambiguity ratio, every stage's
     parameters, the views and the global and per-view intrinsics.
     @param filepath the model file.
     @param features detector/extractor for queries, kept as given (empty: the model's detector,
@@ -138,34 +202,64 @@ public:
     CV_WRAP virtual int getMethod() const = 0;
     //! Selects the RecognitionMethod; throws for another value.
     CV_WRAP virtual void setMethod(int method) = 0;
-    /** @brief RECOG3D_COMBINED: detections whose score is below this are not returned.
-    Default 0 (every candidate: lenient or strict); values in [1, 2) keep strict detections only;
-    -DBL_MAX returns every candidate whatever the calibration (for ROC sweeps). */
+    /** @brief RECOG3D_COMBINED: the operating classifier (a CombinedClassifier), whose score ranks the
+    detections and is compared with the operating threshold. Default COMBINED_TIERED. */
+    CV_WRAP virtual int getOperatingClassifier() const = 0;
+    /** Sets the operating classifier; throws for a value that is not a CombinedClassifier. Another
+    classifier than the current one drops the calibrated probabilities (Detection::probability is
+    then -1). */
+    CV_WRAP virtual void setOperatingClassifier(int classifier) = 0;
+    /** @brief RECOG3D_COMBINED: detections whose operating classifier's score is below this are not returned.
+    Default 0 (with COMBINED_TIERED: every candidate, lenient or strict; values in [1, 2) keep strict
+    detections only); -DBL_MAX returns every candidate the operating classifier scores (for ROC
+    sweeps: with COMBINED_TIERED, every candidate). */
     CV_WRAP virtual double getOperatingThreshold() const = 0;
-    //! Sets the RECOG3D_COMBINED operating threshold (not NaN).
+    //! Sets the RECOG3D_COMBINED operating threshold (not NaN); keeps the classifier and the probabilities.
     CV_WRAP virtual void setOperatingThreshold(double threshold) = 0;
 
-    /** @brief Chooses the RECOG3D_COMBINED operating threshold from each validation image's best
-    candidate (the first of its detections at threshold -DBL_MAX), by @cite Provost01.
-    A candidate with the image's label is a true positive; one on a negative image (empty
-    label), or with another label, is a false report. With TPR = true positives / positives and
-    FPR = false reports / images, the hull of the (FPR, TPR) points of every score threshold is
-    built (RocConvexHull) and its optimal vertex for the slope m = costRatio * images / positives
-    (Eq. 8) is taken. When m equals an edge's slope the vertex of lower FPR is taken: one
-    threshold, no coin toss. The threshold is placed halfway between the vertex's score and the
-    next lower candidate's, or, when no candidate is lower, at the bottom of the vertex's tier
-    (1 for a strict detection, 0 for a lenient-only one); the hull's corner (0, 0) gives DBL_MAX
-    (nothing is returned), (1, 1) -DBL_MAX (every candidate). The threshold is stored with the model (save()).
-    @param best per validation image, its best candidate, or a Detection with view = -1 for none.
+    /** @brief Applies the operating point to one image's RECOG3D_COMBINED candidates, as recognize() does
+    after its pass: keeps those whose operating classifier's score is at least the threshold, sets
+    Detection::score to that score and Detection::probability to its calibrated probability (-1
+    uncalibrated), and ranks them by score (stably). So candidates from recognize() at threshold
+    -DBL_MAX with COMBINED_TIERED give what recognize() would give at any operating point. A
+    detection without classifierScores counts for COMBINED_TIERED with its score, and for no
+    other classifier. */
+    CV_WRAP virtual void applyOperatingPoint(CV_IN_OUT std::vector<Detection>& candidates) const = 0;
+
+    /** @brief Calibrates RECOG3D_COMBINED's operating point on labelled images (@cite Provost01,
+    section 3.3 of @cite Recog3D).
+    For each CombinedClassifier, each image's report is its candidate of highest score under that
+    classifier (the first of equals), and the ROC curve of those reports (recognitionRoc(): TPR,
+    and FPR over the negatives) goes into one RocConvexHull. The optimal hull vertex for the slope
+    m = costRatio * negatives / positives (Eq. 8) gives the classifier and threshold; where m
+    equals an edge's slope the vertex of lower FPR is taken (both ends and every mixture of them
+    cost the same, so no coin toss is needed). The hull's corner (1, 1), "always", is no classifier
+    here (an image without a candidate cannot be reported): where it would be optimal, the
+    achievable point of highest TPR - m FPR is taken. The threshold is placed halfway between the
+    vertex's score and the classifier's next lower report score; with none lower, at the bottom of
+    the vertex's tier (COMBINED_TIERED: 1 for a strict vertex, 0 for a lenient-only one) or
+    -DBL_MAX (the other classifiers); the corner (0, 0) gives DBL_MAX (nothing is returned).
+    Then Detection::probability is fitted by isotonic regression of "the report is right" on the
+    chosen classifier's score over every image's report (piecewise linear between the pooled
+    blocks, so it is non-decreasing in the score and the ranking is unchanged). The classifier,
+    threshold and probabilities are stored with the model (save()).
+    @param candidates per calibration image, its candidates: recognize() at COMBINED_TIERED and
+    threshold -DBL_MAX (or applyOperatingPoint() of those), empty for none.
     @param labels per image, its true label (empty: shows none of the trained objects).
-    @param costRatio C_fp / C_fn, > 0.
-    @return the chosen hull point (`first`, with weightFirst = 1; `first.threshold` is the new
-    operating threshold).
-    Throws when the lengths differ, no label is non-empty, or costRatio is not positive. */
+    @param costRatio C_fp / C_fn, > 0: the cost of a report on a negative against a miss (a wrong
+    label counts as a miss).
+    @return the chosen hull point: `first` (weightFirst = 1) names the classifier and holds the
+    stored threshold; `fpr` and `tpr` are the rates recognitionRates() gives on these images at it.
+    Throws when the lengths differ, no label is non-empty, a score is NaN, or costRatio is not
+    positive and finite; the recognizer is then unchanged. */
+    virtual RocOperatingPoint calibrateCandidates(const std::vector<std::vector<Detection> >& candidates,
+                                                  const std::vector<String>& labels, double costRatio = 1.) = 0;
+    /** @brief calibrateCandidates() with one candidate per image, its best (a Detection with view = -1
+    for none). Such a candidate is each classifier's report where it scores it. */
     CV_WRAP virtual RocOperatingPoint calibrateDetections(const std::vector<Detection>& best,
                                                           const std::vector<String>& labels,
                                                           double costRatio = 1.) = 0;
-    /** @brief calibrateDetections() on images: each one is recognized with RECOG3D_COMBINED
+    /** @brief calibrateCandidates() on images: each one is recognized with RECOG3D_COMBINED
     (the method in use does not matter, and is kept). Images must be non-empty 8-bit images. */
     CV_WRAP virtual RocOperatingPoint calibrate(InputArrayOfArrays images, const std::vector<String>& labels,
                                                 double costRatio = 1.) = 0;
