@@ -821,15 +821,14 @@ private:
         chosen.threshold = op.first.threshold;
         if (op.first.classifier != "never")
         {
-            // Halfway to the next lower report, or down to the bottom of the vertex's tier when none
-            // is lower: every such threshold gives the vertex on these images, and the vertex's own
-            // score would sit on one of them.
+            // Halfway to the next lower report: every threshold in between gives the vertex on these
+            // images, and the vertex's own score would sit on one of them. With none lower, the
+            // vertex's score: no extrapolation below what calibration saw.
             const std::vector<double>& t = curveScores[c];
             const std::vector<double>::const_iterator next =
                 std::upper_bound(t.begin(), t.end(), op.first.threshold, std::greater<double>());
-            chosen.threshold = next != t.end()        ? 0.5 * (op.first.threshold + *next)
-                               : c == COMBINED_TIERED ? std::floor(op.first.threshold)
-                                                      : -DBL_MAX;
+            if (next != t.end())
+                chosen.threshold = 0.5 * (op.first.threshold + *next);
         }
         op.first.threshold = chosen.threshold;
         op.second = op.first;
@@ -879,7 +878,8 @@ private:
         const std::vector<double>& p = op.probabilities;
         bool valid = x.size() == p.size();
         for (size_t k = 0; valid && k < x.size(); k++)
-            valid = std::isfinite(x[k]) && p[k] >= 0. && p[k] <= 1. && (k == 0 || (x[k] > x[k - 1] && p[k] >= p[k - 1]));
+            valid = std::isfinite(x[k]) && p[k] >= 0. && p[k] <= 1. &&
+                    (k == 0 || (x[k] > x[k - 1] && p[k] >= p[k - 1]));
         if (!valid)
             CV_Error(Error::StsParseError, "HoughRecognizer::read: 'probabilityScores' and 'probabilities' must be as "
                                            "long as each other, the scores finite and increasing, the probabilities "

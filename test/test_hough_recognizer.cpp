@@ -996,8 +996,8 @@ TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
     std::vector<Detection> expected;
     rec->recognize(scene, expected);
     ASSERT_FALSE(expected.empty());
-    // No candidate below the box's: the threshold is the bottom of its tier.
-    EXPECT_EQ(std::floor(expected[0].score), threshold);
+    // No candidate below the box's: the threshold is the box's score, nothing below what was seen.
+    EXPECT_EQ(expected[0].score, threshold);
 
     const std::string model = savedModel(rec);
     Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(model);

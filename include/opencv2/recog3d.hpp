@@ -19,8 +19,10 @@ Lowe's SIFT recognition @cite Lowe04 (kNN matching, ratio test, Hough voting ove
 similarity transforms, iterative affine least squares), extended as in
 @cite Recog3D : a homography fit seeded by each Hough bin, a 3D self-consistency
 check from two homographies found in different Hough bins, the epipolar
-geometry and relative pose that follow from them, and the combination of a
-lenient and a strict classifier by the ROC convex hull @cite Provost01.
+geometry and relative pose that follow from them, and the combination of the
+classifiers one pass computes (Lowe's lenient verdict, H1's inliers and acceptance,
+the strict 3D verdict) by the ROC convex hull @cite Provost01, with a calibrated
+probability per detection.
 
 The stages are separate classes that work on plain OpenCV types, so each can sit
 behind any cv::Feature2D and cv::DescriptorMatcher:

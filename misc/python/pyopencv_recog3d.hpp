@@ -7,5 +7,6 @@
 typedef std::vector<cv::Detection> vector_Detection;
 typedef std::vector<cv::HoughCluster> vector_HoughCluster;
 typedef std::vector<cv::RocPoint> vector_RocPoint;
+typedef std::vector<cv::RecognitionRates> vector_RecognitionRates;
 typedef std::vector<std::vector<int> > vector_vector_int;
 #endif

@@ -236,9 +236,9 @@ public:
     cost the same, so no coin toss is needed). The hull's corner (1, 1), "always", is no classifier
     here (an image without a candidate cannot be reported): where it would be optimal, the
     achievable point of highest TPR - m FPR is taken. The threshold is placed halfway between the
-    vertex's score and the classifier's next lower report score; with none lower, at the bottom of
-    the vertex's tier (COMBINED_TIERED: 1 for a strict vertex, 0 for a lenient-only one) or
-    -DBL_MAX (the other classifiers); the corner (0, 0) gives DBL_MAX (nothing is returned).
+    vertex's score and the classifier's next lower report score; with none lower, at the vertex's
+    score (no extrapolation below what calibration saw); the corner (0, 0) gives DBL_MAX (nothing is
+    returned).
     Then Detection::probability is fitted by isotonic regression of "the report is right" on the
     chosen classifier's score over every image's report (piecewise linear between the pooled
     blocks, so it is non-decreasing in the score and the ranking is unchanged). The classifier,

@@ -267,7 +267,7 @@ class recog3d_test(NewOpenCVTests):
         self.assertEqual(1.0, op.tpr)
         self.assertEqual(0.0, op.fpr)
         threshold = rec.getOperatingThreshold()
-        self.assertEqual(np.floor(d.score), threshold)
+        self.assertEqual(d.score, threshold)  # no report below the box's: its own score
         path = os.path.join(tempfile.mkdtemp(), 'model.yml')
         rec.save(path)
         back = cv.HoughRecognizer.load(path)
@@ -275,6 +275,40 @@ class recog3d_test(NewOpenCVTests):
         self.assertEqual(d.score, back.recognize(scene)[0].score)
         with self.assertRaises(cv.error):
             rec.calibrateDetections([d], ['box', ''], 1.0)
+
+    def test_calibrated_classifier_and_rates(self):
+        # One definition of the rates, in the library: TPR and wrong labels over positives, FPR over negatives.
+        r = cv.recognitionRates(['box', '', 'toy', 'box'], ['box', '', 'box', ''])
+        self.assertEqual((2, 2), (r.positives, r.negatives))
+        self.assertEqual(0.5, r.tpr)
+        self.assertEqual(0.5, r.fpr)
+        self.assertEqual(0.5, r.wrongLabelRate)
+        curve = cv.recognitionRoc(['box', '', 'toy', 'box'], [3.0, 0.0, 2.0, 1.0], ['box', '', 'box', ''])
+        self.assertEqual([3.0, 2.0, 1.0], [p.threshold for p in curve])
+        self.assertEqual([0.0, 0.0, 0.5], [p.fpr for p in curve])
+        # Every candidate carries each CombinedClassifier's score; a calibration picks one and fits
+        # the probability of a right label, which recognize() then reports.
+        box = self.load_gray('box.png')
+        scene = self.load_gray('box_in_scene.png')
+        rec = cv.HoughRecognizer.create()
+        rec.addView(box, 'box')
+        rec.train()
+        d = rec.recognize(scene)[0]
+        self.assertEqual(cv.COMBINED_NUM_CLASSIFIERS, len(d.classifierScores))
+        self.assertEqual(d.numInliers, d.classifierScores[cv.COMBINED_H1_INLIERS])
+        self.assertEqual(-1.0, d.probability)
+        self.assertEqual(cv.COMBINED_TIERED, rec.getOperatingClassifier())
+        rec.calibrateDetections([d, cv.Detection()], ['box', ''], 1.0)
+        found = rec.recognize(scene)[0]
+        self.assertEqual(1.0, found.probability)  # the one report seen was right
+        rec.setOperatingClassifier(cv.COMBINED_H1_INLIERS)
+        self.assertEqual(-1.0, rec.recognize(scene)[0].probability)  # another classifier: uncalibrated
+        applied = rec.applyOperatingPoint([d])
+        self.assertEqual(d.numInliers, applied[0].score)
+        with self.assertRaises(cv.error):
+            rec.setOperatingClassifier(cv.COMBINED_NUM_CLASSIFIERS)
+        with self.assertRaises(cv.error):
+            cv.recognitionRates(['box'], ['box', ''])
 
     def box_and_noise(self):
         """A recognizer trained on box.png and a view of blurred noise, and box_in_scene.png."""
