@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/core/utils/filesystem.hpp>
 
+#include "recognition_figures.hpp"
 #include "sample_common.hpp"
 
 #include <algorithm>
@@ -28,33 +29,40 @@ const char* kKeys =
     "{methods        | lowe,homography,homography3d,combined,opencv_ransac,opencv_magsac | methods to run }"
     "{threads        | -1   | worker threads (-1: OpenCV's default) }"
     "{cost-ratio     | 1    | C_fp / C_fn for the combined operating point (Eq. 8) }"
-    "{folds          | 5    | combined: its operating threshold for each fold is calibrated on the other folds }"
+    "{cost-ratios    | 0.1,1,10,100 | combined: cost ratios whose promised rates are checked on held folds }"
+    "{folds          | 5    | combined: its operating point for each fold is calibrated on the other folds }"
+    "{resamples      | 1000 | bootstrap resamples of the test images for the 95% intervals (0: none) }"
     "{peer-min-inliers | 10 | default acceptance of the opencv_* peers: at least this many inliers }"
     "{accept-fraction | -1  | HomographyHoughVerifier acceptFraction (-1: the library default) }"
     "{ambiguity-ratio | -1  | HoughRecognizer ambiguityRatio, the object-level ratio test (-1: the default) }"
     "{distinctiveness | -1  | ViewDatabase distinctiveness, the training-side ratio test (-1: the default) }"
     "{second-plane   | 1    | 0: no second-plane search (maxSecondClusters 0, no robust second seed) }"
-    "{limit          | 0    | use only the first N test images (0: all) }";
+    "{limit          | 0    | use N test images, a seeded sample with the set's share of positives (0: all) }";
 
 const char* kDefinitions =
     "Every method gives each test image its best detection (label, view, score; higher = more\n"
     "confident) or none. lowe: Hough + affine (score: Lowe's log-odds); homography: Hough +\n"
     "HomographyHoughVerifier (score: inliers); homography3d: accepted homographies or undecided\n"
-    "ones confirmed by the two-plane check (score: inliers of H1 + H2); combined: RECOG3D_COMBINED,\n"
-    "both verdicts from one pass (score: strict candidates in [1, 2), lenient-only in [0, 1));\n"
-    "its default acceptance is HoughRecognizer::calibrateDetections() at cost-ratio, fitted for\n"
-    "each of `folds` seeded folds on the other folds' images only; opencv_ransac / opencv_magsac:\n"
-    "findHomography (RANSAC /\n"
-    "USAC_MAGSAC, 3 px) on each training view's matches, score = inliers, best view wins.\n"
-    "TPR(t): positives whose best detection has the right label and score >= t, over positives.\n"
-    "FPR(t): negatives with a detection of score >= t, over negatives.\n"
-    "MIR(t): positives with a wrong label at score >= t, over positives (false positives too).\n"
-    "tpr_at_fpr0: the largest TPR(t) with FPR(t) = 0 and MIR(t) = 0.\n"
-    "auc: area under (FPR, TPR) from (0,0) over all thresholds, then flat to FPR = 1.\n"
+    "ones confirmed by the two-plane check (score: inliers of H1 + H2); opencv_ransac / opencv_magsac:\n"
+    "findHomography (RANSAC / USAC_MAGSAC, 3 px) on each training view's matches, score = inliers,\n"
+    "best view wins. combined: RECOG3D_COMBINED; every image is decided by the operating point that\n"
+    "HoughRecognizer::calibrateCandidates() fits on the other folds' images (seeded folds, stratified),\n"
+    "never on its own: its curve is those held-fold decisions at cost ratios from 0.001 to 1000\n"
+    "(roc.csv's threshold column is the cost ratio), its default acceptance the one at cost-ratio.\n"
+    "combined:<classifier>: each CombinedClassifier of combined's one pass, swept on every image.\n"
+    "Rates (cv::recognitionRates, the library's definition): TPR = positives labelled right / positives;\n"
+    "FPR = negatives with a detection / negatives; wrong-label rate (MIR) = positives with a wrong\n"
+    "label / positives; at threshold t a detection counts when its score >= t.\n"
+    "tpr_at_fpr_B (B = 0.01, 0.05): the largest TPR with FPR <= B, and the MIR at that point.\n"
+    "tpr_at_fpr0: the largest TPR with FPR = 0 and MIR = 0; one image, the most confident negative or\n"
+    "wrong label, decides it.\n"
+    "pauc_0.1: the mean TPR over FPR in [0, 0.1] (straight between the curve's points).\n"
+    "auc: the same over [0, 1].\n"
     "product_accuracy: positives whose best detection at the method's default acceptance\n"
     "has the right label (ours: what the recognizer returns; peers: >= peer-min-inliers).\n"
     "view_accuracy: the same for the training view, where test.csv has a view column.\n"
-    "added_over_lowe: positives that a method labels right at its tpr_at_fpr0 threshold and lowe\n"
+    "ci95: 2.5% and 97.5% percentiles over seeded bootstrap resamples of the test images.\n"
+    "added_over_lowe: positives that a method labels right at its tpr_at_fpr0 point and lowe\n"
     "does not at its own (for combined: how many of them only the strict verdict supports).\n";
 
 struct Features
@@ -75,23 +83,10 @@ struct Best
     bool accepted = false; // at the method's default acceptance
     // Ours: the verdicts behind the detection (why the strict check did or did not pass).
     int support = 0;
-    double lenientScore = 0;
+    double lenientScore = 0, probability = -1;
     int h1Decision = -1;
     int twoPlaneDecision = -1, twoPlaneFlags = 0, inliers2 = 0, secondSeeds = 0;
     double eq7 = -1, sampson = -1, parallax = -1, relativeError = -1, parallaxPx = -1;
-};
-
-struct Curve
-{
-    std::vector<double> threshold, fpr, tpr, mir;
-};
-
-struct MethodResult
-{
-    std::string name;
-    std::vector<Best> best;
-    double verifyMs = 0;
-    Curve curve;
 };
 
 //! Parallel loop with a progress line on stderr.
@@ -159,142 +154,206 @@ Best peerBest(int method, const Features& q, const std::vector<cv::DMatch>& matc
     return b;
 }
 
-//! Best detections at score >= threshold (and accepted, when asked) by outcome.
-struct Outcome
+//! Each image's best detection as a report (empty label: none).
+Reports reportsOf(const std::vector<Best>& best)
 {
-    int tp = 0, fp = 0, mi = 0; // right label, detection on a negative, wrong label on a positive
-};
-
-Outcome countAt(const std::vector<Best>& best, const std::vector<std::string>& truth, double threshold,
-                bool acceptedOnly)
-{
-    Outcome o;
-    for (size_t i = 0; i < best.size(); i++)
-    {
-        if (!best[i].found || best[i].score < threshold || (acceptedOnly && !best[i].accepted))
-            continue;
-        if (truth[i].empty())
-            o.fp++;
-        else if (best[i].label == truth[i])
-            o.tp++;
-        else
-            o.mi++;
-    }
-    return o;
-}
-
-void addPoint(Curve& c, double threshold, const Outcome& o, int pos, int neg)
-{
-    c.threshold.push_back(threshold);
-    c.fpr.push_back(neg ? (double)o.fp / neg : 0.);
-    c.tpr.push_back(pos ? (double)o.tp / pos : 0.);
-    c.mir.push_back(pos ? (double)o.mi / pos : 0.);
-}
-
-Curve rocCurve(const std::vector<Best>& best, const std::vector<std::string>& truth, int pos, int neg)
-{
-    std::vector<double> scores;
+    Reports r;
     for (const Best& b : best)
-        if (b.found)
-            scores.push_back(b.score);
-    std::sort(scores.begin(), scores.end(), std::greater<double>());
-    scores.erase(std::unique(scores.begin(), scores.end()), scores.end());
-    Curve c;
-    for (double t : scores)
-        addPoint(c, t, countAt(best, truth, t, false), pos, neg);
-    return c;
-}
-
-//! The point of the curve with the largest TPR at FPR = 0 and MIR = 0 (the first of equals), or -1.
-int pointAtFpr0(const Curve& c)
-{
-    int best = -1;
-    for (size_t k = 0; k < c.tpr.size(); k++)
-        if (c.fpr[k] == 0 && c.mir[k] == 0 && (best < 0 || c.tpr[k] > c.tpr[best]))
-            best = (int)k;
-    return best;
-}
-
-double tprAtFpr0(const Curve& c)
-{
-    const int k = pointAtFpr0(c);
-    return k < 0 ? 0. : c.tpr[k];
-}
-
-double auc(const Curve& c)
-{
-    double area = 0, x = 0, y = 0;
-    for (size_t k = 0; k < c.fpr.size(); k++)
     {
-        area += (c.fpr[k] - x) * (c.tpr[k] + y) * 0.5;
-        x = c.fpr[k];
-        y = c.tpr[k];
+        r.label.push_back(b.found ? b.label : std::string());
+        r.score.push_back(b.found ? b.score : 0.);
     }
-    return area + (1. - x) * y;
+    return r;
 }
 
-//! The score at which a curve reaches tpr_at_fpr0 (DBL_MAX when it never does).
-double thresholdAtFpr0(const Curve& c)
+//! Each image's label at the method's default acceptance (empty: none).
+std::vector<cv::String> acceptedLabels(const std::vector<Best>& best)
 {
-    const int k = pointAtFpr0(c);
-    return k < 0 || c.tpr[k] == 0 ? DBL_MAX : c.threshold[k];
-}
-
-//! Positives labelled right at score >= threshold.
-std::vector<char> correctAbove(const std::vector<Best>& best, const std::vector<std::string>& truth, double threshold)
-{
-    std::vector<char> out(best.size(), 0);
-    for (size_t i = 0; i < best.size(); i++)
-        out[i] = best[i].found && !truth[i].empty() && best[i].label == truth[i] && best[i].score >= threshold;
+    std::vector<cv::String> out;
+    for (const Best& b : best)
+        out.push_back(b.found && b.accepted ? b.label : std::string());
     return out;
 }
 
-struct Fold
+//! Positives labelled right at score >= the score of the curve's tpr_at_fpr0 point (none when it has none).
+std::vector<char> rightAtFpr0(const std::vector<Best>& best, const std::vector<std::string>& truth, const Curve& c)
 {
-    int images = 0;
-    cv::RocOperatingPoint op;
+    const BoundedPoint p = tprWithin(c, 0., true);
+    std::vector<char> out(best.size(), 0);
+    for (size_t i = 0; p.index >= 0 && p.tpr > 0 && i < best.size(); i++)
+        out[i] = best[i].found && !truth[i].empty() && best[i].label == truth[i] &&
+                 best[i].score >= c.threshold[p.index];
+    return out;
+}
+
+//! The folds of the combined method's calibration: a seeded split, stratified by positive / negative.
+struct Folds
+{
+    int k = 0;              // the number of folds (0: too few positives to calibrate on other folds)
+    std::vector<int> of;    // per image
 };
 
-/** The combined method's default acceptance: each image is accepted at the threshold that
-calibrateDetections() fits on the images of the other folds (a seeded split), never on its own. */
-std::vector<Fold> crossCalibrate(const cv::Ptr<cv::HoughRecognizer>& rec, std::vector<Best>& best,
-                                 const std::vector<std::string>& truth, int folds, double costRatio)
+Folds makeFolds(const std::vector<std::string>& truth, int wanted)
 {
-    const int n = (int)best.size();
-    std::vector<int> fold(n);
+    const int n = (int)truth.size();
+    std::vector<int> order(n);
     for (int i = 0; i < n; i++)
-        fold[i] = i % folds;
+        order[i] = i;
     cv::RNG rng(0x5eed);
     for (int i = n - 1; i > 0; i--)
-        std::swap(fold[i], fold[rng.uniform(0, i + 1)]);
-    std::vector<Fold> out(folds);
-    for (int f = 0; f < folds; f++)
+        std::swap(order[i], order[rng.uniform(0, i + 1)]);
+    const int positives =
+        (int)std::count_if(truth.begin(), truth.end(), [](const std::string& l) { return !l.empty(); });
+    Folds f;
+    // Each fold needs a positive among the others' images: at most one fold per positive, and two.
+    f.k = std::min(wanted, positives);
+    if (f.k < 2)
     {
-        std::vector<cv::Detection> others;
-        std::vector<cv::String> labels;
-        for (int i = 0; i < n; i++)
-        {
-            if (fold[i] == f)
-            {
-                out[f].images++;
-                continue;
-            }
-            cv::Detection d;
-            if (best[i].found)
-            {
-                d.view = best[i].view;
-                d.label = best[i].label;
-                d.score = best[i].score;
-            }
-            others.push_back(d);
-            labels.push_back(truth[i]);
-        }
-        out[f].op = rec->calibrateDetections(others, labels, costRatio);
-        for (int i = 0; i < n; i++)
-            if (fold[i] == f)
-                best[i].accepted = best[i].found && best[i].score >= out[f].op.first.threshold;
+        f.k = 0;
+        return f;
     }
+    f.of.assign(n, 0);
+    int pos = 0, neg = 0;
+    for (int i : order)
+        f.of[i] = truth[i].empty() ? neg++ % f.k : pos++ % f.k;
+    return f;
+}
+
+//! The decisions' labels (empty: none).
+std::vector<cv::String> labelsOf(const std::vector<cv::Detection>& decisions)
+{
+    std::vector<cv::String> out;
+    for (const cv::Detection& d : decisions)
+        out.push_back(d.view >= 0 ? d.label : std::string());
     return out;
+}
+
+/** A method at one cost ratio: each image decided by the operating point calibrated on the other
+folds' images (without folds: every candidate given). */
+struct HeldDecisions
+{
+    double costRatio = 0;
+    std::vector<cv::Detection> decision;   // per image: what recognize() would return first (view -1: none)
+    std::vector<cv::String> labels;        // per image: the decision's label (empty: none)
+    std::vector<cv::Detection> ranked;     // per image: its best under the fold's classifier, at any score
+    std::vector<cv::RocOperatingPoint> folds;
+    std::vector<int> foldImages;
+    double promisedFpr = 0, promisedTpr = 0;  // the folds' promises, weighted by their held negatives / positives
+};
+
+HeldDecisions decideOnHeldFolds(const std::vector<std::vector<cv::Detection> >& candidates,
+                                const std::vector<std::string>& truth, const Folds& folds, double costRatio)
+{
+    const int n = (int)truth.size();
+    HeldDecisions h;
+    h.costRatio = costRatio;
+    h.decision.resize(n);
+    h.ranked.resize(n);
+    // Calibration needs no trained recognizer: a fresh one per fold holds its operating point.
+    auto decide = [&](const cv::Ptr<cv::HoughRecognizer>& rec, int i) {
+        std::vector<cv::Detection> dets = candidates[i];
+        rec->applyOperatingPoint(dets);
+        if (!dets.empty())
+            h.decision[i] = dets[0];
+        const double threshold = rec->getOperatingThreshold();
+        rec->setOperatingThreshold(-DBL_MAX);
+        dets = candidates[i];
+        rec->applyOperatingPoint(dets);
+        if (!dets.empty())
+            h.ranked[i] = dets[0];
+        rec->setOperatingThreshold(threshold);
+    };
+    if (folds.k == 0)
+    {
+        const cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
+        rec->setOperatingThreshold(-DBL_MAX);
+        for (int i = 0; i < n; i++)
+            decide(rec, i);
+        h.labels = labelsOf(h.decision);
+        return h;
+    }
+    int nPos = 0, nNeg = 0;
+    for (const std::string& l : truth)
+        (l.empty() ? nNeg : nPos)++;
+    for (int f = 0; f < folds.k; f++)
+    {
+        std::vector<std::vector<cv::Detection> > others;
+        std::vector<cv::String> labels;
+        int heldPos = 0, heldNeg = 0, held = 0;
+        for (int i = 0; i < n; i++)
+            if (folds.of[i] != f)
+            {
+                others.push_back(candidates[i]);
+                labels.push_back(truth[i]);
+            }
+            else
+            {
+                held++;
+                (truth[i].empty() ? heldNeg : heldPos)++;
+            }
+        const cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
+        const cv::RocOperatingPoint op = rec->calibrateCandidates(others, labels, costRatio);
+        h.folds.push_back(op);
+        h.foldImages.push_back(held);
+        h.promisedFpr += nNeg ? op.fpr * heldNeg / nNeg : 0.;
+        h.promisedTpr += nPos ? op.tpr * heldPos / nPos : 0.;
+        for (int i = 0; i < n; i++)
+            if (folds.of[i] == f)
+                decide(rec, i);
+    }
+    h.labels = labelsOf(h.decision);
+    return h;
+}
+
+/** A method with every image decided by a threshold calibrated on the other folds' images, at each
+cost ratio of a grid; its curve is those decisions' rates, one point per cost ratio. */
+struct HeldRun
+{
+    std::vector<HeldDecisions> grid;
+    int atDefault = -1;  // the grid's entry at --cost-ratio
+    Curve curve;
+};
+
+struct MethodResult
+{
+    std::string name;
+    std::vector<Best> best;
+    double verifyMs = 0;
+    Curve curve;                    // the sweep of the score over every image
+    std::vector<char> rightAtFpr0;  // positives labelled right at the sweep's tpr_at_fpr0 point
+    std::vector<std::vector<cv::Detection> > candidates;  // combined: each image's, at every score
+    HeldRun held;
+};
+
+//! The held-fold points of the combined method, one per cost ratio, as a curve (FPR ascending).
+Curve heldCurve(const std::vector<HeldDecisions>& grid, const std::vector<std::string>& truth,
+                const std::vector<int>& sample)
+{
+    std::vector<cv::RecognitionRates> points;
+    const std::vector<cv::String> t = pick(truth, sample);
+    for (const HeldDecisions& h : grid)
+    {
+        cv::RecognitionRates r = cv::recognitionRates(pick(h.labels, sample), t);
+        r.threshold = h.costRatio;
+        points.push_back(r);
+    }
+    std::stable_sort(points.begin(), points.end(), [](const cv::RecognitionRates& a, const cv::RecognitionRates& b) {
+        return a.fpr != b.fpr ? a.fpr < b.fpr : a.tpr > b.tpr;
+    });
+    return curveOf(points);
+}
+
+//! The cost ratios of the held-fold curves: a log grid from 1e-3 to 1e4 and the ratios asked for.
+std::vector<double> costRatioGrid(const std::vector<double>& asked)
+{
+    std::vector<double> grid;
+    for (int k = -18; k <= 24; k++)
+        grid.push_back(std::pow(10., k / 6.));
+    grid.insert(grid.end(), asked.begin(), asked.end());
+    std::sort(grid.begin(), grid.end());
+    grid.erase(std::unique(grid.begin(), grid.end(), [](double a, double b) { return std::abs(a - b) <= 1e-12 * b; }),
+               grid.end());
+    return grid;
 }
 
 /** The ROC curves where they differ: FPR from 0 to kRocMaxFpr (curves are cut there), a
@@ -364,7 +423,7 @@ void drawRoc(const std::vector<MethodResult>& methods, const std::vector<cv::Roc
         if (c.fpr.size() == 1)
             cv::circle(img, toPx(c.fpr[0], c.tpr[0]), 6, col, 2, cv::LINE_AA);
         cv::polylines(img, clipped(pts), false, col, 2, cv::LINE_AA);
-        const double t0 = tprAtFpr0(c);
+        const double t0 = tprWithin(c, 0., true).tpr;
         // TPR at FPR 0: a tick on the axis, offset per method so that equal values stay visible.
         const cv::Point at = toPx(0, t0) + cv::Point(-4 - 5 * (int)k, 0);
         cv::line(img, at - cv::Point(4, 0), at + cv::Point(4, 0), col, 3, cv::LINE_AA);
@@ -417,8 +476,9 @@ bool parseMethods(const std::string& list, std::vector<std::string>& out)
 struct Options
 {
     std::string dataset, outDir;
-    int threads = -1, limit = 0, folds = 5, peerMinInliers = 10;
+    int threads = -1, limit = 0, folds = 5, peerMinInliers = 10, resamples = 1000;
     double costRatio = 1, acceptFraction = -1, ambiguityRatio = -1, distinctiveness = -1;
+    std::vector<double> costRatios;  // with costRatio among them
     bool secondPlane = true;
     std::vector<std::string> methods;  // lowe first when it was not asked for: added_over_lowe compares with it
     bool wantCombined = false;
@@ -442,19 +502,31 @@ int parseOptions(int argc, char** argv, Options& o)
     o.limit = parser.get<int>("limit");
     o.folds = parser.get<int>("folds");
     o.costRatio = parser.get<double>("cost-ratio");
+    o.resamples = parser.get<int>("resamples");
+    bool ratiosOk = true;
+    std::stringstream ratios(parser.get<std::string>("cost-ratios"));
+    for (std::string r; std::getline(ratios, r, ',');)
+    {
+        char* end = nullptr;
+        const double v = std::strtod(r.c_str(), &end);
+        ratiosOk = ratiosOk && end != r.c_str() && *end == 0 && v > 0 && std::isfinite(v);
+        o.costRatios.push_back(v);
+    }
     o.peerMinInliers = parser.get<int>("peer-min-inliers");
     o.acceptFraction = parser.get<double>("accept-fraction");
     o.ambiguityRatio = parser.get<double>("ambiguity-ratio");
     o.distinctiveness = parser.get<double>("distinctiveness");
     o.secondPlane = parser.get<int>("second-plane") != 0;
     if (!parser.check() || !parseMethods(parser.get<std::string>("methods"), o.methods) || !(o.costRatio > 0) ||
-        o.folds < 2)
+        !std::isfinite(o.costRatio) || o.folds < 2 || o.resamples < 0 || !ratiosOk || o.limit < 0)
     {
         parser.printErrors();
         std::cerr << "bad arguments (see --help)" << std::endl;
         return 1;
     }
     o.wantCombined = std::count(o.methods.begin(), o.methods.end(), "combined") > 0;
+    if (std::find(o.costRatios.begin(), o.costRatios.end(), o.costRatio) == o.costRatios.end())
+        o.costRatios.push_back(o.costRatio);
     if (!std::count(o.methods.begin(), o.methods.end(), "lowe"))
         o.methods.insert(o.methods.begin(), "lowe");
     return -1;
@@ -469,13 +541,40 @@ struct TestSet
     int nTest = 0, nPos = 0, nNeg = 0;
 };
 
+/** `n` of the rows, a seeded sample with the rows' share of positives (at least one of each class
+that has rows, where n allows), in their order in the file. */
+std::vector<CsvRow> stratifiedSample(const std::vector<CsvRow>& rows, int n)
+{
+    std::vector<int> pos, neg;
+    for (int i = 0; i < (int)rows.size(); i++)
+        (rows[i].count("label") && !rows[i].at("label").empty() ? pos : neg).push_back(i);
+    cv::RNG rng(0x5eed);
+    for (std::vector<int>* v : { &pos, &neg })
+        for (int i = (int)v->size() - 1; i > 0; i--)
+            std::swap((*v)[i], (*v)[rng.uniform(0, i + 1)]);
+    int nPos = cvRound((double)n * pos.size() / rows.size());
+    if (!pos.empty() && n >= 2)
+        nPos = std::max(nPos, 1);
+    if (!neg.empty() && n >= 2)
+        nPos = std::min(nPos, n - 1);
+    nPos = std::min(nPos, (int)pos.size());
+    const int nNeg = std::min(n - nPos, (int)neg.size());
+    std::vector<int> keep(pos.begin(), pos.begin() + nPos);
+    keep.insert(keep.end(), neg.begin(), neg.begin() + nNeg);
+    std::sort(keep.begin(), keep.end());
+    std::vector<CsvRow> out;
+    for (int i : keep)
+        out.push_back(rows[i]);
+    return out;
+}
+
 TestSet readTestSet(const Options& o)
 {
     TestSet t;
     t.train = readCsv(o.dataset + "/train.csv");
     t.test = readCsv(o.dataset + "/test.csv");
     if (o.limit > 0 && (size_t)o.limit < t.test.size())
-        t.test.resize(o.limit);
+        t.test = stratifiedSample(t.test, o.limit);
     if (t.train.empty() || t.test.empty())
         CV_Error(cv::Error::StsBadArg, "train.csv and test.csv need at least one row each");
     t.nTest = (int)t.test.size();
@@ -554,6 +653,7 @@ Best bestDetection(const std::vector<cv::Detection>& dets)
     b.inlierFraction = d.inlierFraction;
     b.support = d.support;
     b.lenientScore = d.lenientScore;
+    b.probability = d.probability;
     b.h1Decision = d.decision;
     if (d.has3D)
     {
@@ -571,9 +671,9 @@ Best bestDetection(const std::vector<cv::Detection>& dets)
 }
 
 /** Runs one method on every test image: a findHomography peer, or the recognizer (combined:
-every candidate, its acceptance calibrated per fold into `combinedFolds`). */
+every candidate, decided on held folds by evaluateCombined()). */
 MethodResult runMethod(const std::string& name, const Options& o, const TestSet& t, const Prepared& p,
-                       const cv::Ptr<cv::HoughRecognizer>& rec, std::vector<Fold>& combinedFolds)
+                       const cv::Ptr<cv::HoughRecognizer>& rec)
 {
     MethodResult r;
     r.name = name;
@@ -594,11 +694,14 @@ MethodResult runMethod(const std::string& name, const Options& o, const TestSet&
     }
     else
     {
+        const bool combined = name == "combined";
         rec->setMethod(name == "lowe"           ? cv::RECOG3D_LOWE
                        : name == "homography"   ? cv::RECOG3D_HOMOGRAPHY
                        : name == "homography3d" ? cv::RECOG3D_HOMOGRAPHY_3D
                                                 : cv::RECOG3D_COMBINED);
-        rec->setOperatingThreshold(-DBL_MAX);  // combined: every candidate; accepted by the folds below
+        rec->setOperatingThreshold(-DBL_MAX);  // combined: every candidate, under COMBINED_TIERED
+        if (combined)
+            r.candidates.resize(t.nTest);
         runParallel(name, t.nTest, [&](int i) {
             const double t0 = nowMs();
             std::vector<cv::Detection> dets;
@@ -606,16 +709,83 @@ MethodResult runMethod(const std::string& name, const Options& o, const TestSet&
             ms[i] = nowMs() - t0;
             if (!dets.empty())
                 r.best[i] = bestDetection(dets);
+            if (combined)
+                r.candidates[i] = dets;
         });
-        if (name == "combined")
-            combinedFolds = crossCalibrate(rec, r.best, t.truth, o.folds, o.costRatio);
     }
     double sum = 0;
     for (double v : ms)
         sum += v;
     r.verifyMs = sum / t.nTest;
-    r.curve = rocCurve(r.best, t.truth, t.nPos, t.nNeg);
+    r.curve = rocCurve(reportsOf(r.best), t.truth);
+    r.rightAtFpr0 = rightAtFpr0(r.best, t.truth, r.curve);
     return r;
+}
+
+/** Each image's best detection as a candidate that its score alone ranks (no classifierScores);
+only those of the default acceptance when `acceptedOnly`. */
+std::vector<std::vector<cv::Detection> > scoreOnly(const std::vector<Best>& best, bool acceptedOnly)
+{
+    std::vector<std::vector<cv::Detection> > out(best.size());
+    for (size_t i = 0; i < best.size(); i++)
+        if (best[i].found && (best[i].accepted || !acceptedOnly))
+        {
+            cv::Detection d;
+            d.view = best[i].view;
+            d.label = best[i].label;
+            d.score = best[i].score;
+            out[i].push_back(d);
+        }
+    return out;
+}
+
+//! Combined's candidates as one of its classifiers alone sees them: its score, where it gives one.
+std::vector<std::vector<cv::Detection> > classifierCandidates(const std::vector<std::vector<cv::Detection> >& all,
+                                                              int classifier)
+{
+    std::vector<std::vector<cv::Detection> > out(all.size());
+    for (size_t i = 0; i < all.size(); i++)
+        for (cv::Detection d : all[i])
+        {
+            const double v = d.classifierScores[classifier];
+            if (cvIsNaN(v))
+                continue;
+            d.score = v;
+            d.classifierScores.clear();
+            out[i].push_back(d);
+        }
+    return out;
+}
+
+//! Every image decided on held folds at each cost ratio of the grid (HeldRun).
+HeldRun runHeld(const std::vector<std::vector<cv::Detection> >& candidates, const TestSet& t, const Folds& folds,
+                const Options& o)
+{
+    HeldRun h;
+    for (double ratio : costRatioGrid(o.costRatios))
+    {
+        h.grid.push_back(decideOnHeldFolds(candidates, t.truth, folds, ratio));
+        if (std::abs(ratio - o.costRatio) <= 1e-12 * o.costRatio)
+            h.atDefault = (int)h.grid.size() - 1;
+    }
+    std::vector<int> all(t.nTest);
+    for (int i = 0; i < t.nTest; i++)
+        all[i] = i;
+    h.curve = heldCurve(h.grid, t.truth, all);
+    return h;
+}
+
+/** Combined's default acceptance is its held decision at --cost-ratio: its best detection becomes
+that decision (accepted), or stays its best candidate (not accepted) where the decision is none. */
+void acceptCombinedOnHeldFolds(MethodResult& r)
+{
+    const HeldDecisions& d = r.held.grid[r.held.atDefault];
+    for (size_t i = 0; i < r.best.size(); i++)
+    {
+        if (d.decision[i].view >= 0)
+            r.best[i] = bestDetection({ d.decision[i] });
+        r.best[i].accepted = d.decision[i].view >= 0;
+    }
 }
 
 //! One detections.csv row per test image for method r; returns the positives whose training view is right.
@@ -646,32 +816,259 @@ int writeDetections(std::ofstream& det, const MethodResult& r, const TestSet& t)
             << (b.sampson >= 0 ? jsonNumber(b.sampson) : "") << ","
             << (b.parallax >= 0 ? jsonNumber(b.parallax) : "") << ","
             << (b.relativeError >= 0 ? jsonNumber(b.relativeError) : "") << ","
-            << (b.parallaxPx >= 0 ? jsonNumber(b.parallaxPx) : "") << "\n";
+            << (b.parallaxPx >= 0 ? jsonNumber(b.parallaxPx) : "") << ","
+            << (b.found && b.probability >= 0 ? jsonNumber(b.probability) : "") << "\n";
     }
     return viewCorrect;
 }
 
-//! summary.json's combined_calibration entry (and the same on stdout).
-void writeCalibration(std::ostream& js, const std::vector<Fold>& folds, double costRatio)
+//! summary.json's combined_calibration entry (and the same on stdout): the folds at --cost-ratio.
+void writeCalibration(std::ostream& js, const HeldRun& c, double costRatio)
 {
+    const HeldDecisions& h = c.grid[c.atDefault];
     js << "  \"combined_calibration\": {\"cost_ratio\": " << jsonNumber(costRatio) << ", \"folds\": [";
-    std::cout << "combined: operating threshold per fold, calibrated on the other folds (cost ratio " << costRatio
+    std::cout << "combined: operating point per fold, calibrated on the other folds (cost ratio " << costRatio
               << "):" << std::endl;
-    for (size_t f = 0; f < folds.size(); f++)
+    for (size_t f = 0; f < h.folds.size(); f++)
     {
-        const cv::RocOperatingPoint& op = folds[f].op;
-        js << (f ? ", " : "") << "{\"images\": " << folds[f].images << ", \"threshold\": " << jsonNumber(op.first.threshold)
+        const cv::RocOperatingPoint& op = h.folds[f];
+        js << (f ? ", " : "") << "{\"images\": " << h.foldImages[f] << ", \"classifier\": "
+           << jsonString(op.first.classifier) << ", \"threshold\": " << jsonNumber(op.first.threshold)
            << ", \"expected_fpr\": " << jsonNumber(op.fpr) << ", \"expected_tpr\": " << jsonNumber(op.tpr) << "}";
-        std::cout << "  fold " << f << ": " << folds[f].images << " images, threshold " << op.first.threshold
-                  << " (on the others: FPR " << op.fpr << ", TPR " << op.tpr << ")" << std::endl;
+        std::cout << "  fold " << f << ": " << h.foldImages[f] << " images, " << op.first.classifier << " >= "
+                  << op.first.threshold << " (on the others: FPR " << op.fpr << ", TPR " << op.tpr << ")" << std::endl;
     }
+    if (h.folds.empty())
+        std::cout << "  none: too few positives; the uncalibrated default decides" << std::endl;
     js << "]},\n";
 }
 
-/** Writes roc.csv, detections.csv, summary.json and roc.png, and the summary table on stdout;
-`results` holds lowe (added_over_lowe compares every method with it). */
-void writeOutputs(const Options& o, const TestSet& t, const Prepared& p, const std::vector<MethodResult>& results,
-                  const std::vector<Fold>& combinedFolds)
+std::string intervalJson(const Interval& v)
+{
+    return "[" + jsonNumber(v.lo) + ", " + jsonNumber(v.hi) + "]";
+}
+
+/** What calibration promised at each --cost-ratios entry against what the held folds measured,
+with the measured rates' bootstrap intervals: the promise holds when it lies inside them. */
+void writePromises(std::ostream& js, const HeldRun& c, const Options& o, const TestSet& t,
+                   const std::vector<std::vector<int> >& samples)
+{
+    js << "  \"combined_promises\": [";
+    std::cout << "combined, promised on the other folds -> measured on the held ones [95% interval]:" << std::endl;
+    bool first = true;
+    for (const HeldDecisions& h : c.grid)
+    {
+        if (std::find(o.costRatios.begin(), o.costRatios.end(), h.costRatio) == o.costRatios.end() || h.folds.empty())
+            continue;
+        const cv::RecognitionRates m = cv::recognitionRates(h.labels, t.truth);
+        const std::vector<Interval> ci = bootstrap(samples, [&](const std::vector<int>& sample) {
+            const cv::RecognitionRates r = cv::recognitionRates(pick(h.labels, sample), pick(t.truth, sample));
+            return std::vector<double>{ r.fpr, r.tpr, r.wrongLabelRate };
+        });
+        const bool fprHolds = ci.empty() || (h.promisedFpr >= ci[0].lo && h.promisedFpr <= ci[0].hi);
+        const bool tprHolds = ci.empty() || (h.promisedTpr >= ci[1].lo && h.promisedTpr <= ci[1].hi);
+        std::map<std::string, int> classifiers;
+        for (const cv::RocOperatingPoint& op : h.folds)
+            classifiers[op.first.classifier]++;
+        std::string chosen;
+        for (const auto& kv : classifiers)
+            chosen += (chosen.empty() ? "" : ", ") + kv.first + " x" + std::to_string(kv.second);
+        js << (first ? "\n" : ",\n") << "    {\"cost_ratio\": " << jsonNumber(h.costRatio)
+           << ", \"classifiers\": " << jsonString(chosen) << ", \"promised_fpr\": " << jsonNumber(h.promisedFpr)
+           << ", \"measured_fpr\": " << jsonNumber(m.fpr) << ", \"promised_tpr\": " << jsonNumber(h.promisedTpr)
+           << ", \"measured_tpr\": " << jsonNumber(m.tpr) << ", \"measured_wrong_label\": "
+           << jsonNumber(m.wrongLabelRate);
+        if (!ci.empty())
+            js << ", \"measured_fpr_ci95\": " << intervalJson(ci[0]) << ", \"measured_tpr_ci95\": "
+               << intervalJson(ci[1]) << ", \"measured_wrong_label_ci95\": " << intervalJson(ci[2]);
+        js << ", \"fpr_holds\": " << (fprHolds ? "true" : "false") << ", \"tpr_holds\": "
+           << (tprHolds ? "true" : "false") << "}";
+        first = false;
+        std::cout << "  cost ratio " << h.costRatio << " (" << chosen << "): FPR " << h.promisedFpr << " -> " << m.fpr;
+        if (!ci.empty())
+            std::cout << " [" << ci[0].lo << ", " << ci[0].hi << "]";
+        std::cout << ", TPR " << h.promisedTpr << " -> " << m.tpr;
+        if (!ci.empty())
+            std::cout << " [" << ci[1].lo << ", " << ci[1].hi << "]";
+        std::cout << (fprHolds && tprHolds ? "" : "  (outside the interval)") << std::endl;
+    }
+    js << (first ? "],\n" : "\n  ],\n");
+}
+
+//! Reliability of the calibrated probabilities: held-fold detections in bins of predicted probability.
+struct ReliabilityBin
+{
+    int n = 0;
+    double predicted = 0, observed = 0;  // means over the bin
+};
+
+const int kReliabilityBins = 10;
+
+std::vector<ReliabilityBin> reliability(const HeldDecisions& h, const TestSet& t)
+{
+    std::vector<ReliabilityBin> bins(kReliabilityBins);
+    for (int i = 0; i < t.nTest; i++)
+    {
+        const cv::Detection& d = h.ranked[i];
+        if (d.view < 0 || d.probability < 0)
+            continue;
+        ReliabilityBin& b = bins[std::min(kReliabilityBins - 1, (int)(d.probability * kReliabilityBins))];
+        b.n++;
+        b.predicted += d.probability;
+        b.observed += !t.truth[i].empty() && d.label == t.truth[i];
+    }
+    for (ReliabilityBin& b : bins)
+        if (b.n)
+        {
+            b.predicted /= b.n;
+            b.observed /= b.n;
+        }
+    return bins;
+}
+
+//! The reliability diagram: observed share of right detections against the mean predicted probability.
+void drawReliability(const std::vector<ReliabilityBin>& bins, const std::string& path)
+{
+    const int W = 520, H = 520, m = 60, side = W - 2 * m;
+    cv::Mat img(H, W, CV_8UC3, cv::Scalar::all(255));
+    auto toPx = [&](double x, double y) { return cv::Point(m + cvRound(x * side), m + cvRound((1 - y) * side)); };
+    for (int k = 0; k <= 10; k++)
+    {
+        cv::line(img, toPx(k / 10., 0), toPx(k / 10., 1), cv::Scalar::all(230), 1);
+        cv::line(img, toPx(0, k / 10.), toPx(1, k / 10.), cv::Scalar::all(230), 1);
+        cv::putText(img, cv::format("%.1f", k / 10.), toPx(k / 10., 0) + cv::Point(-10, 18), cv::FONT_HERSHEY_SIMPLEX,
+                    0.38, cv::Scalar::all(0), 1, cv::LINE_AA);
+        cv::putText(img, cv::format("%.1f", k / 10.), toPx(0, k / 10.) + cv::Point(-30, 4), cv::FONT_HERSHEY_SIMPLEX,
+                    0.38, cv::Scalar::all(0), 1, cv::LINE_AA);
+    }
+    cv::rectangle(img, toPx(0, 1), toPx(1, 0), cv::Scalar::all(0), 1);
+    cv::line(img, toPx(0, 0), toPx(1, 1), cv::Scalar::all(120), 1, cv::LINE_AA);
+    cv::putText(img, "mean predicted probability (held folds)", cv::Point(m + 60, H - 15), cv::FONT_HERSHEY_SIMPLEX,
+                0.5, cv::Scalar::all(0), 1, cv::LINE_AA);
+    cv::putText(img, "share of right detections; n per bin", cv::Point(m, m - 20), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+                cv::Scalar::all(0), 1, cv::LINE_AA);
+    for (const ReliabilityBin& b : bins)
+    {
+        if (!b.n)
+            continue;
+        const cv::Point c = toPx(b.predicted, b.observed);
+        cv::circle(img, c, 3 + std::min(12, (int)std::sqrt((double)b.n)), cv::Scalar(200, 80, 0), 2, cv::LINE_AA);
+        cv::putText(img, std::to_string(b.n), c + cv::Point(10, -8), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+                    cv::Scalar::all(0), 1, cv::LINE_AA);
+    }
+    writeImage(path, img);
+}
+
+void writeReliability(std::ostream& js, const HeldRun& c, const TestSet& t, const std::string& outDir)
+{
+    const std::vector<ReliabilityBin> bins = reliability(c.grid[c.atDefault], t);
+    double worst = 0;
+    js << "  \"combined_reliability\": {\"bins\": [";
+    for (int k = 0; k < kReliabilityBins; k++)
+    {
+        const ReliabilityBin& b = bins[k];
+        js << (k ? ", " : "") << "{\"from\": " << jsonNumber(k / 10.) << ", \"n\": " << b.n << ", \"predicted\": "
+           << (b.n ? jsonNumber(b.predicted) : "null") << ", \"observed\": " << (b.n ? jsonNumber(b.observed) : "null")
+           << "}";
+        if (b.n >= 20)
+            worst = std::max(worst, std::abs(b.predicted - b.observed));
+    }
+    js << "], \"max_gap_bins_of_20\": " << jsonNumber(worst) << "},\n";
+    std::cout << "combined: calibrated probability on held folds, largest |predicted - observed| over bins of >= 20 "
+              << "detections: " << worst << std::endl;
+    drawReliability(bins, outDir + "/reliability.png");
+}
+
+//! Each image's report under one of combined's classifiers: its candidate of highest score there.
+Reports classifierReports(const std::vector<std::vector<cv::Detection> >& candidates, int classifier)
+{
+    Reports r;
+    for (const std::vector<cv::Detection>& dets : candidates)
+    {
+        std::string label;
+        double best = 0;
+        for (const cv::Detection& d : dets)
+        {
+            const double v = d.classifierScores[classifier];
+            if (!cvIsNaN(v) && (label.empty() || v > best))
+            {
+                label = d.label;
+                best = v;
+            }
+        }
+        r.label.push_back(label);
+        r.score.push_back(best);
+    }
+    return r;
+}
+
+//! A method's figures as JSON fields (those not written by the caller), with their 95% intervals.
+std::string figuresJson(const Figures& f, const std::vector<Interval>& ci, bool withDefault)
+{
+    const std::vector<double> v = asList(f);
+    std::ostringstream js, intervals;
+    bool first = true;
+    for (int k = 0; k < kNumFigures; k++)
+    {
+        if ((k == 3 || k == 4) && !withDefault)  // product_accuracy, fpr_at_default
+            continue;
+        if (k >= 5 || k == 2 || (!withDefault && k < 2))
+            js << ", \"" << kFigureNames[k] << "\": " << jsonNumber(v[k]);
+        if (!ci.empty())
+        {
+            intervals << (first ? "" : ", ") << "\"" << kFigureNames[k] << "\": " << intervalJson(ci[k]);
+            first = false;
+        }
+    }
+    if (!ci.empty())
+        js << ", \"ci95\": {" << intervals.str() << "}";
+    return js.str();
+}
+
+//! The figures of a curve with their bootstrap intervals; `resampled` gives the curve of a resample.
+struct Measured
+{
+    Figures figures;
+    std::vector<Interval> ci;
+};
+
+Measured measure(const Curve& curve, const std::vector<cv::String>& accepted, const TestSet& t,
+                 const std::vector<std::vector<int> >& samples,
+                 const std::function<Curve(const std::vector<int>&)>& resampled)
+{
+    Measured m;
+    m.figures = figuresOf(curve, accepted, t.truth);
+    m.ci = bootstrap(samples, [&](const std::vector<int>& sample) {
+        return asList(figuresOf(resampled(sample), pick(accepted, sample), pick(t.truth, sample)));
+    });
+    return m;
+}
+
+//! The held-fold figures of a method: its threshold calibrated on the other folds at each cost ratio.
+Measured measureHeld(const HeldRun& h, const TestSet& t, const std::vector<std::vector<int> >& samples)
+{
+    return measure(h.curve, std::vector<cv::String>(t.nTest), t, samples,
+                   [&](const std::vector<int>& sample) { return heldCurve(h.grid, t.truth, sample); });
+}
+
+//! The sweep of a method's reports over every image.
+Measured measureSweep(const Reports& reports, const std::vector<cv::String>& accepted, const TestSet& t,
+                      const std::vector<std::vector<int> >& samples)
+{
+    return measure(rocCurve(reports, t.truth), accepted, t, samples, [&](const std::vector<int>& sample) {
+        return rocCurve({ pick(reports.label, sample), pick(reports.score, sample) }, pick(t.truth, sample));
+    });
+}
+
+std::string heldJson(const Measured& held)
+{
+    return ", \"held\": {" + figuresJson(held.figures, held.ci, false).substr(2) + "}";
+}
+
+/** Writes roc.csv, detections.csv, summary.json, roc.png and reliability.png, and the summary table
+on stdout; `results` holds lowe (added_over_lowe compares every method with it). */
+void writeOutputs(const Options& o, const TestSet& t, const Folds& folds, const Prepared& p,
+                  const std::vector<MethodResult>& results)
 {
     // The ROC convex hull of every method's curve: what mixing them could reach.
     cv::Ptr<cv::RocConvexHull> hull = cv::RocConvexHull::create();
@@ -679,7 +1076,9 @@ void writeOutputs(const Options& o, const TestSet& t, const Prepared& p, const s
         hull->addCurve(r.name, r.curve.fpr, r.curve.tpr, r.curve.threshold);
     const MethodResult& lowe = *std::find_if(results.begin(), results.end(),
                                              [](const MethodResult& r) { return r.name == "lowe"; });
-    const std::vector<char> loweAtFpr0 = correctAbove(lowe.best, t.truth, thresholdAtFpr0(lowe.curve));
+    const std::vector<MethodResult>::const_iterator comb =
+        std::find_if(results.begin(), results.end(), [](const MethodResult& r) { return r.name == "combined"; });
+    const std::vector<std::vector<int> > samples = bootstrapSamples(t.nTest, o.resamples, 0x5eed);
 
     double extractSum = 0, matchSum = 0;
     for (double v : p.extractMs)
@@ -691,59 +1090,102 @@ void writeOutputs(const Options& o, const TestSet& t, const Prepared& p, const s
     std::ofstream det(o.outDir + "/detections.csv");
     det << "image,label,method,detected_label,view,score,inliers,inlier_fraction,verified_3d,accepted,correct,"
            "support,lenient_score,h1_decision,visible,second_seeds,two_plane_decision,two_plane_flags,inliers2,"
-           "eq7_error,sampson_px,parallax,relative_error,parallax_px\n";
+           "eq7_error,sampson_px,parallax,relative_error,parallax_px,probability\n";
     std::ostringstream js;
     js << "{\n  \"dataset\": " << jsonString(o.dataset) << ",\n  \"n_train\": " << t.train.size()
        << ",\n  \"n_test\": " << t.nTest << ",\n  \"n_positive\": " << t.nPos << ",\n  \"n_negative\": " << t.nNeg
-       << ",\n  \"threads\": " << cv::getNumThreads() << ",\n  \"timing\": {\"extract_ms_per_image\": "
+       << ",\n  \"threads\": " << cv::getNumThreads() << ",\n  \"resamples\": " << o.resamples
+       << ",\n  \"folds\": " << folds.k << ",\n  \"timing\": {\"extract_ms_per_image\": "
        << jsonNumber(extractSum / p.extractMs.size()) << ", \"match_ms_per_query\": " << jsonNumber(matchSum / t.nTest)
        << ", \"train_ms\": " << jsonNumber(p.trainMs) << "},\n";
-    if (o.wantCombined)
-        writeCalibration(js, combinedFolds, o.costRatio);
+    if (comb != results.end())
+    {
+        writeCalibration(js, comb->held, o.costRatio);
+        writePromises(js, comb->held, o, t, samples);
+        writeReliability(js, comb->held, t, o.outDir);
+    }
+    auto writeCurve = [&](const std::string& name, const Curve& c) {
+        for (size_t j = 0; j < c.fpr.size(); j++)
+            roc << name << "," << c.threshold[j] << "," << c.fpr[j] << "," << c.tpr[j] << "," << c.mir[j] << "\n";
+    };
     js << "  \"methods\": {";
-    std::cout << std::left << std::setw(15) << "method" << std::setw(13) << "tpr@fpr0" << std::setw(8) << "auc"
-              << std::setw(11) << "product" << std::setw(10) << "fpr_def" << std::setw(10) << "tpr_def"
-              << std::setw(11) << "verify_ms" << "added_over_lowe" << std::endl;
+    std::cout << "Each threshold swept over every image (sweep), and calibrated on the other folds (held):\n"
+              << std::left << std::setw(15) << "method" << std::setw(10) << "tpr@fpr0" << std::setw(18)
+              << "tpr@.01 sw/held" << std::setw(18) << "pauc.1 sw/held" << std::setw(8) << "auc" << std::setw(10)
+              << "product" << std::setw(9) << "fpr_def" << std::setw(11) << "verify_ms" << "added_over_lowe"
+              << std::endl;
+    auto row = [&](const std::string& name, const Measured& sweep, const Measured& held) {
+        std::cout << std::left << std::setw(15) << name << std::setw(10) << cv::format("%.3f", sweep.figures.tprAtFpr0)
+                  << std::setw(18)
+                  << cv::format("%.3f / %.3f", sweep.figures.tprWithinBound[0], held.figures.tprWithinBound[0])
+                  << std::setw(18) << cv::format("%.3f / %.3f", sweep.figures.pauc, held.figures.pauc) << std::setw(8)
+                  << cv::format("%.3f", sweep.figures.auc);
+    };
     for (size_t k = 0; k < results.size(); k++)
     {
         const MethodResult& r = results[k];
-        const Outcome atDefault = countAt(r.best, t.truth, -DBL_MAX, true);
         const int viewCorrect = writeDetections(det, r, t);
-        for (size_t j = 0; j < r.curve.fpr.size(); j++)
-            roc << r.name << "," << r.curve.threshold[j] << "," << r.curve.fpr[j] << "," << r.curve.tpr[j] << ","
-                << r.curve.mir[j] << "\n";
-        const double t0 = tprAtFpr0(r.curve);
-        const double area = auc(r.curve);
+        writeCurve(r.name, r.curve);
+        writeCurve(r.name + ":held", r.held.curve);
+        const std::vector<cv::String> accepted = acceptedLabels(r.best);
+        // Combined's best detections are its held decisions; its sweep is its tiered ranking.
+        const Reports reports = r.name == "combined" ? classifierReports(r.candidates, cv::COMBINED_TIERED)
+                                                     : reportsOf(r.best);
+        const Measured sweep = measureSweep(reports, accepted, t, samples);
+        const Measured held = measureHeld(r.held, t, samples);
+        const Figures& f = sweep.figures;
         // What the method adds over lowe at FPR = 0, and how much of it the strict verdict alone carries.
-        const std::vector<char> atFpr0 = correctAbove(r.best, t.truth, thresholdAtFpr0(r.curve));
         int added = 0, addedStrictOnly = 0;
         for (int i = 0; i < t.nTest; i++)
-            if (atFpr0[i] && !loweAtFpr0[i])
+            if (r.rightAtFpr0[i] && !lowe.rightAtFpr0[i])
             {
                 added++;
                 addedStrictOnly += r.best[i].support == cv::DETECTION_STRICT;
             }
         // Product accuracy is the TPR at the default acceptance.
-        const double pa = t.nPos ? (double)atDefault.tp / t.nPos : std::nan("");
+        const double pa = t.nPos ? f.productAccuracy : std::nan("");
         const double va = t.hasView && t.nPos ? (double)viewCorrect / t.nPos : std::nan("");
-        const double fd = t.nNeg ? (double)atDefault.fp / t.nNeg : std::nan(""), td = pa;
-        js << (k ? ",\n" : "\n") << "    " << jsonString(r.name) << ": {\"tpr_at_fpr0\": " << jsonNumber(t0)
-           << ", \"auc\": " << jsonNumber(area) << ", \"product_accuracy\": " << jsonNumber(pa)
+        const double fd = t.nNeg ? f.fprAtDefault : std::nan(""), td = pa;
+        js << (k ? ",\n" : "\n") << "    " << jsonString(r.name) << ": {\"tpr_at_fpr0\": " << jsonNumber(f.tprAtFpr0)
+           << ", \"auc\": " << jsonNumber(f.auc) << ", \"product_accuracy\": " << jsonNumber(pa)
            << ", \"view_accuracy\": " << jsonNumber(va) << ", \"fpr_at_default\": " << jsonNumber(fd)
            << ", \"tpr_at_default\": " << jsonNumber(td) << ", \"verify_ms_per_query\": " << jsonNumber(r.verifyMs)
-           << ", \"added_over_lowe\": " << added << ", \"added_strict_only\": " << addedStrictOnly << "}";
-        std::cout << std::left << std::setw(15) << r.name << std::setw(13) << t0 << std::setw(8)
-                  << (std::isfinite(area) ? cv::format("%.3f", area) : std::string("-")) << std::setw(11) << pa
-                  << std::setw(10) << fd << std::setw(10) << td << std::setw(11) << r.verifyMs << added << std::endl;
+           << ", \"added_over_lowe\": " << added << ", \"added_strict_only\": " << addedStrictOnly
+           << figuresJson(f, sweep.ci, true) << heldJson(held) << "}";
+        row(r.name, sweep, held);
+        std::cout << std::setw(10) << cv::format("%.3f", pa) << std::setw(9) << cv::format("%.3f", fd) << std::setw(11)
+                  << cv::format("%.2f", r.verifyMs) << added << std::endl;
     }
-    js << "\n  }\n}\n";
+    js << "\n  }";
+    // Each classifier of combined's one pass on its own, swept and held out like the methods.
+    if (comb != results.end())
+    {
+        const char* names[] = { "tiered", "lowe", "h1_inliers", "h1_accepted", "strict" };
+        js << ",\n  \"combined_classifiers\": {";
+        for (int c = 0; c < cv::COMBINED_NUM_CLASSIFIERS; c++)
+        {
+            const Measured sweep =
+                measureSweep(classifierReports(comb->candidates, c), std::vector<cv::String>(t.nTest), t, samples);
+            const HeldRun heldRun = runHeld(classifierCandidates(comb->candidates, c), t, folds, o);
+            const Measured held = measureHeld(heldRun, t, samples);
+            js << (c ? ",\n" : "\n") << "    \"" << names[c] << "\": {"
+               << figuresJson(sweep.figures, sweep.ci, false).substr(2) << heldJson(held) << "}";
+            row(std::string("  ") + names[c], sweep, held);
+            std::cout << "(combined's classifier)" << std::endl;
+            writeCurve(std::string("combined:") + names[c], rocCurve(classifierReports(comb->candidates, c), t.truth));
+            writeCurve(std::string("combined:") + names[c] + ":held", heldRun.curve);
+        }
+        js << "\n  }";
+    }
+    js << "\n}\n";
     closeWritten(roc, o.outDir + "/roc.csv");
     closeWritten(det, o.outDir + "/detections.csv");
     writeTextFile(o.outDir + "/summary.json", js.str());
     drawRoc(results, hull->hull(), o.outDir + "/roc.png");
     std::cout << "extract " << extractSum / p.extractMs.size() << " ms/image, train " << p.trainMs << " ms, match "
               << matchSum / t.nTest << " ms/query; wrote " << o.outDir
-              << "/{summary.json,roc.csv,detections.csv,roc.png}" << std::endl;
+              << "/{summary.json,roc.csv,detections.csv,roc.png" << (comb != results.end() ? ",reliability.png" : "")
+              << "}" << std::endl;
 }
 
 } // namespace
@@ -777,11 +1219,25 @@ int main(int argc, char** argv)
             rec->getTwoPlane()->setRobustSecondSeed(false);
         }
         const Prepared p = prepare(o, t, rec);
+        const Folds folds = makeFolds(t.truth, o.folds);
+        if (folds.k == 0)
+            std::cerr << t.nPos << " positive test image(s): too few to calibrate on other folds; every image is "
+                      << "decided by the default acceptance (combined: the uncalibrated COMBINED_TIERED at 0)"
+                      << std::endl;
+        else if (folds.k < o.folds)
+            std::cerr << t.nPos << " positive test images: " << folds.k << " folds instead of " << o.folds
+                      << " (each needs a positive)" << std::endl;
         std::vector<MethodResult> results;
-        std::vector<Fold> combinedFolds;
         for (const std::string& name : o.methods)
-            results.push_back(runMethod(name, o, t, p, rec, combinedFolds));
-        writeOutputs(o, t, p, results, combinedFolds);
+        {
+            MethodResult r = runMethod(name, o, t, p, rec);
+            // Without folds the held decisions are the default acceptance (combined's: every candidate).
+            r.held = runHeld(name == "combined" ? r.candidates : scoreOnly(r.best, folds.k == 0), t, folds, o);
+            if (name == "combined")
+                acceptCombinedOnHeldFolds(r);
+            results.push_back(std::move(r));
+        }
+        writeOutputs(o, t, folds, p, results);
     }
     catch (const cv::Exception& e)
     {

@@ -54,6 +54,37 @@ foreach(m lowe homography)
   endif()
 endforeach()
 
+# Small and skewed sets finish with every output written: two test images (one positive: too
+# few to calibrate on other folds), and a limit that the file's first rows, all negatives, would
+# fill (the limit takes a stratified sample). The robust figures carry their intervals.
+file(MAKE_DIRECTORY "${WORK}/two" "${WORK}/skewed")
+file(WRITE "${WORK}/two/train.csv" "image,label\n${DATA}/box.png,box\n")
+file(WRITE "${WORK}/two/test.csv" "image,label\n${DATA}/box_in_scene.png,box\n${DATA}/aloeL.jpg,\n")
+file(WRITE "${WORK}/skewed/train.csv" "image,label\n${DATA}/box.png,box\n${DATA}/graf1.png,graf\n")
+file(WRITE "${WORK}/skewed/test.csv" "image,label\n${DATA}/aloeL.jpg,\n${DATA}/graf1.png,\n${DATA}/box.png,\n"
+  "${DATA}/box_in_scene.png,box\n${DATA}/graf3.png,graf\n")
+foreach(case "two;0" "skewed;3")
+  list(GET case 0 name)
+  list(GET case 1 limit)
+  run("${BIN}/example_recog3d_evaluate" --dataset=${WORK}/${name} --out=${WORK}/${name}_out --limit=${limit}
+      --resamples=50)
+  foreach(f summary.json roc.csv detections.csv roc.png reliability.png)
+    if(NOT EXISTS "${WORK}/${name}_out/${f}")
+      message(FATAL_ERROR "${name}: ${f} missing")
+    endif()
+  endforeach()
+  file(READ "${WORK}/${name}_out/summary.json" js)
+  string(JSON npos GET "${js}" n_positive)
+  string(JSON nneg GET "${js}" n_negative)
+  string(JSON lo GET "${js}" methods combined ci95 tpr_at_fpr_0.01 0)
+  string(JSON hi GET "${js}" methods combined ci95 tpr_at_fpr_0.01 1)
+  string(JSON t01 GET "${js}" methods combined tpr_at_fpr_0.01)
+  message("${name}: ${npos} positive, ${nneg} negative; combined tpr_at_fpr_0.01 ${t01} [${lo}, ${hi}]")
+  if(npos LESS 1 OR nneg LESS 1 OR lo GREATER t01 OR t01 GREATER hi)
+    message(FATAL_ERROR "${name}: expected both classes and an interval around the figure")
+  endif()
+endforeach()
+
 file(MAKE_DIRECTORY "${WORK}/geo")
 file(WRITE "${WORK}/geo/pairs.csv" "image1,image2,kind,model,K1,K2,points\n${DATA}/graf1.png,${DATA}/graf3.png,H,${DATA}/H1to3p.xml,,,\n")
 run("${BIN}/example_recog3d_evaluate_geometry" --dataset=${WORK}/geo --out=${WORK}/geo_out)
