@@ -37,6 +37,21 @@ cv::Mat annotate(const cv::Mat& query, const cv::Mat& view, const std::vector<cv
     return canvas;
 }
 
+//! What a detection's score says, in words.
+std::string confidenceInWords(const cv::Detection& d)
+{
+    if (d.probability >= 0)
+        return cv::format("%.0f%% likely to be right (calibrated probability; score %g)", 100 * d.probability, d.score);
+    if (d.method != cv::RECOG3D_COMBINED)
+        return cv::format("score %g (%s)", d.score, d.method == cv::RECOG3D_LOWE ? "Lowe's log10 odds" : "inliers");
+    const bool strict = (d.support & cv::DETECTION_STRICT) != 0, lenient = (d.support & cv::DETECTION_LENIENT) != 0;
+    return cv::format("%s (score %g; calibrate the model for a probability)",
+                      strict && lenient ? "both verdicts: Lowe's model and the strict check"
+                      : strict          ? "the strict check alone (homography or 3D-consistent planes)"
+                                        : "Lowe's model alone (the lenient verdict)",
+                      d.score);
+}
+
 } // namespace
 
 int main(int argc, char** argv)
@@ -120,12 +135,14 @@ int main(int argc, char** argv)
         for (size_t k = 0; k < dets.size(); k++)
         {
             const cv::Detection& d = dets[k];
-            std::cout << "  " << d.label << "  view " << d.view << "  score " << d.score << "  inliers "
-                      << d.numInliers << (d.has3D && d.geometry.decision == cv::TWO_PLANE_CONSISTENT ? "  3D-verified" : "")
-                      << std::endl;
+            const bool verified3d = d.has3D && d.geometry.decision == cv::TWO_PLANE_CONSISTENT;
+            std::cout << "  " << d.label << "  view " << d.view << "  inliers " << d.numInliers
+                      << (verified3d ? "  3D-verified" : "") << std::endl
+                      << "  " << confidenceInWords(d) << std::endl;
             std::cout << "  transform " << cv::Mat(d.transform).reshape(1, 1) << std::endl;
             json << (k ? ", " : "") << "{\"label\": \"" << jsonEscape(d.label) << "\", \"view\": " << d.view
                  << ", \"view_image\": \"" << jsonEscape(views[d.view].path) << "\", \"score\": " << d.score
+                 << ", \"probability\": " << (d.probability >= 0 ? std::to_string(d.probability) : "null")
                  << ", \"inliers\": " << d.numInliers << ", \"transform\": [";
             for (int i = 0; i < 9; i++)
                 json << (i ? ", " : "") << d.transform.val[i];

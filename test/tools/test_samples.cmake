@@ -45,7 +45,7 @@ endif()
 # Options as --key value and as --key=value give the same run; an unknown option or a key
 # without its value is an error message and exit code 1.
 run(out "${BIN}/example_recog3d_recognize" --method lowe --json ${WORK}/forms.json ${DATA}/box.png ${DATA}/box_in_scene.png)
-expect("${out}" "box  view 0  score [0-9.]+  inliers [1-9][0-9]+")
+expect("${out}" "box  view 0  inliers [1-9][0-9]+\n  score [0-9.]+ \\(Lowe's log10 odds\\)")
 file(READ "${WORK}/forms.json" spaced)
 run(out2 "${BIN}/example_recog3d_recognize" --method=lowe --json=${WORK}/forms.json ${DATA}/box.png ${DATA}/box_in_scene.png)
 file(READ "${WORK}/forms.json" equals)
