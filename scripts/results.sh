@@ -16,6 +16,7 @@ for set in "$data"/recognition/*/; do
   echo "== recognition/$name" >&2
   "$bin/example_recog3d_evaluate" --dataset="$set" --out="$out/recognition/$name"
   cp "$out/recognition/$name/roc.png" "$root/doc/images/roc_$name.png"
+  cp "$out/recognition/$name/reliability.png" "$root/doc/images/reliability_$name.png"
   # The object-level ratio test (HoughRecognizer::setAmbiguityRatio, off by default) at 0.8.
   "$bin/example_recog3d_evaluate" --dataset="$set" --out="$out/ambiguity/$name" --ambiguity-ratio=0.8 \
     --methods=lowe,homography,homography3d,combined

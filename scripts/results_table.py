@@ -129,6 +129,69 @@ def eq7_geometry(rows):
             f"relative error {quantiles(rel)}.", ""]
 
 
+def ci(v, key, digits=3):
+    """'value [lo, hi]' of a figure of a method's summary (or of its 'held' part), or '-'."""
+    x = v.get(key)
+    if x is None:
+        return "-"
+    iv = v.get("ci95", {}).get(key)
+    return f"{fmt(x, digits)}" + (f" [{fmt(iv[0], 2)}, {fmt(iv[1], 2)}]" if iv else "")
+
+
+def robust_tables(s):
+    """The figures of every method and of combined's own classifiers: the sweep of their ranking over
+    every image, and their threshold calibrated on the other folds (held), with 95% intervals."""
+    rows = [(m, v) for m, v in s["methods"].items()] + \
+           [(f"combined: {c}", v) for c, v in s.get("combined_classifiers", {}).items()]
+    lines = [f"TPR at FPR <= B is the largest TPR with FPR <= B (FPR: negatives with a detection over negatives), "
+             f"with the wrong-label rate there (positives with a wrong label over positives); pAUC 0.1 is the mean TPR "
+             f"over FPR in [0, 0.1]. [95% bootstrap interval over {s.get('resamples', '?')} resamples of the test "
+             "images.] **Held**: each image is decided by a threshold (combined: an operating point) calibrated on "
+             "the other folds at cost ratios 1e-3 to 1e4, never on itself; the curve is those decisions. **Sweep**: "
+             "the threshold swept over every image, the ranking's best case. `combined: x` rows are the "
+             "classifiers of combined's one pass on their own.", "",
+             "| method | held: TPR at FPR <= 0.01 | wrong labels there | held: TPR at FPR <= 0.05 | held: pAUC 0.1 "
+             "| sweep: TPR at FPR <= 0.01 | sweep: pAUC 0.1 | sweep: TPR at FPR 0 (one image decides) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for m, v in rows:
+        h = v.get("held", {})
+        lines.append(f"| {m} | {ci(h, 'tpr_at_fpr_0.01')} | {fmt(h.get('wrong_label_at_fpr_0.01'))} | "
+                     f"{ci(h, 'tpr_at_fpr_0.05')} | {ci(h, 'pauc_0.1')} | "
+                     f"{ci(v, 'tpr_at_fpr_0.01')} | {ci(v, 'pauc_0.1')} | {fmt(v['tpr_at_fpr0'])} |")
+    return lines + [""]
+
+
+def promises_table(s):
+    """What combined's calibration promised on the other folds against what the held folds measured."""
+    p = s.get("combined_promises")
+    if not p:
+        return []
+    lines = ["combined's calibration at each cost ratio (C_fp / C_fn): what the other folds promised, and what the "
+             "held folds measured [95% interval]. The promise holds when it lies in the interval.", "",
+             "| cost ratio | classifier (folds) | FPR promised | FPR measured | TPR promised | TPR measured | "
+             "wrong labels measured | holds |", "|---|---|---|---|---|---|---|---|"]
+    for e in p:
+        iv = lambda k: f" [{fmt(e[k][0], 3)}, {fmt(e[k][1], 3)}]" if k in e else ""
+        lines.append(f"| {fmt(e['cost_ratio'], 2)} | {e['classifiers']} | {fmt(e['promised_fpr'])} | "
+                     f"{fmt(e['measured_fpr'])}{iv('measured_fpr_ci95')} | {fmt(e['promised_tpr'])} | "
+                     f"{fmt(e['measured_tpr'])}{iv('measured_tpr_ci95')} | {fmt(e['measured_wrong_label'])} | "
+                     f"{'yes' if e['fpr_holds'] and e['tpr_holds'] else 'no'} |")
+    return lines + [""]
+
+
+def reliability_table(s, name):
+    """The calibrated probability on held folds, per bin of predicted probability."""
+    r = s.get("combined_reliability")
+    if not r:
+        return []
+    cells = [f"{fmt(b['from'], 1)}: {b['n']}, {fmt(b['predicted'], 2)} / {fmt(b['observed'], 2)}"
+             for b in r["bins"] if b["n"]]
+    return [f"combined's calibrated probability (Detection::probability, isotonic) on held folds, per bin of "
+            f"predicted probability (from: n, mean predicted / share right): " + "; ".join(cells) +
+            f". Largest gap over bins of at least 20 detections: {fmt(r['max_gap_bins_of_20'])}.", "",
+            f"![Reliability of combined's probability on {name}](images/reliability_{name}.png)", ""]
+
+
 README_BEGIN = "<!-- results:begin (scripts/results.sh writes this table) -->"
 README_END = "<!-- results:end -->"
 
@@ -139,12 +202,15 @@ def option_table(s, path, intro):
         return []
     a = json.load(open(path))
     lines = [intro + " Each cell: off -> on.", "",
-             "| method | tpr_at_fpr0 | auc | product_accuracy | fpr_at_default |", "|---|---|---|---|---|"]
+             "| method | held: TPR at FPR <= 0.01 | tpr_at_fpr0 | auc | product_accuracy | fpr_at_default |",
+             "|---|---|---|---|---|---|"]
     for m, v in a["methods"].items():
         d = s["methods"].get(m)
         if not d:
             continue
-        cells = [f"{fmt(d[k])} -> {fmt(v[k])}" for k in ("tpr_at_fpr0", "auc", "product_accuracy", "fpr_at_default")]
+        held = lambda x: x.get("held", {}).get("tpr_at_fpr_0.01")
+        cells = [f"{fmt(held(d))} -> {fmt(held(v))}"]
+        cells += [f"{fmt(d[k])} -> {fmt(v[k])}" for k in ("tpr_at_fpr0", "auc", "product_accuracy", "fpr_at_default")]
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     return lines + [""]
 
@@ -204,14 +270,14 @@ def second_plane_table(s, run, path):
 
 
 def readme_table(rec):
-    """One table over the recognition sets: each method's TPR at FPR 0, its product accuracy and FPR at
-    its default acceptance, and its verification time per query."""
+    """One table over the recognition sets: each method's held-out TPR at FPR <= 0.01 with its interval,
+    its product accuracy and FPR at its default acceptance, and its verification time per query."""
     names = sorted(os.listdir(rec)) if os.path.isdir(rec) else []
     sums = {n: json.load(open(os.path.join(rec, n, "summary.json"))) for n in names}
     if not sums:
         return []
     methods = list(next(iter(sums.values()))["methods"])
-    head = "| method | " + " | ".join(f"{n}: TPR at FPR 0 | accuracy (FPR) | ms" for n in names) + " |"
+    head = "| method | " + " | ".join(f"{n}: TPR at FPR <= 0.01 | accuracy (FPR) | ms" for n in names) + " |"
     lines = [head, "|---|" + "---|---|---|" * len(names)]
     for m in methods:
         cells = []
@@ -220,7 +286,7 @@ def readme_table(rec):
             if v is None:
                 cells += ["-", "-", "-"]
                 continue
-            cells += [fmt(v["tpr_at_fpr0"]), f"{fmt(v['product_accuracy'])} ({fmt(v['fpr_at_default'])})",
+            cells += [ci(v.get("held", {}), "tpr_at_fpr_0.01"), f"{fmt(v['product_accuracy'])} ({fmt(v['fpr_at_default'])})",
                       fmt(v["verify_ms_per_query"], 2)]
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     return lines
@@ -252,8 +318,8 @@ def main(out, md):
                   f"({s['n_positive']} positive, {s['n_negative']} negative); SIFT extraction "
                   f"{fmt(s['timing']['extract_ms_per_image'], 1)} ms/image, matching "
                   f"{fmt(s['timing']['match_ms_per_query'], 1)} ms/query.", "",
-                  "| method | tpr_at_fpr0 | auc | product_accuracy | tpr_at_default | fpr_at_default | "
-                  "added_over_lowe | verify ms/query |",
+                  "| method | tpr_at_fpr0 (one image decides) | auc | product_accuracy | tpr_at_default | "
+                  "fpr_at_default | added_over_lowe | verify ms/query |",
                   "|---|---|---|---|---|---|---|---|"]
         for m, v in s["methods"].items():
             added = f"{v['added_over_lowe']}" + (f" ({v['added_strict_only']} strict only)" if m == "combined" else "")
@@ -262,10 +328,14 @@ def main(out, md):
                          f"{fmt(v['verify_ms_per_query'], 2)} |")
         if "combined_calibration" in s:
             c = s["combined_calibration"]
-            folds = ", ".join(f"{fmt(f['threshold'])} ({f['images']} images)" for f in c["folds"])
-            lines += ["", f"combined's default acceptance: per fold, the threshold calibrated on the other folds "
-                          f"(cost ratio {fmt(c['cost_ratio'], 2)}): {folds}."]
+            folds = ", ".join(f"{f.get('classifier', 'tiered')} >= {fmt(f['threshold'])} ({f['images']} images)"
+                              for f in c["folds"])
+            lines += ["", f"combined's default acceptance: per fold, the operating point calibrated on the other "
+                          f"folds (cost ratio {fmt(c['cost_ratio'], 2)}): {folds or 'none (too few positives)'}."]
         lines.append("")
+        lines += robust_tables(s)
+        lines += promises_table(s)
+        lines += reliability_table(s, name)
         lines += hard_negatives(os.path.join(rec, name, "detections.csv"), list(s["methods"]), s["n_positive"])
         if "lowe" in s["methods"] and s["methods"]["lowe"]["fpr_at_default"]:
             half = 0.5 * s["methods"]["lowe"]["fpr_at_default"]
