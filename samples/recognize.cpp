@@ -19,14 +19,22 @@ const char* kKeys =
     "{help h usage ? |      | print this help }"
     "{json           |      | write the detections as JSON to this file }"
     "{out            |      | folder for annotated PNG images (created) }"
-    "{method         | combined | combined (default), lowe, homography or homography3d }"
+    "{method         | combined | combined (default), lowe, homography or homography3d (not with --model) }"
+    "{save           |      | save the trained model to this file (.yml, .json, .xml, optionally .gz) }"
+    "{model          |      | query this saved model instead of training: every image given is a query }"
     "{@train         |      | train.csv (image,label) or one image (label = file stem) }"
     "{@queries       |      | query images (one or more) }";
 
-cv::Mat annotate(const cv::Mat& query, const cv::Mat& view, const std::vector<cv::KeyPoint>& viewKps,
+cv::Mat annotate(const cv::Mat& query, const cv::Mat& view, cv::Size viewSize, const std::vector<cv::KeyPoint>& viewKps,
                  const std::vector<cv::KeyPoint>& queryKps, const cv::Detection& d)
 {
     cv::Mat canvas;
+    if (view.empty())  // a saved model holds no images: the view's outline in the query alone
+    {
+        cv::cvtColor(query, canvas, cv::COLOR_GRAY2BGR);
+        drawOutline(canvas, viewSize, d, cv::Scalar(0, 0, 255));
+        return canvas;
+    }
     std::vector<cv::DMatch> shown;
     for (const cv::DMatch& m : d.inliers)
         shown.push_back(cv::DMatch(m.queryIdx, m.trainIdx, m.distance));
@@ -69,7 +77,8 @@ int main(int argc, char** argv)
         return argc < 3 && !parser.has("help") ? 1 : 0;
     }
     const std::string method = parser.get<std::string>("method");
-    const std::string train = parser.get<std::string>("@train");
+    const std::string modelPath = parser.get<std::string>("model"), savePath = parser.get<std::string>("save");
+    const std::string train = modelPath.empty() ? parser.get<std::string>("@train") : std::string();
     const std::string jsonPath = parser.get<std::string>("json");
     const std::string outDir = parser.get<std::string>("out");
     if (!outDir.empty() && !cv::utils::fs::createDirectories(outDir))
@@ -91,29 +100,47 @@ int main(int argc, char** argv)
         return 1;
     }
 
-    cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
-    const int methodId = methodFromName(method);
-    if (methodId < 0)
+    cv::Ptr<cv::HoughRecognizer> rec;
+    std::vector<View> views;
+    std::vector<cv::Mat> viewImages;
+    try
     {
-        std::cerr << "unknown --method " << method << std::endl;
+        if (!modelPath.empty())
+            rec = cv::HoughRecognizer::load(modelPath);
+        else
+        {
+            rec = cv::HoughRecognizer::create();
+            const int methodId = methodFromName(method);
+            if (methodId < 0)
+            {
+                std::cerr << "unknown --method " << method << std::endl;
+                return 1;
+            }
+            rec->setMethod(methodId);
+            views = readTrain(train);
+            for (const View& v : views)
+            {
+                viewImages.push_back(cv::imread(v.path, cv::IMREAD_GRAYSCALE));
+                if (viewImages.back().empty())
+                {
+                    std::cerr << "cannot read training view " << v.path << std::endl;
+                    return 1;
+                }
+                rec->addView(viewImages.back(), v.label);
+            }
+            rec->train();
+        }
+        if (!savePath.empty())
+        {
+            rec->save(savePath);
+            std::cout << "saved the model to " << savePath << std::endl;
+        }
+    }
+    catch (const cv::Exception& e)
+    {
+        std::cerr << "error: " << e.what() << std::endl;
         return 1;
     }
-    rec->setMethod(methodId);
-
-    const std::vector<View> views = readTrain(train);
-    std::vector<cv::Mat> viewImages;
-    for (const View& v : views)
-    {
-        cv::Mat img = cv::imread(v.path, cv::IMREAD_GRAYSCALE);
-        if (img.empty())
-        {
-            std::cerr << "cannot read training view " << v.path << std::endl;
-            return 1;
-        }
-        rec->addView(img, v.label);
-        viewImages.push_back(img);
-    }
-    rec->train();
 
     std::ostringstream json;
     json << "{\"queries\": [";
@@ -141,7 +168,8 @@ int main(int argc, char** argv)
                       << "  " << confidenceInWords(d) << std::endl;
             std::cout << "  transform " << cv::Mat(d.transform).reshape(1, 1) << std::endl;
             json << (k ? ", " : "") << "{\"label\": \"" << jsonEscape(d.label) << "\", \"view\": " << d.view
-                 << ", \"view_image\": \"" << jsonEscape(views[d.view].path) << "\", \"score\": " << d.score
+                 << ", \"view_image\": " << (views.empty() ? "null" : "\"" + jsonEscape(views[d.view].path) + "\"")
+                 << ", \"score\": " << d.score
                  << ", \"probability\": " << (d.probability >= 0 ? std::to_string(d.probability) : "null")
                  << ", \"inliers\": " << d.numInliers << ", \"transform\": [";
             for (int i = 0; i < 9; i++)
@@ -151,8 +179,10 @@ int main(int argc, char** argv)
             if (!outDir.empty())
             {
                 const std::string path = outDir + "/" + stem(queries[qi]) + "_" + std::to_string(k) + ".png";
-                if (!cv::imwrite(path, annotate(query, viewImages[d.view], rec->getDatabase()->viewKeypoints()[d.view],
-                                                kps, d)))
+                const cv::Mat view = viewImages.empty() ? cv::Mat() : viewImages[d.view];
+                const cv::Ptr<cv::ViewDatabase> db = rec->getDatabase();
+                if (!cv::imwrite(path, annotate(query, view, db->viewSizes()[d.view], db->viewKeypoints()[d.view], kps,
+                                                d)))
                 {
                     std::cerr << "cannot write " << path << std::endl;
                     return 1;

@@ -52,6 +52,24 @@ file(READ "${WORK}/forms.json" equals)
 if(NOT out STREQUAL out2 OR NOT spaced STREQUAL equals OR NOT spaced MATCHES "\"label\": \"box\"")
   message(FATAL_ERROR "--key value and --key=value differ:\n${out}\n${out2}")
 endif()
+# A model saved with --save and queried with --model gives the same detections as the run that trained it.
+run(out "${BIN}/example_recog3d_recognize" --save=${WORK}/model.yml.gz --json=${WORK}/trained.json
+    ${DATA}/box.png ${DATA}/box_in_scene.png)
+expect("${out}" "saved the model to")
+run(out "${BIN}/example_recog3d_recognize" --model=${WORK}/model.yml.gz --json=${WORK}/loaded.json
+    --out=${WORK}/loaded ${DATA}/box_in_scene.png)
+file(READ "${WORK}/trained.json" trained)
+file(READ "${WORK}/loaded.json" loaded)
+string(JSON t GET "${trained}" queries 0 detections 0 transform)
+string(JSON l GET "${loaded}" queries 0 detections 0 transform)
+if(NOT t STREQUAL l OR NOT EXISTS "${WORK}/loaded/box_in_scene_0.png")
+  message(FATAL_ERROR "--model: transform ${l} (trained: ${t}), or no picture")
+endif()
+execute_process(COMMAND "${BIN}/example_recog3d_recognize" --model=${WORK}/missing.yml
+                        ${DATA}/box_in_scene.png RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+if(NOT rc EQUAL 1 OR NOT err MATCHES "missing.yml")
+  message(FATAL_ERROR "--model of a missing file: exit ${rc}, '${err}'")
+endif()
 foreach(bad "--bogus;1" "--json")
   execute_process(COMMAND "${BIN}/example_recog3d_recognize" ${DATA}/box.png ${DATA}/box_in_scene.png ${bad}
                   RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
