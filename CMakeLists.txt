@@ -93,8 +93,14 @@ if(RECOG3D_BUILD_TESTS)
   target_include_directories(opencv_test_recog3d PRIVATE test)
   target_link_libraries(opencv_test_recog3d PRIVATE opencv_recog3d GTest::gtest)
   add_test(NAME opencv_test_recog3d COMMAND opencv_test_recog3d)
+endif()
+
+add_subdirectory(python)
+
+if(RECOG3D_BUILD_TESTS)
   add_test(NAME install_consumer
            COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR} -DBUILD_DIR=${CMAKE_BINARY_DIR}
+                   -DPYTHON=${RECOG3D_PYTHON_EXECUTABLE}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/test_install_consumer.cmake)
 endif()
 
@@ -176,7 +182,7 @@ configure_file(cmake/recog3d.pc.in ${CMAKE_BINARY_DIR}/recog3d.pc @ONLY)
 install(FILES ${CMAKE_BINARY_DIR}/recog3d.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
 # Debian package (cpack -G DEB in the build folder): library, headers, CMake package,
-# pkg-config file and the example_recog3d_* programs, installed under /usr. The run-time
+# pkg-config file, the example_recog3d_* programs and the Python module, installed under /usr. The run-time
 # dependencies come from dpkg-shlibdeps; libopencv-dev is needed by the headers and by
 # find_package(recog3d). scripts/package.sh builds, installs and tests it.
 set(CPACK_GENERATOR DEB)
@@ -188,5 +194,5 @@ set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION libdevel)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "libopencv-dev (>= 4.2)")
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "libopencv-dev (>= 4.2)${RECOG3D_PYTHON_DEB_DEPENDS}")
 include(CPack)

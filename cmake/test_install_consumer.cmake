@@ -34,3 +34,16 @@ if(PKG_CONFIG AND CXX_COMPILER)
       -o "${consumer_build}/consumer_pkgconfig")
   run("pkg-config consumer run" "${consumer_build}/consumer_pkgconfig")
 endif()
+
+# The Python module, where the install put it (PYTHON: its interpreter, when it was built),
+# found through its RUNPATH to the installed library, not the build tree's.
+if(PYTHON)
+  file(GLOB_RECURSE module "${prefix}/recog3d.*.so")
+  list(FILTER module INCLUDE REGEX "/dist-packages/")
+  if(NOT module)
+    message(FATAL_ERROR "the Python module was not installed under ${prefix}/.../dist-packages")
+  endif()
+  get_filename_component(dist "${module}" DIRECTORY)
+  run("python import" ${CMAKE_COMMAND} -E env "PYTHONPATH=${dist}" ${PYTHON} -c
+      "import recog3d, sys; sys.exit(0 if recog3d.__file__.startswith('${prefix}') else 1)")
+endif()

@@ -3,7 +3,7 @@
 set -euo pipefail
 packages=(build-essential cmake pkg-config ccache libopencv-dev opencv-doc libeigen3-dev
           libgtest-dev libbenchmark-dev libceres-dev libopengv-dev dpkg-dev xz-utils zlib1g-dev libpng-dev
-          libjpeg-dev python3 python3-dev python3-numpy doxygen texlive-binaries)
+          libjpeg-dev python3 python3-dev python3-numpy pybind11-dev python3-opencv doxygen texlive-binaries)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

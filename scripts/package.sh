@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Builds the Debian package with cpack, installs it with dpkg, builds and runs the
 # consumer in cmake/install_consumer against the installed package (CMake
-# find_package and pkg-config, from the system paths alone), then removes it again.
+# find_package and pkg-config, from the system paths alone) and imports the Python
+# module, then removes it again.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 bash "$root/scripts/build.sh"
@@ -27,4 +28,13 @@ c++ -std=c++17 "$root/cmake/install_consumer/consumer.cpp" $(pkg-config --cflags
 "$work/consumer_pc"
 example_recog3d_verify_pair /usr/share/doc/opencv-doc/examples/data/box.png \
   /usr/share/doc/opencv-doc/examples/data/box_in_scene.png | grep "H1 inliers"
+# The Python module, from the system's dist-packages alone, beside Debian's cv2.
+dpkg -L librecog3d-dev | grep -E "dist-packages/recog3d\."
+(cd "$work" && /usr/bin/python3 -c "
+import cv2, recog3d
+D = '/usr/share/doc/opencv-doc/examples/data/'
+rec = recog3d.HoughRecognizer.create()
+rec.addView(cv2.imread(D + 'box.png', cv2.IMREAD_GRAYSCALE), 'box')
+rec.train()
+print('python:', rec.recognize(cv2.imread(D + 'box_in_scene.png'))[0])")
 echo "package test: passed"
