@@ -788,13 +788,12 @@ private:
         // Every classifier's curve in one hull; `achievable` keeps its points for the corner (1, 1).
         const Ptr<RocConvexHull> hull = RocConvexHull::create();
         std::vector<RocPoint> achievable = { RocPoint("never", 0., 0., DBL_MAX) };
-        std::vector<std::vector<double> > curveScores(COMBINED_NUM_CLASSIFIERS);
+        std::vector<std::vector<double> > curveScores(COMBINED_NUM_CLASSIFIERS), scores(COMBINED_NUM_CLASSIFIERS);
+        std::vector<std::vector<String> > reported(COMBINED_NUM_CLASSIFIERS);
         for (int c = 0; c < COMBINED_NUM_CLASSIFIERS; c++)
         {
-            std::vector<String> reported;
-            std::vector<double> scores;
-            reportsOf(candidates, c, reported, scores);
-            for (const RecognitionRates& r : recognitionRoc(reported, scores, labels))
+            reportsOf(candidates, c, reported[c], scores[c]);
+            for (const RecognitionRates& r : recognitionRoc(reported[c], scores[c], labels))
             {
                 hull->addPoint(kClassifierNames[c], r.fpr, r.tpr, r.threshold);
                 achievable.push_back(RocPoint(kClassifierNames[c], r.fpr, r.tpr, r.threshold));
@@ -836,13 +835,11 @@ private:
         op.fpr = op.first.fpr;
         op.tpr = op.first.tpr;
         // P(right | score) of the chosen classifier, over every image's report.
-        std::vector<String> reported;
-        std::vector<double> scores;
-        reportsOf(candidates, c, reported, scores);
         std::vector<std::pair<double, double> > scoredOutcomes;
         for (size_t i = 0; i < labels.size(); i++)
-            if (!reported[i].empty())
-                scoredOutcomes.push_back(std::make_pair(scores[i], reportKind(reported[i], labels[i]) == REPORT_RIGHT));
+            if (!reported[c][i].empty())
+                scoredOutcomes.push_back(
+                    std::make_pair(scores[c][i], reportKind(reported[c][i], labels[i]) == REPORT_RIGHT));
         fitIsotonic(scoredOutcomes, chosen.probabilityScores, chosen.probabilities);
         return op;
     }
