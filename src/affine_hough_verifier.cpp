@@ -97,16 +97,13 @@ class AffineHoughVerifierImpl CV_FINAL : public AffineHoughVerifier
 {
 public:
     AffineHoughVerifierImpl(int minInliers, double minProbability, double priorProbability, int maxIterations,
-                            double orientationBin, double scaleBin, double locationBin)
-        : orientationBin_(orientationBin), scaleBin_(scaleBin), locationBin_(locationBin)
+                            const Ptr<SimilarityHough>& hough)
+        : hough_(hough ? hough : SimilarityHough::create())
     {
         setMinInliers(minInliers);
         setMinProbability(minProbability);
         setPriorProbability(priorProbability);
         setMaxIterations(maxIterations);
-        CV_Check(orientationBin, orientationBin > 0 && orientationBin <= 360, "orientationBin in (0, 360]");
-        CV_Check(scaleBin, scaleBin > 1, "scaleBin must be > 1");
-        CV_Check(locationBin, locationBin > 0, "locationBin must be positive");
     }
 
     Verification verify(const std::vector<KeyPoint>& queryKeypoints, const std::vector<KeyPoint>& trainKeypoints,
@@ -198,6 +195,12 @@ public:
         CV_Check(p, p > 0 && p < 1, "priorProbability must be in (0, 1)");
         prior_ = p;
     }
+    Ptr<SimilarityHough> getHough() const CV_OVERRIDE { return hough_; }
+    void setHough(const Ptr<SimilarityHough>& hough) CV_OVERRIDE
+    {
+        CV_Assert(!hough.empty());
+        hough_ = hough;
+    }
     int getMaxIterations() const CV_OVERRIDE { return maxIterations_; }
     void setMaxIterations(int n) CV_OVERRIDE
     {
@@ -209,13 +212,13 @@ public:
     {
         writeFormatHeader(fs, getDefaultName(), 1);
         fs << "minInliers" << minInliers_ << "minProbability" << minProbability_ << "priorProbability" << prior_
-           << "maxIterations" << maxIterations_ << "orientationBin" << orientationBin_ << "scaleBin" << scaleBin_
-           << "locationBin" << locationBin_;
+           << "maxIterations" << maxIterations_;
     }
 
     //! The strong guarantee: read into a copy, taken only when every value is valid.
     void read(const FileNode& fn) CV_OVERRIDE { readAtomically(*this, fn); }
-    //! read() without the guarantee: assigns as it goes.
+    /** read() without the guarantee: assigns as it goes. The bins are the Hough's: the copies that
+    older models hold (orientationBin, scaleBin, locationBin) are not read. */
     void readParameters(const FileNode& fn)
     {
         checkFormatHeader(fn, getDefaultName(), 1);
@@ -225,9 +228,6 @@ public:
         readOptional(fn, "minProbability", mp);
         readOptional(fn, "priorProbability", pp);
         readOptional(fn, "maxIterations", it);
-        readOptional(fn, "orientationBin", orientationBin_);
-        readOptional(fn, "scaleBin", scaleBin_);
-        readOptional(fn, "locationBin", locationBin_);
         setMinInliers(mi);
         setMinProbability(mp);
         setPriorProbability(pp);
@@ -261,7 +261,7 @@ private:
         }
         const double tol = locationTolerance(maxDim, s);
         const double l = std::min(1., CV_PI * tol * tol / std::max(1., bounds.area()));
-        const double r = orientationBin_ / 360.;
+        const double r = hough_->getOrientationBin() / 360.;
         const double sc = 0.5;
         const double d = std::min(1., std::max(databaseShare, 1e-12));
         const double logTail = logBinomialTail(n, res.numInliers, d * l * r * sc);
@@ -286,7 +286,10 @@ private:
         return std::sqrt(std::abs(j00 * j11 - j01 * j10));
     }
 
-    double locationTolerance(double maxDim, double scale) const { return 0.5 * locationBin_ * maxDim * scale; }
+    double locationTolerance(double maxDim, double scale) const
+    {
+        return 0.5 * hough_->getLocationBin() * maxDim * scale;
+    }
 
     //! Top-down matching: every pool match that agrees with A at half the bin tolerances, one per query keypoint.
     void collect(const std::vector<PoolEntry>& pool, const std::vector<DMatch>& matches, const Matx33d& A,
@@ -300,7 +303,8 @@ private:
         const double s = std::sqrt(det);
         const double tol = locationTolerance(maxDim, s);
         const double rot = std::atan2(A(1, 0) - A(0, 1), A(0, 0) + A(1, 1)) * 180. / CV_PI;
-        const double logS = std::log2(s), scaleTol = 0.5 * std::log2(scaleBin_), angleTol = 0.5 * orientationBin_;
+        const double logS = std::log2(s), scaleTol = 0.5 * std::log2(hough_->getScaleBin()),
+                     angleTol = 0.5 * hough_->getOrientationBin();
         for (size_t i = 0; i < pool.size(); i++)
         {
             const PoolEntry& e = pool[i];
@@ -320,17 +324,15 @@ private:
     int minInliers_ = 3;
     double minProbability_ = 0.98, prior_ = 0.01;
     int maxIterations_ = 10;
-    double orientationBin_, scaleBin_, locationBin_;
+    Ptr<SimilarityHough> hough_;
 };
 
 } // namespace
 
 Ptr<AffineHoughVerifier> AffineHoughVerifier::create(int minInliers, double minProbability, double priorProbability,
-                                                     int maxIterations, double orientationBin, double scaleBin,
-                                                     double locationBin)
+                                                     int maxIterations, const Ptr<SimilarityHough>& hough)
 {
-    return makePtr<AffineHoughVerifierImpl>(minInliers, minProbability, priorProbability, maxIterations,
-                                            orientationBin, scaleBin, locationBin);
+    return makePtr<AffineHoughVerifierImpl>(minInliers, minProbability, priorProbability, maxIterations, hough);
 }
 
 } // namespace cv

@@ -289,6 +289,7 @@ public:
           twoPlane_(TwoPlaneEpipolarConsistency::create()), method_(RECOG3D_COMBINED), maxClusters_(200),
           hasK_(false)
     {
+        affine_->setHough(hough_);  // Lowe's tolerances are half of the bins its clusters come from
     }
 
     int addView(InputArray image, const String& label) CV_OVERRIDE { return db_->addView(image, label); }

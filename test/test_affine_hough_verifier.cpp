@@ -120,6 +120,28 @@ TEST(Recog3D_AffineHoughVerifier, evaluate_is_lowes_model_of_any_transform)
     EXPECT_THROW(ver->evaluate(p.query, p.train, H, -1, p.trainSize, p.querySize), cv::Exception);
 }
 
+// The tolerances are half of the bins of the Hough transform the clusters come from, read at each
+// call: a wider orientation bin makes an accidental agreement likelier, so the same support
+// scores lower. A verifier with a Hough of its own keeps the default bins.
+TEST(Recog3D_AffineHoughVerifier, tolerances_follow_the_hough_bins)
+{
+    std::vector<HoughCluster> clusters;
+    const PlaneScene s = similarityScene(clusters);
+    const Ptr<SimilarityHough> hough = SimilarityHough::create();
+    const Ptr<AffineHoughVerifier> shared = AffineHoughVerifier::create(3, 0.98, 0.01, 10, hough);
+    const Ptr<AffineHoughVerifier> own = AffineHoughVerifier::create();
+    EXPECT_EQ(hough, shared->getHough());
+    const double before = shared->evaluate(s.query, s.train, kSimilarity, 20, s.trainSize, s.querySize).score;
+    EXPECT_EQ(before, own->evaluate(s.query, s.train, kSimilarity, 20, s.trainSize, s.querySize).score);
+    hough->setOrientationBin(45);
+    const double wider = shared->evaluate(s.query, s.train, kSimilarity, 20, s.trainSize, s.querySize).score;
+    EXPECT_LT(wider, before);
+    EXPECT_EQ(before, own->evaluate(s.query, s.train, kSimilarity, 20, s.trainSize, s.querySize).score);
+    hough->setLocationBin(0.5);
+    EXPECT_LT(shared->evaluate(s.query, s.train, kSimilarity, 20, s.trainSize, s.querySize).score, wider);
+    EXPECT_THROW(shared->setHough(Ptr<SimilarityHough>()), cv::Exception);
+}
+
 TEST(Recog3D_AffineHoughVerifier, bad_input)
 {
     Ptr<AffineHoughVerifier> ver = AffineHoughVerifier::create();

@@ -979,6 +979,37 @@ TEST(Recog3D_HoughRecognizer, calibrated_probability_is_isotonic)
         EXPECT_NEAR(expected[k], probe[k].probability, 1e-12) << "score " << probe[k].score;
 }
 
+// One home for the Hough bins: Lowe's tolerances follow the recognizer's SimilarityHough, and a
+// model's stale copy of them in the affine node (older models wrote one; here a negative one)
+// is not read.
+TEST(Recog3D_HoughRecognizer, affine_tolerances_are_the_hough_bins)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    const Mat box = imread(boxPath, IMREAD_GRAYSCALE);
+    rec->addView(box, "box");
+    rec->train();
+    EXPECT_EQ(rec->getHough(), rec->getAffineVerifier()->getHough());
+    const std::vector<KeyPoint>& kps = rec->getDatabase()->viewKeypoints()[0];
+    auto score = [&](const Ptr<HoughRecognizer>& r) {
+        return r->getAffineVerifier()->evaluate(kps, kps, Matx33d::eye(), 20, box.size(), box.size()).score;
+    };
+    const double atDefault = score(rec);
+    rec->getHough()->setOrientationBin(45);
+    EXPECT_LT(score(rec), atDefault);
+    rec->getHough()->setOrientationBin(30);
+
+    std::string model = savedModel(rec);
+    const size_t affine = model.find("affine:");
+    const size_t line = model.find("maxIterations:", affine);
+    ASSERT_NE(std::string::npos, line);
+    const size_t start = model.rfind('\n', line) + 1;
+    model.insert(start, model.substr(start, line - start) + "orientationBin: -30.\n");
+    const Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(model);
+    EXPECT_EQ(back->getHough(), back->getAffineVerifier()->getHough());
+    EXPECT_EQ(atDefault, score(back));
+}
+
 TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
 {
     RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");

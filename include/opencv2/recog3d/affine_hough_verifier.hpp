@@ -4,6 +4,7 @@
 #define OPENCV_RECOG3D_AFFINE_HOUGH_VERIFIER_HPP
 
 #include "opencv2/core.hpp"
+#include "opencv2/recog3d/similarity_hough.hpp"
 #include "opencv2/recog3d/verification.hpp"
 
 namespace cv {
@@ -15,9 +16,9 @@ namespace cv {
 @cite Lowe04 (sections 7.4-7.5), the baseline ("SIFT") classifier of @cite Recog3D.
 
 Starting from the cluster's matches, an affinity is fitted by least squares;
-matches that disagree with it by more than half a Hough bin (location: half of
-`locationBin` x view size x scale; orientation: half of `orientationBin`; scale: a
-factor sqrt(`scaleBin`)) are removed, matches of the pool that agree are added
+matches that disagree with it by more than half a bin of the SimilarityHough the clusters
+come from (location: half of its `locationBin` x view size x scale; orientation: half of its
+`orientationBin`; scale: a factor sqrt(`scaleBin`)) are removed, matches of the pool that agree are added
 (top-down matching), and the fit is repeated until the set stops changing.
 Fewer than three matches reject the cluster, and so does an orientation-reversing
 affinity (det < 0: a mirror image is no pose of the view; three matches always fit one).
@@ -39,13 +40,12 @@ public:
     @param minProbability accept when P(m|f) reaches this, in [0, 1].
     @param priorProbability P(m), the prior that a cluster is a true object, in (0, 1).
     @param maxIterations cap on the fit / re-collection rounds, at least 1.
-    @param orientationBin degrees; the tolerances are half of the Hough bins (use SimilarityHough's).
-    @param scaleBin factor of one scale bin (> 1).
-    @param locationBin location bin as a fraction of the view's larger side (> 0). */
+    @param hough the Hough transform whose clusters are verified: the tolerances are half of its
+    bins, read at every call, so they follow its setters (empty: a SimilarityHough of its own,
+    with the default bins). HoughRecognizer passes its own. */
     CV_WRAP static Ptr<AffineHoughVerifier> create(int minInliers = 3, double minProbability = 0.98,
                                                    double priorProbability = 0.01, int maxIterations = 10,
-                                                   double orientationBin = 30., double scaleBin = 2.,
-                                                   double locationBin = 0.25);
+                                                   const Ptr<SimilarityHough>& hough = Ptr<SimilarityHough>());
 
     /** @brief Verifies one cluster.
     @param queryKeypoints query keypoints (DMatch::queryIdx).
@@ -95,6 +95,10 @@ public:
     CV_WRAP virtual int getMaxIterations() const = 0;
     //! Sets the cap on the fit / re-collection rounds (>= 1).
     CV_WRAP virtual void setMaxIterations(int n) = 0;
+    //! The Hough transform whose bins give the tolerances (shared, not a copy); see create().
+    CV_WRAP virtual Ptr<SimilarityHough> getHough() const = 0;
+    //! Sets the Hough transform whose bins give the tolerances (not empty).
+    CV_WRAP virtual void setHough(const Ptr<SimilarityHough>& hough) = 0;
 
     //! The node name of this algorithm in files written by Algorithm::save().
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_AffineHoughVerifier"; }

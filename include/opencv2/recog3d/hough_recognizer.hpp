@@ -293,7 +293,7 @@ public:
     CV_WRAP virtual Ptr<ViewDatabase> getDatabase() const = 0;
     //! The Hough transform stage (shared, not a copy).
     CV_WRAP virtual Ptr<SimilarityHough> getHough() const = 0;
-    //! The verifier of RECOG3D_LOWE (shared, not a copy).
+    //! The verifier of RECOG3D_LOWE (shared, not a copy); its tolerances are half of getHough()'s bins.
     CV_WRAP virtual Ptr<AffineHoughVerifier> getAffineVerifier() const = 0;
     //! The verifier of H1 and H2 in the homography modes (shared, not a copy).
     CV_WRAP virtual Ptr<HomographyHoughVerifier> getHomographyVerifier() const = 0;
