@@ -36,7 +36,7 @@ const char* kKeys =
     "{accept-fraction | -1  | HomographyHoughVerifier acceptFraction (-1: the library default) }"
     "{ambiguity-ratio | -1  | HoughRecognizer ambiguityRatio, the object-level ratio test (-1: the default) }"
     "{distinctiveness | -1  | ViewDatabase distinctiveness, the training-side ratio test (-1: the default) }"
-    "{second-plane   | 1    | 0: no second-plane search (maxSecondClusters 0, no robust second seed) }"
+    "{second-plane   | 1    | 0: no second-plane search (TwoPlaneEpipolarConsistency::setSecondPlaneSearch) }"
     "{limit          | 0    | use N test images, a seeded sample with the set's share of positives (0: all) }";
 
 const char* kDefinitions =
@@ -1213,11 +1213,7 @@ int main(int argc, char** argv)
             rec->setAmbiguityRatio(o.ambiguityRatio);
         if (o.distinctiveness >= 0)
             rec->getDatabase()->setDistinctiveness(o.distinctiveness);
-        if (!o.secondPlane)
-        {
-            rec->getTwoPlane()->setMaxSecondClusters(0);
-            rec->getTwoPlane()->setRobustSecondSeed(false);
-        }
+        rec->getTwoPlane()->setSecondPlaneSearch(o.secondPlane);
         const Prepared p = prepare(o, t, rec);
         const Folds folds = makeFolds(t.truth, o.folds);
         if (folds.k == 0)

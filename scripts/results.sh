@@ -22,7 +22,7 @@ for set in "$data"/recognition/*/; do
     --methods=lowe,homography,homography3d,combined
   # The training-side ratio test (ViewDatabase::setDistinctiveness, off by default) at 0.8.
   "$bin/example_recog3d_evaluate" --dataset="$set" --out="$out/distinctiveness/$name" --distinctiveness=0.8
-  # No second-plane search (TwoPlaneEpipolarConsistency::setMaxSecondClusters(0), no robust seed).
+  # No second-plane search (TwoPlaneEpipolarConsistency::setSecondPlaneSearch(false)).
   "$bin/example_recog3d_evaluate" --dataset="$set" --out="$out/no_second_plane/$name" --second-plane=0 \
     --methods=lowe,homography3d,combined,opencv_magsac
 done

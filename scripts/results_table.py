@@ -248,8 +248,7 @@ def second_plane_table(s, run, path):
     if not os.path.exists(path):
         return []
     a = json.load(open(path))
-    lines = ["Without the second-plane search (`getTwoPlane()->setMaxSecondClusters(0)` and "
-             "`setRobustSecondSeed(false)`; on by default): the strict verdict then comes from H1 alone, and no "
+    lines = ["Without the second-plane search (`getTwoPlane()->setSecondPlaneSearch(false)`; on by default): the strict verdict then comes from H1 alone, and no "
              "detection has 3D evidence or a pose. verify ms over opencv_magsac's, each run its own. Each cell: "
              "search on -> off.", "",
              "| method | tpr_at_fpr0 | auc | product_accuracy | fpr_at_default | verify ms/query | over opencv_magsac "

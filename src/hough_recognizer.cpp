@@ -713,9 +713,7 @@ private:
             return out;
         }
         bool strict = h1 == VERIFY_ACCEPT;
-        // No search when it is turned off (setMaxSecondClusters(0) and no robust seed).
-        const bool search = twoPlane_->getMaxSecondClusters() > 0 || twoPlane_->getRobustSecondSeed();
-        if (search && (h1 == VERIFY_UNDECIDED || (strict && hasIntrinsics(v))))
+        if (twoPlane_->getSecondPlaneSearch() && (h1 == VERIFY_UNDECIDED || (strict && hasIntrinsics(v))))
         {
             std::vector<std::vector<int> > candidates;
             const int maxCandidates = kCandidatesPerSecondCluster * twoPlane_->getMaxSecondClusters();

@@ -176,7 +176,7 @@ public:
         TwoPlaneResult best;
         best.H1 = first.transform;
         best.flags = TWO_PLANE_NO_SECOND;
-        if (first.inliers.empty())
+        if (!secondPlaneSearch_ || first.inliers.empty())
             return best;
 
         // Mask an epsilon region around every H1 inlier, in both images.
@@ -337,6 +337,8 @@ public:
         CV_Check(e, e > 0, "maxError must be positive");
         maxError_ = e;
     }
+    bool getSecondPlaneSearch() const CV_OVERRIDE { return secondPlaneSearch_; }
+    void setSecondPlaneSearch(bool on) CV_OVERRIDE { secondPlaneSearch_ = on; }
     bool getRobustSecondSeed() const CV_OVERRIDE { return robustSecondSeed_; }
     void setRobustSecondSeed(bool on) CV_OVERRIDE { robustSecondSeed_ = on; }
     double getMaxRelativeError() const CV_OVERRIDE { return maxRelativeError_; }
@@ -367,7 +369,8 @@ public:
     void write(FileStorage& fs) const CV_OVERRIDE
     {
         writeFormatHeader(fs, getDefaultName(), kFormatVersion);
-        fs << "maxError" << maxError_ << "maxRelativeError" << maxRelativeError_ << "robustSecondSeed"
+        fs << "secondPlaneSearch" << (int)secondPlaneSearch_ << "maxError" << maxError_ << "maxRelativeError"
+           << maxRelativeError_ << "robustSecondSeed"
            << (int)robustSecondSeed_ << "minEigenGap" << minEigenGap_ << "maxSecondClusters" << maxSecondClusters_
            << "maskRadius" << maskRadius_ << "poseRefinement" << poseRefinement_;
     }
@@ -382,8 +385,9 @@ public:
         int n = maxSecondClusters_;
         readOptional(fn, "maxError", e);
         readOptional(fn, "maxRelativeError", re);
-        bool robust = robustSecondSeed_;
+        bool robust = robustSecondSeed_, search = secondPlaneSearch_;
         readOptional(fn, "robustSecondSeed", robust);
+        readOptional(fn, "secondPlaneSearch", search);
         readOptional(fn, "minEigenGap", g);
         readOptional(fn, "maxSecondClusters", n);
         readOptional(fn, "maskRadius", r);
@@ -392,6 +396,7 @@ public:
         setMaxError(e);
         setMaxRelativeError(re);
         setRobustSecondSeed(robust);
+        setSecondPlaneSearch(search);
         setMinEigenGap(g);
         setMaxSecondClusters(n);
         setMaskRadius(r);
@@ -601,6 +606,7 @@ private:
     double maskRadius_ = 4.;
     int poseRefinement_ = POSE_REFINE_NONE;
     bool robustSecondSeed_ = true;
+    bool secondPlaneSearch_ = true;
 };
 
 } // namespace

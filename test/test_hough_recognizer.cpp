@@ -575,9 +575,10 @@ TEST(Recog3D_HoughRecognizer, rendered_box_is_3d_verified_with_pose)
     }
 }
 
-/** setMaxSecondClusters(0) with the robust seed off turns the second-plane search off: the box
-that the 3D check verifies (with a pose) is then found by H1 and Lowe's model alone, without 3D
-evidence, strict support or pose, by RECOG3D_COMBINED and RECOG3D_HOMOGRAPHY_3D alike. */
+/** setSecondPlaneSearch(false) turns the second-plane search off: the box that the 3D check
+verifies (with a pose) is then found by H1 and Lowe's model alone, without 3D evidence, strict
+support or pose, by RECOG3D_COMBINED and RECOG3D_HOMOGRAPHY_3D alike. So does the older idiom,
+no candidate cluster and no robust seed, which leaves the search nothing to try. */
 TEST(Recog3D_HoughRecognizer, second_plane_search_turned_off)
 {
     const BoxPair box;
@@ -588,32 +589,46 @@ TEST(Recog3D_HoughRecognizer, second_plane_search_turned_off)
     for (int method : { RECOG3D_COMBINED, RECOG3D_HOMOGRAPHY_3D })
     {
         rec->setMethod(method);
-        rec->getTwoPlane()->setMaxSecondClusters(10);
-        rec->getTwoPlane()->setRobustSecondSeed(true);
-        std::vector<Detection> dets;
-        rec->recognizeFeatures(kps, desc, box.query.image.size(), dets);
-        ASSERT_FALSE(dets.empty()) << "method " << method;
-        EXPECT_EQ(TWO_PLANE_CONSISTENT, dets[0].geometry.decision) << "method " << method;
-        EXPECT_TRUE(dets[0].geometry.hasPose) << "method " << method;
-
-        rec->getTwoPlane()->setMaxSecondClusters(0);
-        rec->getTwoPlane()->setRobustSecondSeed(false);
-        rec->recognizeFeatures(kps, desc, box.query.image.size(), dets);
-        if (method == RECOG3D_HOMOGRAPHY_3D)
+        for (bool switchOff : { true, false })
         {
-            // Strict only: H1 alone is not accepted (acceptFraction 0.95).
-            EXPECT_TRUE(dets.empty());
-            continue;
+            const Ptr<TwoPlaneEpipolarConsistency> tp = rec->getTwoPlane();
+            tp->setSecondPlaneSearch(true);
+            tp->setMaxSecondClusters(10);
+            tp->setRobustSecondSeed(true);
+            std::vector<Detection> dets;
+            rec->recognizeFeatures(kps, desc, box.query.image.size(), dets);
+            ASSERT_FALSE(dets.empty()) << "method " << method;
+            EXPECT_EQ(TWO_PLANE_CONSISTENT, dets[0].geometry.decision) << "method " << method;
+            EXPECT_TRUE(dets[0].geometry.hasPose) << "method " << method;
+
+            if (switchOff)
+                tp->setSecondPlaneSearch(false);
+            else
+            {
+                tp->setMaxSecondClusters(0);
+                tp->setRobustSecondSeed(false);
+            }
+            rec->recognizeFeatures(kps, desc, box.query.image.size(), dets);
+            if (method == RECOG3D_HOMOGRAPHY_3D)
+            {
+                // Strict only: H1 alone is not accepted (acceptFraction 0.95).
+                EXPECT_TRUE(dets.empty());
+                continue;
+            }
+            ASSERT_FALSE(dets.empty());
+            EXPECT_EQ("box", dets[0].label);
+            EXPECT_EQ(DETECTION_LENIENT, dets[0].support);
+            EXPECT_FALSE(dets[0].has3D);
+            EXPECT_EQ(TWO_PLANE_NO_3D_EVIDENCE, dets[0].geometry.decision);
+            EXPECT_FALSE(dets[0].geometry.hasPose);
         }
-        ASSERT_FALSE(dets.empty());
-        EXPECT_EQ("box", dets[0].label);
-        EXPECT_EQ(DETECTION_LENIENT, dets[0].support);
-        EXPECT_FALSE(dets[0].has3D);
-        EXPECT_EQ(TWO_PLANE_NO_3D_EVIDENCE, dets[0].geometry.decision);
-        EXPECT_FALSE(dets[0].geometry.hasPose);
     }
     EXPECT_THROW(rec->getTwoPlane()->setMaxSecondClusters(-1), cv::Exception);
-    EXPECT_EQ(0, throughFileStorage(rec->getTwoPlane(), TwoPlaneEpipolarConsistency::create())->getMaxSecondClusters());
+    rec->getTwoPlane()->setSecondPlaneSearch(false);
+    const Ptr<TwoPlaneEpipolarConsistency> back =
+        throughFileStorage(rec->getTwoPlane(), TwoPlaneEpipolarConsistency::create());
+    EXPECT_FALSE(back->getSecondPlaneSearch());
+    EXPECT_TRUE(TwoPlaneEpipolarConsistency::create()->getSecondPlaneSearch());
 }
 
 //! One face of the box printed flat and pasted into clutter: the same texture, no second plane.

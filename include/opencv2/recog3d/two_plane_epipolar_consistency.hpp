@@ -179,6 +179,14 @@ public:
     CV_WRAP virtual double getMaxError() const = 0;
     //! Sets the Eq. 7 acceptance threshold (> 0).
     CV_WRAP virtual void setMaxError(double maxError) = 0;
+    /** @brief Whether verify() searches for a second plane at all (default true).
+    Off, verify() returns TWO_PLANE_NO_3D_EVIDENCE with TWO_PLANE_NO_SECOND at once, so
+    RECOG3D_COMBINED and RECOG3D_HOMOGRAPHY_3D are strict only where H1 alone is accepted, and no
+    detection has 3D evidence or a pose. Stored with the model. doc/results.md measures what the
+    search costs and what it adds on each dev set; where 3D evidence decides, it is lost. */
+    CV_WRAP virtual bool getSecondPlaneSearch() const = 0;
+    //! Turns the second-plane search on or off; see getSecondPlaneSearch().
+    CV_WRAP virtual void setSecondPlaneSearch(bool on) = 0;
     //! Whether verify() seeds a last H2 from a robust fit of the matches left after masking (default true).
     CV_WRAP virtual bool getRobustSecondSeed() const = 0;
     //! Turns the robust second seed of verify() on or off.
@@ -193,14 +201,8 @@ public:
     CV_WRAP virtual void setMinEigenGap(double gap) = 0;
     //! How many further clusters verify() tries for H2 (default 10).
     CV_WRAP virtual int getMaxSecondClusters() const = 0;
-    /** @brief Sets how many further clusters verify() tries for H2 (>= 0; throws below).
-    0 with setRobustSecondSeed(false) turns the second-plane search off: verify() tries no seed
-    and returns TWO_PLANE_NO_3D_EVIDENCE with TWO_PLANE_NO_SECOND, and HoughRecognizer does not call
-    it, so RECOG3D_COMBINED and RECOG3D_HOMOGRAPHY_3D are strict only where H1 alone is accepted,
-    and give no 3D evidence or pose. On scenes3d-dev this left every recognition figure of
-    RECOG3D_COMBINED as it was, at 0.39x its time per query, and took the 3D evidence from 8 of
-    its 24 right labels; RECOG3D_HOMOGRAPHY_3D's TPR at FPR 0 fell from 0.625 to 0.083
-    (doc/results.md). Where 3D evidence decides, it is lost. */
+    /** @brief Sets how many further clusters verify() tries for H2 (>= 0; throws below; 0: only the
+    robust seed, when on). To turn the search off, use setSecondPlaneSearch(false). */
     CV_WRAP virtual void setMaxSecondClusters(int n) = 0;
     //! Radius (px) masked around every H1 inlier before H2 is fitted (default 4).
     CV_WRAP virtual double getMaskRadius() const = 0;

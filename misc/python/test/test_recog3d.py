@@ -181,8 +181,7 @@ class recog3d_test(NewOpenCVTests):
         self.assertLess(np.linalg.norm(F.dot(np.asarray(g.epipole1).ravel())), 1e-6)
         self.assertLess(np.linalg.norm(F.T.dot(np.asarray(g.epipole2).ravel())), 1e-6)
         # With the second-plane search off, the 3D check is gone: H1 alone is not accepted here.
-        rec.getTwoPlane().setMaxSecondClusters(0)
-        rec.getTwoPlane().setRobustSecondSeed(False)
+        rec.getTwoPlane().setSecondPlaneSearch(False)
         self.assertEqual(0, len(rec.recognize(query)))
         with self.assertRaises(cv.error):
             rec.getTwoPlane().setMaxSecondClusters(-1)
