@@ -241,27 +241,58 @@ struct HeldDecisions
     double promisedFpr = 0, promisedTpr = 0;  // the folds' promises, weighted by their held negatives / positives
 };
 
+/** Each image's best candidate at any score, under `rec`'s operating classifier, with its
+probability (view -1: none), as applyOperatingPoint() ranks them. */
+cv::Detection rankedFirst(const cv::Ptr<cv::HoughRecognizer>& rec, std::vector<cv::Detection> candidates)
+{
+    const double threshold = rec->getOperatingThreshold();
+    rec->setOperatingThreshold(-DBL_MAX);
+    rec->applyOperatingPoint(candidates);
+    rec->setOperatingThreshold(threshold);
+    return candidates.empty() ? cv::Detection() : candidates[0];
+}
+
+//! One fold's calibration images (the other folds'), built once for every cost ratio.
+struct FoldSet
+{
+    std::vector<std::vector<cv::Detection> > others;
+    std::vector<cv::String> labels;
+    int held = 0, heldPos = 0, heldNeg = 0;
+};
+
+std::vector<FoldSet> foldSets(const std::vector<std::vector<cv::Detection> >& candidates,
+                              const std::vector<std::string>& truth, const Folds& folds)
+{
+    std::vector<FoldSet> sets(folds.k);
+    for (int f = 0; f < folds.k; f++)
+        for (size_t i = 0; i < truth.size(); i++)
+            if (folds.of[i] != f)
+            {
+                sets[f].others.push_back(candidates[i]);
+                sets[f].labels.push_back(truth[i]);
+            }
+            else
+            {
+                sets[f].held++;
+                (truth[i].empty() ? sets[f].heldNeg : sets[f].heldPos)++;
+            }
+    return sets;
+}
+
 HeldDecisions decideOnHeldFolds(const std::vector<std::vector<cv::Detection> >& candidates,
-                                const std::vector<std::string>& truth, const Folds& folds, double costRatio)
+                                const std::vector<std::string>& truth, const Folds& folds,
+                                const std::vector<FoldSet>& sets, double costRatio)
 {
     const int n = (int)truth.size();
     HeldDecisions h;
     h.costRatio = costRatio;
     h.decision.resize(n);
     h.ranked.resize(n);
-    // Calibration needs no trained recognizer: a fresh one per fold holds its operating point.
+    // The image's first candidate at any score is what recognize() returns first when it reaches the threshold.
     auto decide = [&](const cv::Ptr<cv::HoughRecognizer>& rec, int i) {
-        std::vector<cv::Detection> dets = candidates[i];
-        rec->applyOperatingPoint(dets);
-        if (!dets.empty())
-            h.decision[i] = dets[0];
-        const double threshold = rec->getOperatingThreshold();
-        rec->setOperatingThreshold(-DBL_MAX);
-        dets = candidates[i];
-        rec->applyOperatingPoint(dets);
-        if (!dets.empty())
-            h.ranked[i] = dets[0];
-        rec->setOperatingThreshold(threshold);
+        h.ranked[i] = rankedFirst(rec, candidates[i]);
+        if (h.ranked[i].view >= 0 && h.ranked[i].score >= rec->getOperatingThreshold())
+            h.decision[i] = h.ranked[i];
     };
     if (folds.k == 0)
     {
@@ -277,26 +308,13 @@ HeldDecisions decideOnHeldFolds(const std::vector<std::vector<cv::Detection> >& 
         (l.empty() ? nNeg : nPos)++;
     for (int f = 0; f < folds.k; f++)
     {
-        std::vector<std::vector<cv::Detection> > others;
-        std::vector<cv::String> labels;
-        int heldPos = 0, heldNeg = 0, held = 0;
-        for (int i = 0; i < n; i++)
-            if (folds.of[i] != f)
-            {
-                others.push_back(candidates[i]);
-                labels.push_back(truth[i]);
-            }
-            else
-            {
-                held++;
-                (truth[i].empty() ? heldNeg : heldPos)++;
-            }
+        // Calibration needs no trained recognizer: a fresh one per fold holds its operating point.
         const cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
-        const cv::RocOperatingPoint op = rec->calibrateCandidates(others, labels, costRatio);
+        const cv::RocOperatingPoint op = rec->calibrateCandidates(sets[f].others, sets[f].labels, costRatio);
         h.folds.push_back(op);
-        h.foldImages.push_back(held);
-        h.promisedFpr += nNeg ? op.fpr * heldNeg / nNeg : 0.;
-        h.promisedTpr += nPos ? op.tpr * heldPos / nPos : 0.;
+        h.foldImages.push_back(sets[f].held);
+        h.promisedFpr += nNeg ? op.fpr * sets[f].heldNeg / nNeg : 0.;
+        h.promisedTpr += nPos ? op.tpr * sets[f].heldPos / nPos : 0.;
         for (int i = 0; i < n; i++)
             if (folds.of[i] == f)
                 decide(rec, i);
@@ -762,9 +780,10 @@ HeldRun runHeld(const std::vector<std::vector<cv::Detection> >& candidates, cons
                 const Options& o)
 {
     HeldRun h;
+    const std::vector<FoldSet> sets = foldSets(candidates, t.truth, folds);
     for (double ratio : costRatioGrid(o.costRatios))
     {
-        h.grid.push_back(decideOnHeldFolds(candidates, t.truth, folds, ratio));
+        h.grid.push_back(decideOnHeldFolds(candidates, t.truth, folds, sets, ratio));
         if (std::abs(ratio - o.costRatio) <= 1e-12 * o.costRatio)
             h.atDefault = (int)h.grid.size() - 1;
     }
@@ -979,25 +998,17 @@ void writeReliability(std::ostream& js, const HeldRun& c, const TestSet& t, cons
     drawReliability(bins, outDir + "/reliability.png");
 }
 
-//! Each image's report under one of combined's classifiers: its candidate of highest score there.
+//! Each image's report under one of combined's classifiers, as the library ranks its candidates.
 Reports classifierReports(const std::vector<std::vector<cv::Detection> >& candidates, int classifier)
 {
+    const cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
+    rec->setOperatingClassifier(classifier);
     Reports r;
     for (const std::vector<cv::Detection>& dets : candidates)
     {
-        std::string label;
-        double best = 0;
-        for (const cv::Detection& d : dets)
-        {
-            const double v = d.classifierScores[classifier];
-            if (!cvIsNaN(v) && (label.empty() || v > best))
-            {
-                label = d.label;
-                best = v;
-            }
-        }
-        r.label.push_back(label);
-        r.score.push_back(best);
+        const cv::Detection d = rankedFirst(rec, dets);
+        r.label.push_back(d.view >= 0 ? d.label : std::string());
+        r.score.push_back(d.view >= 0 ? d.score : 0.);
     }
     return r;
 }

@@ -1028,8 +1028,11 @@ Ptr<HoughRecognizer> readModel(const String& source, int flags, const Ptr<Featur
 
 } // namespace
 
-std::vector<RecognitionRates> recognitionRoc(const std::vector<String>& reported, const std::vector<double>& scores,
-                                             const std::vector<String>& labels)
+namespace {
+
+//! recognitionRoc(); `totals` receives the counts over every report (the images' counts when none).
+std::vector<RecognitionRates> rocWithTotals(const std::vector<String>& reported, const std::vector<double>& scores,
+                                            const std::vector<String>& labels, RecognitionRates& totals)
 {
     CV_CheckEQ(reported.size(), labels.size(), "one reported label per true label is required");
     CV_CheckEQ(scores.size(), labels.size(), "one score per true label is required");
@@ -1060,23 +1063,26 @@ std::vector<RecognitionRates> recognitionRoc(const std::vector<String>& reported
         setRates(counts);
         curve.push_back(counts);
     }
+    totals = counts;
+    totals.threshold = -DBL_MAX;
+    setRates(totals);
     return curve;
+}
+
+} // namespace
+
+std::vector<RecognitionRates> recognitionRoc(const std::vector<String>& reported, const std::vector<double>& scores,
+                                             const std::vector<String>& labels)
+{
+    RecognitionRates totals;
+    return rocWithTotals(reported, scores, labels, totals);
 }
 
 RecognitionRates recognitionRates(const std::vector<String>& reported, const std::vector<String>& labels)
 {
-    // One definition: the ROC curve's last point when every report has the same score.
-    const std::vector<RecognitionRates> curve = recognitionRoc(reported, std::vector<double>(labels.size()), labels);
-    RecognitionRates r;
-    if (curve.empty())
-    {
-        for (const String& l : labels)
-            (l.empty() ? r.negatives : r.positives)++;
-    }
-    else
-        r = curve.back();
-    r.threshold = -DBL_MAX;
-    return r;
+    RecognitionRates totals;
+    rocWithTotals(reported, std::vector<double>(labels.size()), labels, totals);
+    return totals;
 }
 
 Ptr<HoughRecognizer> HoughRecognizer::load(const String& filepath, const Ptr<Feature2D>& features,
