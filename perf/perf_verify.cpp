@@ -11,10 +11,6 @@
 // error of the returned model over the training view.
 // VerifyTwoPlane/<method>/<matches>/<inlier_pct>: the same on two planes of a box corner
 // (perf_scenarios.hpp), with homography3d as the strict classifier.
-// Hough/vote/<matches>/<inlier_pct>: the Hough voting alone on the Verify scenarios, the
-// part of recog3d's time that no verification can save (counter: clusters).
-// Hough/vote_hash/<matches>/<inlier_pct>: the same through the voting's hash table instead of
-// its dense grid (counter same_clusters: 1 when both give the same clusters).
 #include <benchmark/benchmark.h>
 
 #include "perf_scenarios.hpp"
@@ -125,48 +121,6 @@ void VerifyTwoPlane(benchmark::State& state, int method)
     state.counters["consistent"] = found && second.decision == TWO_PLANE_CONSISTENT;
 }
 
-/** Hough/vote/<matches>/<inlier_pct>: SimilarityHough::cluster() alone on the Verify
-scenario, the floor under recog3d's time per call. Counter `clusters`: bins kept. */
-void HoughVote(benchmark::State& state)
-{
-    const PlaneScene& s = scenario((int)state.range(0), (int)state.range(1));
-    Ptr<SimilarityHough> hough = SimilarityHough::create();
-    const std::vector<std::vector<KeyPoint> > views{ s.train };
-    const std::vector<Size> sizes{ s.trainSize };
-    std::vector<HoughCluster> clusters;
-    for (auto _ : state)
-    {
-        hough->cluster(s.query, s.matches, views, sizes, clusters);
-        benchmark::DoNotOptimize(clusters);
-    }
-    state.counters["clusters"] = (double)clusters.size();
-}
-
-/** Hough/vote_hash/<matches>/<inlier_pct>: the same with the hash table that backs the grid
-(a cap of 16 x matches - 1 bins sends the view there; the cap does not bind: counter
-`same_clusters` is 1 when the clusters equal Hough/vote's). */
-void HoughVoteHash(benchmark::State& state)
-{
-    const PlaneScene& s = scenario((int)state.range(0), (int)state.range(1));
-    Ptr<SimilarityHough> grid = SimilarityHough::create(), hash = SimilarityHough::create();
-    hash->setMaxBinsPerView(16 * (int)s.matches.size() - 1);
-    const std::vector<std::vector<KeyPoint> > views{ s.train };
-    const std::vector<Size> sizes{ s.trainSize };
-    std::vector<HoughCluster> expected, clusters;
-    grid->cluster(s.query, s.matches, views, sizes, expected);
-    for (auto _ : state)
-    {
-        hash->cluster(s.query, s.matches, views, sizes, clusters);
-        benchmark::DoNotOptimize(clusters);
-    }
-    bool same = expected.size() == clusters.size();
-    for (size_t k = 0; same && k < clusters.size(); k++)
-        same = expected[k].view == clusters[k].view && expected[k].bin == clusters[k].bin &&
-               expected[k].matches == clusters[k].matches;
-    state.counters["clusters"] = (double)clusters.size();
-    state.counters["same_clusters"] = same;
-}
-
 void registerAll()
 {
     const std::pair<const char*, int> methods[] = { { "recog3d_homography", kRecog3D },
@@ -184,14 +138,6 @@ void registerAll()
                     ->Args({ n, pct })
                     ->Unit(benchmark::kMicrosecond);
             }
-    for (int n : { 100, 1000, 5000 })
-        for (int pct : { 90, 50, 20, 5, 0 })
-        {
-            benchmark::RegisterBenchmark("Hough/vote", HoughVote)->Args({ n, pct })->Unit(benchmark::kMicrosecond);
-            benchmark::RegisterBenchmark("Hough/vote_hash", HoughVoteHash)
-                ->Args({ n, pct })
-                ->Unit(benchmark::kMicrosecond);
-        }
     for (const auto& m : methods)
         for (int n : { 100, 1000, 5000 })
             for (int pct : { 90, 50, 20, 5, 0 })
@@ -209,7 +155,7 @@ void registerAll()
 
 int main(int argc, char** argv)
 {
-    registerAll();  // Verify/..., Hough/vote/...; perf_recognize.cpp registers Recognize/... at start-up
+    registerAll();  // Verify/...; perf_recognize.cpp registers Recognize/... at start-up
     benchmark::Initialize(&argc, argv);
     benchmark::RunSpecifiedBenchmarks();
     return 0;

@@ -12,111 +12,15 @@
 #include "precomp.hpp"
 #include "geometry.hpp"
 
-#include "opencv2/core/hal/intrin.hpp"
-
-#include <cstring>
-
 namespace cv {
 namespace recog3d {
 
 typedef Vec<double, 8> HomographyParams;
 
-/** One double, or two (v_float64x2), for log1pNonNegative(): the fit damps both
-components of a residual at once. */
-struct ScalarLanes
-{
-    typedef double Real;
-    typedef uint64 Bits;
-    static Real all(double v) { return v; }
-    static Bits allBits(uint64 b) { return b; }
-    static Bits bitsOf(Real r)
-    {
-        Bits b;
-        std::memcpy(&b, &r, sizeof(b));
-        return b;
-    }
-    static Real realOf(Bits b)
-    {
-        Real r;
-        std::memcpy(&r, &b, sizeof(r));
-        return r;
-    }
-    static Bits exponentField(Bits b) { return b >> 52; }
-    //! r where x is finite, else x (+inf, NaN).
-    static Real whereFinite(Real r, Real x) { return x <= DBL_MAX ? r : x; }
-};
-
-#if CV_SIMD128_64F
-struct PairLanes
-{
-    typedef v_float64x2 Real;
-    typedef v_uint64x2 Bits;
-    static Real all(double v) { return v_setall_f64(v); }
-    static Bits allBits(uint64 b) { return v_setall_u64(b); }
-    static Bits bitsOf(const Real& r) { return v_reinterpret_as_u64(r); }
-    static Real realOf(const Bits& b) { return v_reinterpret_as_f64(b); }
-    static Bits exponentField(const Bits& b) { return b >> 52; }
-    static Real whereFinite(const Real& r, const Real& x) { return v_select(x <= all(DBL_MAX), r, x); }
-};
-#endif
-
-/** ln(1 + x) for x >= 0, within 1 ulp of std::log1p, from +, -, *, / and bit
-operations only, so that it runs on one double or on two at a time (Lanes).
-1 + x = u (rounded) = 2^k m with m in [sqrt(1/2), sqrt(2)), and ln m = 2 atanh(s),
-s = (m - 1) / (m + 1), |s| < 0.172, by its series up to s^19 (the next term is below
-0.2 ulp); c = (x - (u - 1)) / u restores what the rounding of u lost. `inverse`
-receives 1 / (1 + x), the derivative, which the correction needs anyway. Kept over std::log1p,
-which has no two-lane form: 1.5-2.5x faster per value in three runs, within 1 ulp (perf
-Internal/log1p). */
-template <typename Lanes>
-inline typename Lanes::Real log1pNonNegative(const typename Lanes::Real& x, typename Lanes::Real& inverse)
-{
-    typedef typename Lanes::Real Real;
-    typedef typename Lanes::Bits Bits;
-    const uint64 sqrtHalfBits = 0x3fe6a09e667f3bcdull, oneBits = 0x3ff0000000000000ull;
-    const Real one = Lanes::all(1.);
-    const Real u = x + one;
-    inverse = one / u;
-    const Real c = (x - (u - one)) * inverse;
-    // Adding (1 - sqrt(1/2)) to the bits of u carries into the exponent field exactly
-    // when m would reach sqrt(2): the field then holds k (>= 0, as u >= 1) ...
-    const Bits shifted = Lanes::bitsOf(u) + Lanes::allBits(oneBits - sqrtHalfBits);
-    const Bits kBits = Lanes::exponentField(shifted) - Lanes::allBits(1023);
-    // ... and 2^52 + k, as the bits of a double, minus 2^52 is k.
-    const Real k = Lanes::realOf(kBits | Lanes::allBits(0x4330000000000000ull)) - Lanes::all(4503599627370496.);
-    const Real m =
-        Lanes::realOf((shifted & Lanes::allBits(0x000fffffffffffffull)) + Lanes::allBits(sqrtHalfBits));
-    const Real f = m - one;
-    const Real s = f / (f + Lanes::all(2.));
-    const Real z = s * s;
-    Real q = Lanes::all(1. / 19);
-    q = q * z + Lanes::all(1. / 17);
-    q = q * z + Lanes::all(1. / 15);
-    q = q * z + Lanes::all(1. / 13);
-    q = q * z + Lanes::all(1. / 11);
-    q = q * z + Lanes::all(1. / 9);
-    q = q * z + Lanes::all(1. / 7);
-    q = q * z + Lanes::all(1. / 5);
-    q = q * z + Lanes::all(1. / 3);
-    // ln 2 as the double ln 2 with its last 21 bits cleared (so that k times it is
-    // exact) plus the rest.
-    const Real ln2High = Lanes::all(0.69314718036912381649), ln2Low = Lanes::all(1.9082149292705877e-10);
-    // ln m = 2 s (1 + z q) = f - s f + 2 s z q: f is exact and the rest small, which
-    // keeps the rounding error near half an ulp for small x.
-    return Lanes::whereFinite(k * ln2High + (f - (s * f - ((s + s) * z * q + (k * ln2Low + c)))), x);
-}
-
-template <typename Lanes>
-inline typename Lanes::Real log1pNonNegative(const typename Lanes::Real& x)
-{
-    typename Lanes::Real inverse;
-    return log1pNonNegative<Lanes>(x, inverse);
-}
-
 //! f(e) = sgn(e) ln(1 + |e|), Eq. 3.
 inline double damp(double e)
 {
-    return e >= 0 ? log1pNonNegative<ScalarLanes>(e) : -log1pNonNegative<ScalarLanes>(-e);
+    return e >= 0 ? std::log1p(e) : -std::log1p(-e);
 }
 //! f'(e) = 1 / (1 + |e|).
 inline double dampDerivative(double e) { return 1. / (1. + std::abs(e)); }
@@ -206,75 +110,6 @@ cost and the Jacobian together); false when a point maps through the line at inf
 inline bool accumulateNormalSums(const HomographyParams& h, const Point2d* p1, const Point2d* p2, int n,
                                  double pxPerUnit, double sigma, NormalSums& S)
 {
-#if CV_SIMD128_64F
-    // Both components of a point in one v_float64x2: (A, B), (C, D), (R0, R1) side by
-    // side; E and R2 sum over the two lanes at the end.
-    v_float64x2 AB[6], CD[5], uvE[3], uvR2[2], R01[3], cost = v_setzero_f64();
-    for (int k = 0; k < 6; k++)
-        AB[k] = v_setzero_f64();
-    for (int k = 0; k < 5; k++)
-        CD[k] = v_setzero_f64();
-    for (int k = 0; k < 3; k++)
-        uvE[k] = R01[k] = v_setzero_f64();
-    uvR2[0] = uvR2[1] = v_setzero_f64();
-    const v_float64x2 toSigmaUnits = v_setall_f64(pxPerUnit / sigma), vSigma = v_setall_f64(sigma),
-                      minusPx = v_setall_f64(-pxPerUnit);
-    for (int i = 0; i < n; i++)
-    {
-        const double x = p1[i].x, y = p1[i].y;
-        double u, v, iw;
-        if (!mapPoint(h, p1[i], u, v, iw))
-            return false;
-        const v_float64x2 uv(u, v);
-        const v_float64x2 t = (v_float64x2(p2[i].x, p2[i].y) - uv) * toSigmaUnits;
-        const v_float64x2 at = v_abs(t);
-        v_float64x2 derivative;  // f'(t) = 1 / (1 + |t|)
-        const v_float64x2 l = log1pNonNegative<PairLanes>(at, derivative);
-        const v_float64x2 r = vSigma * v_select(t >= v_setzero_f64(), l, v_setzero_f64() - l);
-        cost += r * r;
-        const v_float64x2 g = minusPx * derivative * v_setall_f64(iw);
-        const v_float64x2 ab = g * g, abuv = ab * uv, s01 = g * r, s01uv = s01 * uv;
-        const v_float64x2 mx = v_setall_f64(x), my = v_setall_f64(y);
-        const v_float64x2 m[5] = { mx * mx, mx * my, my * my, mx, my };
-        for (int k = 0; k < 5; k++)
-        {
-            AB[k] += ab * m[k];
-            CD[k] -= abuv * m[k];
-        }
-        AB[5] += ab;
-        const v_float64x2 abuvuv = abuv * uv;
-        for (int k = 0; k < 3; k++)
-            uvE[k] += abuvuv * m[k];
-        R01[0] += s01 * mx;
-        R01[1] += s01 * my;
-        R01[2] += s01;
-        uvR2[0] += s01uv * mx;
-        uvR2[1] += s01uv * my;
-    }
-    double lanes[2];
-    for (int k = 0; k < 6; k++)
-    {
-        v_store(lanes, AB[k]);
-        S.A[k] = lanes[0];
-        S.B[k] = lanes[1];
-    }
-    for (int k = 0; k < 5; k++)
-    {
-        v_store(lanes, CD[k]);
-        S.C[k] = lanes[0];
-        S.D[k] = lanes[1];
-    }
-    for (int k = 0; k < 3; k++)
-    {
-        v_store(lanes, R01[k]);
-        S.R0[k] = lanes[0];
-        S.R1[k] = lanes[1];
-        S.E[k] = v_reduce_sum(uvE[k]);
-    }
-    S.R2[0] = -v_reduce_sum(uvR2[0]);
-    S.R2[1] = -v_reduce_sum(uvR2[1]);
-    S.cost = v_reduce_sum(cost);
-#else
     for (int i = 0; i < n; i++)
     {
         const double x = p1[i].x, y = p1[i].y;
@@ -310,7 +145,6 @@ inline bool accumulateNormalSums(const HomographyParams& h, const Point2d* p1, c
         S.R2[0] += s2 * x;
         S.R2[1] += s2 * y;
     }
-#endif
     return true;
 }
 

@@ -61,22 +61,11 @@ inline Mat selectRows(const Mat& m, const std::vector<int>& idx)
 //! Keypoint angle in degrees; detectors without orientation report -1, read as 0.
 inline double keypointAngle(const KeyPoint& k) { return k.angle < 0.f ? 0. : (double)k.angle; }
 
-/** Wraps an angle difference in degrees into [-180, 180): fmod(a + 180, 360) - 180, with
-the usual range (a difference of two angles in [0, 360)) done without fmod. Bit for bit
-fmod's result: there fmod returns a + 180 or, above 360, a + 180 - 360, which double
-subtraction gives exactly (Sterbenz). */
+//! Wraps an angle difference in degrees into [-180, 180).
 inline double wrapDegrees(double a)
 {
-    a += 180.;
-    if (a > -360. && a < 720.)
-        a = a < 0. ? a + 360. : a < 360. ? a : a - 360.;
-    else
-    {
-        a = std::fmod(a, 360.);
-        if (a < 0)
-            a += 360.;
-    }
-    return a - 180.;
+    a = std::fmod(a + 180., 360.);
+    return (a < 0. ? a + 360. : a) - 180.;
 }
 
 //! Maps p by H; returns false when the point goes to (or behind) infinity.
@@ -226,48 +215,22 @@ inline void checkMatch(const DMatch& m, size_t index, size_t nQuery, size_t nTra
                                          (int)index, m.queryIdx, m.trainIdx, (int)nQuery, (int)nTrain));
 }
 
-/** Per-thread marks of keepOnePerQuery(): mark[q] is the call that last kept query keypoint q.
-Out of line for the reason given at threadScratch() (similarity_hough.cpp). */
-struct QueryMarks
-{
-    std::vector<unsigned> mark;
-    unsigned call = 0;
-};
-inline RECOG3D_NOINLINE QueryMarks& keepOnePerQueryMarks()
-{
-    static thread_local QueryMarks marks;
-    return marks;
-}
-
 /** Keeps one entry per query keypoint in `idx` (indices into `matches`): the lowest index,
-so that the result does not depend on anything but the input order; `idx` ends ascending.
-One pass over an ascending `idx` (collect() builds it so), with no allocation once the
-marks cover the query's keypoints. */
+so that the result does not depend on anything but the input order; `idx` ends ascending. */
 inline void keepOnePerQuery(const std::vector<DMatch>& matches, std::vector<int>& idx)
 {
-    if (!std::is_sorted(idx.begin(), idx.end()))
-        std::sort(idx.begin(), idx.end());
-    QueryMarks& m = keepOnePerQueryMarks();
+    std::sort(idx.begin(), idx.end());
     int maxQuery = -1;
     for (int i : idx)
         maxQuery = std::max(maxQuery, matches[i].queryIdx);
-    if (m.mark.size() < (size_t)maxQuery + 1)
-        m.mark.resize((size_t)maxQuery + 1, 0u);
-    if (++m.call == 0)  // wrapped: forget every mark
-    {
-        std::fill(m.mark.begin(), m.mark.end(), 0u);
-        m.call = 1;
-    }
+    std::vector<char> seen(maxQuery + 1, 0);
     size_t w = 0;
-    for (size_t k = 0; k < idx.size(); k++)
-    {
-        unsigned& mark = m.mark[matches[idx[k]].queryIdx];
-        if (mark != m.call)
+    for (int i : idx)
+        if (!seen[matches[i].queryIdx])
         {
-            mark = m.call;
-            idx[w++] = idx[k];
+            seen[matches[i].queryIdx] = 1;
+            idx[w++] = i;
         }
-    }
     idx.resize(w);
 }
 
@@ -288,7 +251,7 @@ template <typename Entry> inline std::vector<int> usableSeed(const std::vector<i
 }
 
 /** Solves A x = b for a symmetric positive definite A with OpenCV's Cholesky (cv::Cholesky,
-on the stack; 1.3-1.6x faster than the hand-written solve it replaced: perf Internal/cholesky8). False when A
+on the stack). False when A
 is not positive definite (a pivot below DBL_EPSILON) or x is not finite (NaN input, which
 cv::Cholesky lets through). */
 template <int n> inline bool choleskySolve(const Matx<double, n, n>& A, const Vec<double, n>& b, Vec<double, n>& x)
@@ -308,8 +271,7 @@ template <int n> inline bool choleskySolve(const Matx<double, n, n>& A, const Ve
 inline Matx33d skew(const Vec3d& a) { return Matx33d(0, -a[2], a[1], a[2], 0, -a[0], -a[1], a[0], 0); }
 
 /** Sampson distance of the pair (a, b) to x2^T F x1 = 0, in the units of the points; +inf when
-undefined. Kept over cv::sampsonDistance (its square, through InputArrays): 12-15x faster per
-pair in three runs, same values to 2e-16 (perf Internal/sampson). */
+undefined (cv::sampsonDistance gives its square, per pair through InputArrays). */
 inline double sampson(const Matx33d& F, const Point2d& a, const Point2d& b)
 {
     const Vec3d x1(a.x, a.y, 1), x2(b.x, b.y, 1);
@@ -319,79 +281,31 @@ inline double sampson(const Matx33d& F, const Point2d& a, const Point2d& b)
     return den > 0 ? std::abs(num) / std::sqrt(den) : std::numeric_limits<double>::infinity();
 }
 
-/** Whether a point lies within `radius` of any point of a fixed set: the test a scan of
-every pair makes, (p - q).dot(p - q) <= radius^2, answered from square cells 2 x radius
-wide (at least 1) sorted by row and column, so that a query reads the 3 x 3 cells around
-its own. The scan's answers exactly: a pair within the radius is at most one cell apart
-along each axis (the cell is twice the radius, and the cell coordinates, below 2^50,
-are off by less than 1/4), non-finite points never match (every comparison with NaN is
-false), and points beyond the grid's range are scanned. Kept over a library search: 1000
-queries on 1000 points take 1/8-1/13 of the scan and 1/13-1/22 of cv::flann's kd-tree radiusSearch,
-which is approximate and randomised (1 or 2 answers in 1000 differ) (perf Internal/radius). */
-class RadiusQuery
+//! A set of points, sorted by x, that answers whether a point lies within `radius` of any of them.
+class NearPoints
 {
 public:
-    RadiusQuery(const std::vector<Point2d>& points, double radius)
-        : r2_(radius * radius), cell_(std::max(2. * radius, 1.))
+    NearPoints(const std::vector<Point2d>& points, double radius) : radius_(radius)
     {
         for (const Point2d& q : points)
-        {
-            int64 cx, cy;
-            if (cellOf(q, cx, cy))
-                grid_.push_back(Entry{ cy, cx, q });
-            else if (std::isfinite(q.x) && std::isfinite(q.y))
-                outside_.push_back(q);
-        }
-        std::sort(grid_.begin(), grid_.end());
+            if (std::isfinite(q.x) && std::isfinite(q.y))  // a non-finite point is near nothing
+                points_.push_back(q);
+        std::sort(points_.begin(), points_.end(), [](const Point2d& a, const Point2d& b) { return a.x < b.x; });
     }
-
+    //! Whether p is within the radius of a point of the set (never, for a non-finite p).
     bool anyWithin(const Point2d& p) const
     {
-        for (const Point2d& q : outside_)
-            if ((p - q).dot(p - q) <= r2_)
+        auto it = std::lower_bound(points_.begin(), points_.end(), p.x - radius_,
+                                   [](const Point2d& q, double x) { return q.x < x; });
+        for (; it != points_.end() && it->x <= p.x + radius_; ++it)
+            if ((p - *it).dot(p - *it) <= radius_ * radius_)
                 return true;
-        int64 cx, cy;
-        if (!cellOf(p, cx, cy))
-        {
-            // Far out (or not finite): the grid's cells say nothing about the distance.
-            for (const Entry& e : grid_)
-                if ((p - e.pt).dot(p - e.pt) <= r2_)
-                    return true;
-            return false;
-        }
-        for (int64 row = cy - 1; row <= cy + 1; row++)
-        {
-            const Entry first{ row, cx - 1, Point2d() };
-            for (std::vector<Entry>::const_iterator it = std::lower_bound(grid_.begin(), grid_.end(), first);
-                 it != grid_.end() && it->row == row && it->col <= cx + 1; ++it)
-                if ((p - it->pt).dot(p - it->pt) <= r2_)
-                    return true;
-        }
         return false;
     }
 
 private:
-    struct Entry
-    {
-        int64 row, col;
-        Point2d pt;
-        bool operator<(const Entry& b) const { return row != b.row ? row < b.row : col < b.col; }
-    };
-
-    bool cellOf(const Point2d& p, int64& cx, int64& cy) const
-    {
-        const double x = p.x / cell_, y = p.y / cell_;
-        const double limit = 1125899906842624.;  // 2^50
-        if (!(std::abs(x) < limit && std::abs(y) < limit))
-            return false;
-        cx = (int64)std::floor(x);
-        cy = (int64)std::floor(y);
-        return true;
-    }
-
-    double r2_, cell_;
-    std::vector<Entry> grid_;
-    std::vector<Point2d> outside_;  // finite, beyond the grid's range
+    std::vector<Point2d> points_;
+    double radius_;
 };
 
 //! F = K2^-T [t]x R K1^-1 of the pose X2 = R X1 + t (not normalised).

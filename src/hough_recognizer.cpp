@@ -5,13 +5,10 @@
 // and one verifier per cluster in vote order. Per query it keeps, for each view,
 // a "live" pool of matches not yet consumed by a detection, and marks every match
 // that some verified transform already explained, so that the up to 16
-// overlapping bins of one object are not verified again and again. The two-plane
-// searches of one query remember their verifications (RememberingVerifier): on the
-// real sets one in five was a repeat.
+// overlapping bins of one object are not verified again and again.
 #include "precomp.hpp"
 #include "geometry.hpp"
 #include "persistence.hpp"
-#include "remembering_verifier.hpp"
 
 #include <opencv2/core/utils/logger.hpp>
 
@@ -511,11 +508,6 @@ private:
         size_t totalFeatures = 0;
         for (const std::vector<KeyPoint>& k : viewKps)
             totalFeatures += k.size();
-        // The two-plane searches of this call verify their candidates through it.
-        const Ptr<HomographyHoughVerifier> secondVerifier =
-            method == RECOG3D_HOMOGRAPHY_3D || method == RECOG3D_COMBINED
-                ? Ptr<HomographyHoughVerifier>(makePtr<RememberingVerifier>(homography_))
-                : homography_;
         const int nClusters = std::min((int)clusters.size(), maxClusters_);
         for (int c = 0; c < nClusters; c++)
         {
@@ -525,7 +517,7 @@ private:
             st.buildPool(v);
             const double share = totalFeatures ? (double)viewKps[v].size() / totalFeatures : 1.;
             const ClusterOutcome out = verifyCluster(method, clusters, c, st, keypoints, st.toLive(clusters[c].matches),
-                                                     imageSize, share, secondVerifier);
+                                                     imageSize, share);
             st.explain(v, out.ver.inliers);
             st.explain(v, out.alsoExplained);
             if (!out.detected)
@@ -691,7 +683,7 @@ private:
     //! Verifies cluster c against its view's live pool (`seed` indexes that pool) with the current method.
     ClusterOutcome verifyCluster(int method, const std::vector<HoughCluster>& clusters, int c, const QueryState& st,
                                  const std::vector<KeyPoint>& keypoints, const std::vector<int>& seed,
-                                 Size imageSize, double share, const Ptr<HomographyHoughVerifier>& secondVerifier) const
+                                 Size imageSize, double share) const
     {
         const int v = clusters[c].view;
         const std::vector<KeyPoint>& viewKps = db_->viewKeypoints()[v];
@@ -720,7 +712,7 @@ private:
             for (int c2 = c + 1; c2 < (int)clusters.size() && (int)candidates.size() < maxCandidates; c2++)
                 if (clusters[c2].view == v)
                     candidates.push_back(st.toLive(clusters[c2].matches));
-            out.geometry = twoPlane_->verify(keypoints, viewKps, pool, out.ver, candidates, secondVerifier, viewSize,
+            out.geometry = twoPlane_->verify(keypoints, viewKps, pool, out.ver, candidates, homography_, viewSize,
                                              imageSize);
             out.searchedSecondPlane = true;
             strict = strict || out.geometry.decision == TWO_PLANE_CONSISTENT;

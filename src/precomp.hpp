@@ -14,13 +14,4 @@
 #include <limits>
 #include <vector>
 
-//! Keeps a function out of line (see threadScratch() in similarity_hough.cpp for why).
-#if defined(__GNUC__)
-#define RECOG3D_NOINLINE __attribute__((noinline))
-#elif defined(_MSC_VER)
-#define RECOG3D_NOINLINE __declspec(noinline)
-#else
-#define RECOG3D_NOINLINE
-#endif
-
 #endif

@@ -188,7 +188,7 @@ public:
             in1.push_back(Point2d(trainKeypoints[matches[i].trainIdx].pt));
             in2.push_back(Point2d(queryKeypoints[matches[i].queryIdx].pt));
         }
-        const RadiusQuery near1(in1, maskRadius_), near2(in2, maskRadius_);
+        const NearPoints near1(in1, maskRadius_), near2(in2, maskRadius_);
         std::vector<int> toLocal(matches.size(), -1);
         std::vector<DMatch> pool;
         std::vector<int> toGlobal;

@@ -23,54 +23,6 @@ TEST(Recog3D_HomographyHoughVerifier, damping_function_and_derivative)
     }
 }
 
-//! Distance in units in the last place between two finite doubles of the same sign.
-double ulpDistance(double a, double b)
-{
-    int64 ia, ib;
-    std::memcpy(&ia, &a, sizeof(a));
-    std::memcpy(&ib, &b, sizeof(b));
-    return (double)std::abs(ia - ib);
-}
-
-TEST(Recog3D_HomographyHoughVerifier, log1p_is_within_one_ulp_of_std_log1p)
-{
-    // Logarithmically spaced over 1e-30 .. 1e30 (the fit's errors in sigma units span
-    // 1e-12 .. 1e4), plus the places where the reduction changes: u near sqrt(2) and
-    // near the powers of two.
-    std::vector<double> xs = { 0., 1e-300, 5e-324 };
-    for (double e = -30; e <= 30; e += 0.001)
-        xs.push_back(std::pow(10., e));
-    for (int k = 0; k < 60; k++)
-        for (double d : { -1e-15, 0., 1e-15 })
-        {
-            xs.push_back(std::ldexp(std::sqrt(2.), k) * (1 + d) - 1);
-            xs.push_back(std::ldexp(1., k) * (1 + d) - 1);
-        }
-    double worst = 0, worstAt = 0;
-    for (double x : xs)
-    {
-        if (!(x >= 0))
-            continue;
-        const double d = ulpDistance(recog3d::log1pNonNegative<recog3d::ScalarLanes>(x), std::log1p(x));
-        if (d > worst)
-            worst = d, worstAt = x;
-    }
-    EXPECT_LE(worst, 1.) << "at x = " << worstAt;
-    EXPECT_EQ(std::numeric_limits<double>::infinity(),
-              recog3d::log1pNonNegative<recog3d::ScalarLanes>(std::numeric_limits<double>::infinity()));
-    EXPECT_TRUE(cvIsNaN(recog3d::log1pNonNegative<recog3d::ScalarLanes>(std::numeric_limits<double>::quiet_NaN())));
-#if CV_SIMD128_64F
-    // The two-lane version computes the same operations: the same bits.
-    for (size_t i = 0; i + 1 < xs.size(); i += 2)
-    {
-        double lanes[2];
-        v_store(lanes, recog3d::log1pNonNegative<recog3d::PairLanes>(v_float64x2(xs[i], xs[i + 1])));
-        ASSERT_EQ(recog3d::log1pNonNegative<recog3d::ScalarLanes>(xs[i]), lanes[0]) << xs[i];
-        ASSERT_EQ(recog3d::log1pNonNegative<recog3d::ScalarLanes>(xs[i + 1]), lanes[1]) << xs[i + 1];
-    }
-#endif
-}
-
 //! Homography parameters near the identity: each entry off by up to `spread`, the projective ones by a fifth of that.
 recog3d::HomographyParams randomParams(RNG& rng, double spread)
 {
@@ -140,61 +92,6 @@ void noisyPlanePairs(RNG& rng, const Matx33d& H, int n, double pxPerUnit, std::v
         p1.push_back(a);
         p2.push_back(b);
     }
-}
-
-// The normal equations are assembled from monomials of (x, y); they must equal the sums
-// of J^T J and J^T r over the per-point Jacobians, for the full and the affine-only fit.
-TEST(Recog3D_HomographyHoughVerifier, normal_equations_match_per_point_jacobians)
-{
-    RNG rng(11);
-    std::vector<Point2d> p1, p2;
-    randomNormalisedPairs(rng, 40, p1, p2);
-    const double pxPerUnit = 180., sigma = 1.5;
-    for (int trial = 0; trial < 20; trial++)
-    {
-        const recog3d::HomographyParams h = randomParams(rng, 0.3);
-        for (int active : { 6, 8 })
-        {
-            Matx<double, 8, 8> expectJtJ = Matx<double, 8, 8>::zeros();
-            recog3d::HomographyParams expectJtr = recog3d::HomographyParams::all(0.);
-            double expectCost = 0;
-            for (size_t i = 0; i < p1.size(); i++)
-            {
-                Vec2d r;
-                Matx<double, 2, 8> J;
-                ASSERT_TRUE(recog3d::dampedResidual(h, p1[i], p2[i], pxPerUnit, sigma, r, &J));
-                expectCost += r.dot(r);
-                for (int a = 0; a < active; a++)
-                {
-                    expectJtr[a] += J(0, a) * r[0] + J(1, a) * r[1];
-                    for (int b = a; b < active; b++)
-                        expectJtJ(a, b) += J(0, a) * J(0, b) + J(1, a) * J(1, b);
-                }
-            }
-            Matx<double, 8, 8> JtJ;
-            recog3d::HomographyParams Jtr;
-            const double cost = recog3d::dampedNormalEquations(h, p1.data(), p2.data(), (int)p1.size(), pxPerUnit,
-                                                               sigma, active, JtJ, Jtr);
-            EXPECT_NEAR(expectCost, cost, 1e-9 * expectCost);
-            const double scale = cv::norm(expectJtJ);
-            for (int a = 0; a < 8; a++)
-            {
-                EXPECT_NEAR(expectJtr[a], Jtr[a], 1e-12 * cv::norm(expectJtr)) << "active " << active << " a " << a;
-                for (int b = a; b < 8; b++)
-                    EXPECT_NEAR(expectJtJ(a, b), JtJ(a, b), 1e-12 * scale)
-                        << "active " << active << " entry " << a << "," << b;
-            }
-        }
-    }
-    // A point beyond the line at infinity makes the cost infinite.
-    recog3d::HomographyParams h = recog3d::HomographyParams::all(0.);
-    h[0] = h[4] = 1.;
-    h[6] = -1.;
-    const Point2d far(2., 0.), any(0., 0.);
-    Matx<double, 8, 8> JtJ;
-    recog3d::HomographyParams Jtr;
-    EXPECT_EQ(std::numeric_limits<double>::infinity(),
-              recog3d::dampedNormalEquations(h, &far, &any, 1, pxPerUnit, sigma, 8, JtJ, Jtr));
 }
 
 // An affine-only step solves the 6 x 6 block; the 8 x 8 system with unit rows for the

@@ -2,7 +2,6 @@
 // in the LICENSE file found in the top-level directory of this distribution.
 #include "test_precomp.hpp"
 #include "test_synthetic.hpp"
-#include "../src/remembering_verifier.hpp"
 
 #include <atomic>
 #include <chrono>
@@ -1274,68 +1273,6 @@ TEST(Recog3D_HoughRecognizer, ghost_of_a_detection_is_that_detection_again)
         EXPECT_EQ(dets[k].numInliers, count[g]) << "detection " << k;
         EXPECT_GE(count[g], k == 0 ? 150 : 60) << "detection " << k;
     }
-}
-
-//! Bit-for-bit equality of two verifications.
-void expectSameVerification(const Verification& a, const Verification& b)
-{
-    EXPECT_EQ(a.decision, b.decision);
-    EXPECT_EQ(a.numInliers, b.numInliers);
-    EXPECT_EQ(a.inliers, b.inliers);
-    EXPECT_EQ(a.iterations, b.iterations);
-    EXPECT_EQ(0, std::memcmp(a.transform.val, b.transform.val, sizeof(a.transform.val)));
-    EXPECT_EQ(0, std::memcmp(&a.cost, &b.cost, sizeof(double)));
-    EXPECT_EQ(0, std::memcmp(&a.inlierFraction, &b.inlierFraction, sizeof(double)));
-    EXPECT_EQ(0, std::memcmp(&a.score, &b.score, sizeof(double)));
-}
-
-// The two-plane search's verifier answers a repeated verification (same keypoint lists,
-// same pool contents, same seed) with the stored outcome, which is the verifier's own,
-// and verifies anything else.
-TEST(Recog3D_HoughRecognizer, remembered_verification_is_the_verification)
-{
-    const PlaneScene s = makePlaneScene(orbitPlaneHomography(30.), 200, 200, 75);
-    std::vector<HoughCluster> clusters;
-    SimilarityHough::create()->cluster(s.query, s.matches, { s.train }, { s.trainSize }, clusters);
-    ASSERT_GE(clusters.size(), 6u);
-    Ptr<HomographyHoughVerifier> inner = HomographyHoughVerifier::create();
-    recog3d::RememberingVerifier memo(inner);
-    std::vector<Verification> first;
-    std::vector<std::vector<int> > seeds;
-    int accepted = 0;
-    for (size_t c = 0; c < 6; c++)
-    {
-        const std::vector<int>& seed = clusters[c].matches;
-        first.push_back(memo.verify(s.query, s.train, s.matches, seed, Matx33d::zeros(), s.trainSize, s.querySize));
-        expectSameVerification(
-            first.back(), inner->verify(s.query, s.train, s.matches, seed, Matx33d::zeros(), s.trainSize, s.querySize));
-        accepted += first.back().decision != VERIFY_REJECT;
-        if (std::find(seeds.begin(), seeds.end(), seed) == seeds.end())
-            seeds.push_back(seed);
-    }
-    EXPECT_GT(accepted, 0);
-    EXPECT_EQ((int)seeds.size(), memo.verifications());
-    // Repeats, also with the pool's contents in another vector: nothing new is verified.
-    const std::vector<DMatch> copy = s.matches;
-    for (size_t c = 0; c < 6; c++)
-    {
-        expectSameVerification(first[c], memo.verify(s.query, s.train, c % 2 ? copy : s.matches, clusters[c].matches,
-                                                      Matx33d::zeros(), s.trainSize, s.querySize));
-    }
-    EXPECT_EQ((int)seeds.size(), memo.verifications());
-    // Another pool in the same vector (two matches swapped), another seed transform, another
-    // view size: verified anew.
-    std::vector<DMatch> changed = s.matches;
-    std::swap(changed[0], changed[1]);
-    memo.verify(s.query, s.train, changed, clusters[0].matches, Matx33d::zeros(), s.trainSize, s.querySize);
-    EXPECT_EQ((int)seeds.size() + 1, memo.verifications());
-    memo.verify(s.query, s.train, s.matches, clusters[0].matches, clusters[0].similarity, s.trainSize, s.querySize);
-    EXPECT_EQ((int)seeds.size() + 2, memo.verifications());
-    memo.verify(s.query, s.train, s.matches, clusters[0].matches, Matx33d::zeros(), Size(320, 240), s.querySize);
-    EXPECT_EQ((int)seeds.size() + 3, memo.verifications());
-    // The parameters are the inner verifier's.
-    memo.setMinInliers(9);
-    EXPECT_EQ(9, inner->getMinInliers());
 }
 
 // A trained recognizer is documented thread-safe for recognize*(): 8 threads x 200

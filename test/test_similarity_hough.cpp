@@ -367,9 +367,9 @@ TEST(Recog3D_SimilarityHough, votes_match_the_plain_definition)
     EXPECT_GT(binding, 10);
 }
 
-// Bins whose fields span more than a 64-bit key (views 0 and 65536, location bins half a
-// million apart) are sorted field by field, in the same order.
-TEST(Recog3D_SimilarityHough, clusters_beyond_a_packed_sort_key)
+// Bins far apart in every field (views 0 and 65536, location bins half a million apart)
+// sort by votes, then view, then bin.
+TEST(Recog3D_SimilarityHough, clusters_sort_at_extreme_views_and_bins)
 {
     const int nViews = 65537;
     std::vector<std::vector<KeyPoint> > views(nViews);
@@ -384,7 +384,7 @@ TEST(Recog3D_SimilarityHough, clusters_beyond_a_packed_sort_key)
     SimilarityHough::create(30, 2, 0.25, 1)->cluster(query, matches, views, sizes, clusters);
     ASSERT_EQ(48u, clusters.size());
     expectSameClusters(referenceClusters(30, 2, 0.25, 1, 200000, query, matches, views, sizes), clusters,
-                       "fields beyond 64 bits");
+                       "extreme fields");
     EXPECT_LT(clusters.front().bin[0], -500000);
     EXPECT_EQ(nViews - 1, clusters.back().view);
 }

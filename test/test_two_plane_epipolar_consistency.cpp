@@ -154,65 +154,13 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, repeated_candidate_seeds_are_verified_
     EXPECT_EQ(1, ver->calls);
 }
 
-//! The masking test of a scan over every pair, which RadiusQuery answers from a grid.
+//! The masking test: whether p is within `radius` of any of `points`.
 bool anyWithinByScan(const std::vector<Point2d>& points, double radius, const Point2d& p)
 {
     for (const Point2d& q : points)
         if ((p - q).dot(p - q) <= radius * radius)
             return true;
     return false;
-}
-
-// The grid gives the scan's answer exactly, also at the radius itself, across cell
-// borders, for a radius of 0 or below half a pixel, for non-finite points and for
-// coordinates beyond the grid's range.
-TEST(Recog3D_TwoPlaneEpipolarConsistency, radius_query_matches_a_scan_of_every_pair)
-{
-    RNG rng(81);
-    const double inf = std::numeric_limits<double>::infinity(), nan = std::numeric_limits<double>::quiet_NaN();
-    for (double radius : { 0., 0.3, 1.5, 4., 25., 1e30 })
-    {
-        std::vector<Point2d> points;
-        for (int i = 0; i < 300; i++)
-            points.push_back(Point2d(rng.uniform(-50., 690.), rng.uniform(-50., 530.)));
-        // On cell borders (multiples of 2 x radius and of 1) and far out.
-        points.push_back(Point2d(2 * radius, -2 * radius));
-        points.push_back(Point2d(8., 8.));
-        points.push_back(Point2d(nan, 3.));
-        points.push_back(Point2d(inf, 4.));
-        points.push_back(Point2d(1e300, -1e300));
-        points.push_back(Point2d(3e18, 5.));
-        std::vector<Point2d> queries;
-        for (int i = 0; i < 3000; i++)
-            queries.push_back(Point2d(rng.uniform(-60., 700.), rng.uniform(-60., 540.)));
-        for (size_t k = 0; k < points.size(); k++)
-        {
-            const Point2d& q = points[k];
-            const double a = rng.uniform(0., 2 * CV_PI);
-            // At the radius exactly along an axis, just inside and just outside on a diagonal.
-            queries.push_back(q + Point2d(radius, 0.));
-            queries.push_back(q - Point2d(0., radius));
-            queries.push_back(q + Point2d(std::cos(a), std::sin(a)) * (radius * (1 - 1e-12)));
-            queries.push_back(q + Point2d(std::cos(a), std::sin(a)) * (radius * (1 + 1e-9) + 1e-9));
-            queries.push_back(q);
-        }
-        queries.push_back(Point2d(nan, nan));
-        queries.push_back(Point2d(-inf, 0.));
-        queries.push_back(Point2d(1e300, -1e300));
-        const recog3d::RadiusQuery grid(points, radius);
-        int within = 0;
-        for (const Point2d& p : queries)
-        {
-            const bool expected = anyWithinByScan(points, radius, p);
-            ASSERT_EQ(expected, grid.anyWithin(p)) << "radius " << radius << " at " << p;
-            within += expected;
-        }
-        // Both answers occur: the queries probe the border from both sides.
-        EXPECT_GT(within, 300);
-        EXPECT_LT(within, (int)queries.size());
-    }
-    const recog3d::RadiusQuery empty(std::vector<Point2d>(), 3.);
-    EXPECT_FALSE(empty.anyWithin(Point2d(0, 0)));
 }
 
 // The second homography is searched among the matches farther than maskRadius from
