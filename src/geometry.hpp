@@ -267,6 +267,13 @@ template <int n> inline bool choleskySolve(const Matx<double, n, n>& A, const Ve
     return true;
 }
 
+//! F scaled to unit Frobenius norm (a zero F as it is).
+inline Matx33d unitFrobenius(const Matx33d& F)
+{
+    const double n = norm(F);
+    return n > 0 ? F * (1. / n) : F;
+}
+
 //! [a]x, the cross-product matrix: skew(a) * b = a x b.
 inline Matx33d skew(const Vec3d& a) { return Matx33d(0, -a[2], a[1], a[2], 0, -a[0], -a[1], a[0], 0); }
 

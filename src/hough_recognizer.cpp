@@ -149,7 +149,7 @@ struct ClusterOutcome
     TwoPlaneResult geometry;
     double lenientScore = 0;
     int support = 0;
-    int h1Decision = VERIFY_REJECT; // RECOG3D_COMBINED: H1's own decision
+    int h1Decision = VERIFY_REJECT; // H1's own decision (reject when not fitted: RECOG3D_LOWE)
     int h1Inliers = 0;
 };
 
@@ -680,70 +680,82 @@ private:
             db_->match(desc, matches);
     }
 
-    //! Verifies cluster c against its view's live pool (`seed` indexes that pool) with the current method.
+    /** Verifies cluster c against its view's live pool (`seed` indexes that pool): the method's
+    verdicts composed. RECOG3D_LOWE is the lenient verdict, RECOG3D_HOMOGRAPHY H1 alone,
+    RECOG3D_HOMOGRAPHY_3D the strict verdict, RECOG3D_COMBINED either of the two. */
     ClusterOutcome verifyCluster(int method, const std::vector<HoughCluster>& clusters, int c, const QueryState& st,
                                  const std::vector<KeyPoint>& keypoints, const std::vector<int>& seed,
                                  Size imageSize, double share) const
     {
         const int v = clusters[c].view;
+        ClusterOutcome out;
+        if (method != RECOG3D_LOWE)
+        {
+            out.ver = homography_->verify(keypoints, db_->viewKeypoints()[v], st.live[v], seed, Matx33d::zeros(),
+                                          db_->viewSizes()[v], imageSize);
+            out.h1Decision = out.ver.decision;
+            out.h1Inliers = out.ver.numInliers;
+        }
+        const bool strict = (method == RECOG3D_HOMOGRAPHY_3D || method == RECOG3D_COMBINED) &&
+                            strictVerdict(clusters, c, st, keypoints, imageSize, out);
+        const bool lenient = (method == RECOG3D_LOWE || method == RECOG3D_COMBINED) &&
+                             lenientVerdict(v, st, keypoints, seed, imageSize, share, method != RECOG3D_LOWE, out);
+        if (method == RECOG3D_COMBINED)
+            out.support = (lenient ? DETECTION_LENIENT : 0) | (strict ? DETECTION_STRICT : 0);
+        out.detected = method == RECOG3D_HOMOGRAPHY ? out.h1Decision != VERIFY_REJECT : lenient || strict;
+        return out;
+    }
+
+    /** The strict verdict on the fitted H1 (out.ver): accepted, or confirmed by a second,
+    3D-consistent plane among the later clusters of its view (searched for an undecided H1, and
+    for an accepted one when the view's intrinsics give a pose). */
+    bool strictVerdict(const std::vector<HoughCluster>& clusters, int c, const QueryState& st,
+                       const std::vector<KeyPoint>& keypoints, Size imageSize, ClusterOutcome& out) const
+    {
+        const int v = clusters[c].view;
+        const int h1 = out.ver.decision;
+        const bool search = h1 == VERIFY_UNDECIDED || (h1 == VERIFY_ACCEPT && hasIntrinsics(v));
+        if (!twoPlane_->getSecondPlaneSearch() || !search)
+            return h1 == VERIFY_ACCEPT;
+        std::vector<std::vector<int> > candidates;
+        const int maxCandidates = kCandidatesPerSecondCluster * twoPlane_->getMaxSecondClusters();
+        for (int c2 = c + 1; c2 < (int)clusters.size() && (int)candidates.size() < maxCandidates; c2++)
+            if (clusters[c2].view == v)
+                candidates.push_back(st.toLive(clusters[c2].matches));
+        out.geometry = twoPlane_->verify(keypoints, db_->viewKeypoints()[v], st.live[v], out.ver, candidates,
+                                         homography_, db_->viewSizes()[v], imageSize);
+        out.searchedSecondPlane = true;
+        return h1 == VERIFY_ACCEPT || out.geometry.decision == TWO_PLANE_CONSISTENT;
+    }
+
+    /** The lenient verdict: Lowe's model on the cluster's affinity and, when H1 was fitted
+    (`fittedH1`) and not rejected, on H1; the better one counts. Without a usable H1 an
+    accepted affinity (or, with no H1 at all, any) becomes the reported transform. */
+    bool lenientVerdict(int v, const QueryState& st, const std::vector<KeyPoint>& keypoints,
+                        const std::vector<int>& seed, Size imageSize, double share, bool fittedH1,
+                        ClusterOutcome& out) const
+    {
         const std::vector<KeyPoint>& viewKps = db_->viewKeypoints()[v];
         const Size viewSize = db_->viewSizes()[v];
-        const std::vector<DMatch>& pool = st.live[v];
-        ClusterOutcome out;
-        if (method == RECOG3D_LOWE)
-        {
-            out.ver = affine_->verify(keypoints, viewKps, pool, seed, viewSize, imageSize, share);
-            out.detected = out.ver.decision == VERIFY_ACCEPT;
-            out.lenientScore = out.ver.score;
-            return out;
-        }
-        out.ver = homography_->verify(keypoints, viewKps, pool, seed, Matx33d::zeros(), viewSize, imageSize);
-        const int h1 = out.ver.decision;
-        if (method == RECOG3D_HOMOGRAPHY)
-        {
-            out.detected = h1 != VERIFY_REJECT;
-            return out;
-        }
-        bool strict = h1 == VERIFY_ACCEPT;
-        if (twoPlane_->getSecondPlaneSearch() && (h1 == VERIFY_UNDECIDED || (strict && hasIntrinsics(v))))
-        {
-            std::vector<std::vector<int> > candidates;
-            const int maxCandidates = kCandidatesPerSecondCluster * twoPlane_->getMaxSecondClusters();
-            for (int c2 = c + 1; c2 < (int)clusters.size() && (int)candidates.size() < maxCandidates; c2++)
-                if (clusters[c2].view == v)
-                    candidates.push_back(st.toLive(clusters[c2].matches));
-            out.geometry = twoPlane_->verify(keypoints, viewKps, pool, out.ver, candidates, homography_, viewSize,
-                                             imageSize);
-            out.searchedSecondPlane = true;
-            strict = strict || out.geometry.decision == TWO_PLANE_CONSISTENT;
-        }
-        if (method == RECOG3D_HOMOGRAPHY_3D)
-        {
-            out.detected = strict;
-            return out;
-        }
-        // RECOG3D_COMBINED: Lowe's model on the affinity and on H1, the better one counts.
-        out.h1Decision = h1;
-        out.h1Inliers = out.ver.numInliers;
-        const Verification affine = affine_->verify(keypoints, viewKps, pool, seed, viewSize, imageSize, share);
-        out.alsoExplained = affine.inliers;
+        const Verification affine = affine_->verify(keypoints, viewKps, st.live[v], seed, viewSize, imageSize, share);
         out.lenientScore = affine.score;
         bool lenient = affine.decision == VERIFY_ACCEPT;
-        if (h1 != VERIFY_REJECT)
+        if (fittedH1 && out.ver.decision != VERIFY_REJECT)
         {
             const Verification onH1 = affine_->evaluate(keypoints, viewKps, out.ver.transform, out.ver.numInliers,
                                                         viewSize, imageSize, share);
             out.lenientScore = std::max(out.lenientScore, onH1.score);
             lenient = lenient || onH1.decision == VERIFY_ACCEPT;
+            out.alsoExplained = affine.inliers;
         }
-        else if (lenient)
+        else if (!fittedH1 || lenient)
         {
             out.alsoExplained.swap(out.ver.inliers);
             out.ver = affine;
         }
-        out.support = (lenient ? DETECTION_LENIENT : 0) | (strict ? DETECTION_STRICT : 0);
-        out.detected = out.support != 0;
-        return out;
+        else
+            out.alsoExplained = affine.inliers;
+        return lenient;
     }
 
     /** Each image's report under `classifier`: its candidate of highest score there (the first of

@@ -3,6 +3,7 @@
 #include "test_precomp.hpp"
 #include "test_synthetic.hpp"
 #include "../src/geometry.hpp"
+#include "../src/two_plane.hpp"
 
 namespace opencv_test { namespace {
 
@@ -672,6 +673,88 @@ TEST(Recog3D_TwoPlaneEpipolarConsistency, pose_refinement_lowers_the_error_under
         EXPECT_LT(dir[1], 0.5 * dir[0]) << "backend " << backend;
         EXPECT_LT(rot[1], 1.2 * rot[0]) << "backend " << backend;
     }
+}
+
+}} // namespace
+
+namespace opencv_test { namespace {
+
+using namespace recog3d_test;
+
+// The three parts of the class, each called on its own.
+
+// The check: on exact geometry it recovers F with zero Eq. 7 error; its thresholds are
+// the ones it is given; it gives what the public evaluate() gives.
+TEST(Recog3D_TwoPlaneParts, check_alone)
+{
+    RNG rng(31);
+    const recog3d::TwoPlaneThresholds loose{ 0.03, 0.3, 1e-6 }, strict{ 1e-12, 0.3, 1e-6 };
+    Ptr<TwoPlaneEpipolarConsistency> tp = TwoPlaneEpipolarConsistency::create();
+    tp->setMinEigenGap(1e-6);
+    for (int trial = 0; trial < 10; trial++)
+    {
+        const TwoPlaneGeometry g = randomGeometry(rng);
+        const TwoPlaneResult r = recog3d::checkTwoPlanes(g.H1, g.H2, g.p1, g.p2, loose);
+        ASSERT_EQ(TWO_PLANE_CONSISTENT, r.decision) << "trial " << trial << " flags " << r.flags;
+        EXPECT_LT(distanceUpToScale(r.F, g.F), 1e-8);
+        EXPECT_LT(r.consistencyError, 1e-9);
+        const TwoPlaneResult pub = tp->evaluate(g.H1, g.H2, g.p1, g.p2);
+        EXPECT_EQ(0., cv::norm(pub.F, r.F, NORM_INF));
+        EXPECT_EQ(pub.consistencyError, r.consistencyError);
+        // A threshold below the rounding of exact geometry rejects the same pair.
+        const TwoPlaneResult tight = recog3d::checkTwoPlanes(g.H1, g.H2, g.p1, g.p2, strict);
+        EXPECT_EQ(r.consistencyError <= 1e-12 ? TWO_PLANE_CONSISTENT : TWO_PLANE_INCONSISTENT, tight.decision);
+    }
+    // Two homographies of different motions: inconsistent.
+    const TwoPlaneGeometry a = randomGeometry(rng), b = randomGeometry(rng);
+    EXPECT_EQ(TWO_PLANE_INCONSISTENT, recog3d::checkTwoPlanes(a.H1, b.H2, a.p1, b.p2, loose).decision);
+}
+
+// The search: on a box corner it finds the second face from a candidate seed or from the
+// robust seed; with neither it verifies nothing.
+TEST(Recog3D_TwoPlaneParts, search_alone)
+{
+    const TwoPlaneScene s = makeBoxCornerScene(800, 60, 91);
+    std::vector<int> planeA, planeB;
+    for (size_t i = 0; i < s.matches.size(); i++)
+        if (s.isInlier[i])
+            (s.train[s.matches[i].trainIdx].pt.x < 320.f ? planeA : planeB).push_back((int)i);
+    Ptr<HomographyHoughVerifier> ver = HomographyHoughVerifier::create();
+    const Verification first = ver->verify(s.query, s.train, s.matches, planeA, s.H, s.trainSize, s.querySize);
+    ASSERT_NE(VERIFY_REJECT, first.decision);
+    const recog3d::TwoPlaneThresholds thresholds{ 0.03, 0.3, 0.02 };
+    const TwoPlaneResult fromBin = recog3d::searchSecondPlane(s.query, s.train, s.matches, first, { planeB }, *ver,
+                                                              s.trainSize, s.querySize,
+                                                              recog3d::SecondPlaneSearch{ 10, 4., false }, thresholds);
+    EXPECT_EQ(TWO_PLANE_CONSISTENT, fromBin.decision);
+    EXPECT_EQ(1, fromBin.secondSeeds);
+    const TwoPlaneResult robust = recog3d::searchSecondPlane(s.query, s.train, s.matches, first, {}, *ver,
+                                                             s.trainSize, s.querySize,
+                                                             recog3d::SecondPlaneSearch{ 10, 4., true }, thresholds);
+    EXPECT_EQ(TWO_PLANE_CONSISTENT, robust.decision);
+    const TwoPlaneResult none = recog3d::searchSecondPlane(s.query, s.train, s.matches, first, { planeB }, *ver,
+                                                           s.trainSize, s.querySize,
+                                                           recog3d::SecondPlaneSearch{ 0, 4., false }, thresholds);
+    EXPECT_EQ(TWO_PLANE_NO_3D_EVIDENCE, none.decision);
+    EXPECT_EQ(TWO_PLANE_NO_SECOND, none.flags);
+    EXPECT_EQ(0, none.secondSeeds);
+}
+
+// The pose: from the F of exact geometry it recovers R, t and the planes; a zero F gives none.
+TEST(Recog3D_TwoPlaneParts, pose_alone)
+{
+    RNG rng(32);
+    const TwoPlaneGeometry g = randomGeometry(rng);
+    TwoPlaneResult r = recog3d::checkTwoPlanes(g.H1, g.H2, g.p1, g.p2, recog3d::TwoPlaneThresholds{ 0.03, 0.3, 1e-6 });
+    ASSERT_EQ(TWO_PLANE_CONSISTENT, r.decision);
+    ASSERT_TRUE(recog3d::computeRelativePose(r, g.K, g.K, g.p1, g.p2, POSE_REFINE_NONE));
+    EXPECT_LT(rotationErrorDeg(r.R, g.R), 1e-6);
+    EXPECT_LT(directionErrorDeg(r.t, g.t), 1e-6);
+    EXPECT_LT(cv::norm(r.normal1 - g.n1), 1e-6);
+    EXPECT_NEAR(cv::norm(g.t) / g.d2, r.inverseDistance2, 1e-6);
+    TwoPlaneResult zero;
+    EXPECT_FALSE(recog3d::computeRelativePose(zero, g.K, g.K, g.p1, g.p2, POSE_REFINE_NONE));
+    EXPECT_FALSE(zero.hasPose);
 }
 
 }} // namespace
