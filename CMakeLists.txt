@@ -116,7 +116,8 @@ if(RECOG3D_BUILD_PERF)
 endif()
 
 if(RECOG3D_BUILD_SAMPLES)
-  file(GLOB RECOG3D_SAMPLE_SOURCES CONFIGURE_DEPENDS samples/*.cpp)
+  # samples/: short programs on the public API; tools/: the evaluation tools behind doc/results.md.
+  file(GLOB RECOG3D_SAMPLE_SOURCES CONFIGURE_DEPENDS samples/*.cpp tools/*.cpp)
   foreach(source ${RECOG3D_SAMPLE_SOURCES})
     get_filename_component(name "${source}" NAME_WE)
     add_executable(example_recog3d_${name} "${source}")

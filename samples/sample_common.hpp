@@ -1,6 +1,7 @@
-// Helpers shared by the recog3d samples: CSV files of the dataset format
-// (header row, comma-separated, optional double quotes), paths, JSON text,
-// small matrix files, and the two-view picture of the paper's Figure 4.
+// Helpers of the recog3d samples (and the tools in tools/): both option forms on the
+// command line, CSV files of the dataset format (header row, comma-separated, optional
+// double quotes), paths, small matrix files, and the two-view picture of the paper's
+// Figure 4.
 #ifndef RECOG3D_SAMPLE_COMMON_HPP
 #define RECOG3D_SAMPLE_COMMON_HPP
 
@@ -191,17 +192,6 @@ inline std::string joinPath(const std::string& dir, const std::string& rel)
     return dir + "/" + rel;
 }
 
-//! A CSV cell, quoted when it holds a comma or a quote.
-inline std::string csvField(const std::string& s)
-{
-    if (s.find_first_of(",\"\n") == std::string::npos)
-        return s;
-    std::string o = "\"";
-    for (char c : s)
-        o += c == '"' ? std::string("\"\"") : std::string(1, c);
-    return o + "\"";
-}
-
 inline std::string jsonEscape(const std::string& s)
 {
     std::string o;
@@ -215,22 +205,6 @@ inline std::string jsonEscape(const std::string& s)
             o += c;
     }
     return o;
-}
-
-inline std::string jsonString(const std::string& s)
-{
-    return "\"" + jsonEscape(s) + "\"";
-}
-
-//! A JSON number, or null for NaN / infinity.
-inline std::string jsonNumber(double v)
-{
-    if (!std::isfinite(v))
-        return "null";
-    std::ostringstream o;
-    o.precision(6);
-    o << v;
-    return o.str();
 }
 
 //! Wall-clock milliseconds, for the tools' timings.
@@ -337,24 +311,6 @@ struct Figure
 inline void writeImage(const std::string& path, const cv::Mat& image)
 {
     if (!cv::imwrite(path, image))
-        CV_Error(cv::Error::StsError, "cannot write " + path);
-}
-
-//! Writes `text` to `path`; throws a cv::Exception naming the file when it cannot.
-inline void writeTextFile(const std::string& path, const std::string& text)
-{
-    std::ofstream out(path);
-    out << text;
-    out.close();
-    if (!out)
-        CV_Error(cv::Error::StsError, "cannot write " + path);
-}
-
-//! Closes `out`, a stream written to `path`; throws a cv::Exception naming it when a write failed.
-inline void closeWritten(std::ofstream& out, const std::string& path)
-{
-    out.close();
-    if (!out)
         CV_Error(cv::Error::StsError, "cannot write " + path);
 }
 

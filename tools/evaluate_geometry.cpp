@@ -8,7 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/core/utils/filesystem.hpp>
 
-#include "sample_common.hpp"
+#include "tool_common.hpp"
 
 #include <algorithm>
 #include <fstream>

@@ -1,0 +1,57 @@
+// Helpers of the evaluation tools beside those of the samples: CSV and JSON output,
+// and files that report a failed write.
+#ifndef RECOG3D_TOOL_COMMON_HPP
+#define RECOG3D_TOOL_COMMON_HPP
+
+#include "../samples/sample_common.hpp"
+
+namespace recog3d_samples {
+
+//! A CSV cell, quoted when it holds a comma or a quote.
+inline std::string csvField(const std::string& s)
+{
+    if (s.find_first_of(",\"\n") == std::string::npos)
+        return s;
+    std::string o = "\"";
+    for (char c : s)
+        o += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return o + "\"";
+}
+
+inline std::string jsonString(const std::string& s)
+{
+    return "\"" + jsonEscape(s) + "\"";
+}
+
+//! A JSON number, or null for NaN / infinity.
+inline std::string jsonNumber(double v)
+{
+    if (!std::isfinite(v))
+        return "null";
+    std::ostringstream o;
+    o.precision(6);
+    o << v;
+    return o.str();
+}
+
+//! Writes `text` to `path`; throws a cv::Exception naming the file when it cannot.
+inline void writeTextFile(const std::string& path, const std::string& text)
+{
+    std::ofstream out(path);
+    out << text;
+    out.close();
+    if (!out)
+        CV_Error(cv::Error::StsError, "cannot write " + path);
+}
+
+//! Closes `out`, a stream written to `path`; throws a cv::Exception naming it when a write failed.
+inline void closeWritten(std::ofstream& out, const std::string& path)
+{
+    out.close();
+    if (!out)
+        CV_Error(cv::Error::StsError, "cannot write " + path);
+}
+
+} // namespace recog3d_samples
+
+#endif
