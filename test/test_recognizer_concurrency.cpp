@@ -1,0 +1,188 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// HoughRecognizer: queries from several threads, with every matcher kind.
+#include "test_precomp.hpp"
+#include "test_recognizer_scenes.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <memory>
+#include <thread>
+
+namespace opencv_test { namespace {
+
+using namespace recog3d_test;
+
+// A trained recognizer is documented thread-safe for recognize*(): 8 threads x 200
+// queries must give exactly the serial results. RECOG3D_TEST_OPENCV_THREADS, when set,
+// is passed to cv::setNumThreads() first: scripts/sanitize.sh sets 0 under
+// ThreadSanitizer, which cannot see the synchronisation of Debian's (uninstrumented)
+// TBB inside OpenCV and would report OpenCV's own worker threads.
+//! cv::setNumThreads($RECOG3D_TEST_OPENCV_THREADS), when set, for the scope of a concurrency test.
+struct TestThreads
+{
+    const int saved = getNumThreads();
+    TestThreads()
+    {
+        if (const char* n = getenv("RECOG3D_TEST_OPENCV_THREADS"))
+            setNumThreads(atoi(n));
+    }
+    ~TestThreads() { setNumThreads(saved); }
+};
+
+//! `rec`'s detections on `images` from `threads` threads at once, each image `rounds` times
+//! per thread through recognize(image), compared with the serial run.
+void expectConcurrentRecognizeIsSerial(const Ptr<HoughRecognizer>& rec, const std::vector<Mat>& images, int threads,
+                                       int rounds, const std::string& what)
+{
+    std::vector<std::vector<Detection> > serial(images.size());
+    for (size_t q = 0; q < images.size(); q++)
+        rec->recognize(images[q], serial[q]);
+    std::vector<std::vector<Detection> > results(threads * rounds * images.size());
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; t++)
+        pool.emplace_back([&, t]() {
+            for (size_t i = 0; i < rounds * images.size(); i++)
+                rec->recognize(images[(t + i) % images.size()], results[t * rounds * images.size() + i]);
+        });
+    for (std::thread& th : pool)
+        th.join();
+    for (int t = 0; t < threads; t++)
+        for (size_t i = 0; i < rounds * images.size(); i++)
+            expectSameDetections(serial[(t + i) % images.size()], results[t * rounds * images.size() + i],
+                                 what + ", thread " + std::to_string(t) + " query " + std::to_string(i));
+}
+
+/** A matcher class that promises no thread safety: it counts the knnMatch() calls that
+overlap. The database must call it one query at a time. */
+class OverlapCountingMatcher CV_FINAL : public BFMatcher
+{
+public:
+    OverlapCountingMatcher(const std::shared_ptr<std::atomic<int> >& active, const std::shared_ptr<std::atomic<int> >& overlaps)
+        : BFMatcher(NORM_L2), active_(active), overlaps_(overlaps)
+    {
+    }
+    Ptr<DescriptorMatcher> clone(bool emptyTrainData) const CV_OVERRIDE
+    {
+        Ptr<OverlapCountingMatcher> m = makePtr<OverlapCountingMatcher>(active_, overlaps_);
+        if (!emptyTrainData)
+            m->add(getTrainDescriptors());
+        return m;
+    }
+
+protected:
+    void knnMatchImpl(InputArray query, std::vector<std::vector<DMatch> >& matches, int k, InputArrayOfArrays masks,
+                      bool compact) CV_OVERRIDE
+    {
+        if (active_->fetch_add(1) > 0)
+            overlaps_->fetch_add(1);
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        BFMatcher::knnMatchImpl(query, matches, k, masks, compact);
+        active_->fetch_sub(1);
+    }
+
+private:
+    std::shared_ptr<std::atomic<int> > active_, overlaps_;
+};
+
+TEST(Recog3D_HoughRecognizer, concurrent_queries_match_the_serial_run)
+{
+    const TestThreads threadsForTheTest;
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
+    rec->addView(texturedImage(Size(240, 180), 1), "texture");
+    rec->train();
+    const Mat scene = imread(scenePath, IMREAD_GRAYSCALE);
+    Mat rotated;
+    rotate(scene, rotated, ROTATE_90_CLOCKWISE);
+    const Mat queries[3] = { scene, rotated, texturedImage(Size(320, 240), 9) };
+    std::vector<KeyPoint> kps[3];
+    Mat desc[3];
+    std::vector<Detection> serial[3];
+    for (int q = 0; q < 3; q++)
+    {
+        rec->getDatabase()->detectAndCompute(queries[q], kps[q], desc[q]);
+        rec->recognizeFeatures(kps[q], desc[q], queries[q].size(), serial[q]);
+    }
+    ASSERT_FALSE(serial[0].empty());
+    ASSERT_FALSE(serial[1].empty());
+    const int threads = 8, perThread = 200;
+    std::vector<std::vector<Detection> > results(threads * perThread);
+    std::vector<std::thread> pool;
+    for (int t = 0; t < threads; t++)
+        pool.emplace_back([&, t]() {
+            for (int i = 0; i < perThread; i++)
+            {
+                const int q = (t + i) % 3;
+                rec->recognizeFeatures(kps[q], desc[q], queries[q].size(), results[t * perThread + i]);
+            }
+        });
+    for (std::thread& th : pool)
+        th.join();
+    for (int t = 0; t < threads; t++)
+        for (int i = 0; i < perThread; i++)
+            expectSameDetections(serial[(t + i) % 3], results[t * perThread + i],
+                                 "thread " + std::to_string(t) + " query " + std::to_string(i));
+}
+
+// recognize(image) from several threads with intrinsics set: the same detections, F and
+// pose as the serial run.
+TEST(Recog3D_HoughRecognizer, concurrent_recognize_with_intrinsics_matches_the_serial_run)
+{
+    const TestThreads threadsForTheTest;
+    const BoxPair box;
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->getHomographyVerifier()->setAcceptFraction(0.95);
+    rec->addView(box.view.image, "box");
+    rec->addView(texturedImage(Size(320, 240), 13), "texture");
+    rec->train();
+    rec->setIntrinsics(box.K);
+    std::vector<Detection> first;
+    rec->recognize(box.query.image, first);
+    ASSERT_FALSE(first.empty());
+    ASSERT_TRUE(first[0].geometry.hasPose);
+    expectConcurrentRecognizeIsSerial(rec, { box.query.image, texturedImage(Size(320, 240), 14) }, 4, 2,
+                                      "combined with intrinsics");
+}
+
+// The thread-safety promise holds for every matcher path: the binary default (ORB), a
+// user's FlannBasedMatcher and BFMatcher, and a matcher class of the user's own, which is
+// called under a lock.
+TEST(Recog3D_HoughRecognizer, concurrent_queries_with_every_matcher_kind)
+{
+    const TestThreads threadsForTheTest;
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
+    const Mat box = imread(boxPath, IMREAD_GRAYSCALE), scene = imread(scenePath, IMREAD_GRAYSCALE);
+    const std::shared_ptr<std::atomic<int> > active = std::make_shared<std::atomic<int> >(0),
+                                             overlaps = std::make_shared<std::atomic<int> >(0);
+    const struct
+    {
+        const char* what;
+        Ptr<Feature2D> features;
+        Ptr<DescriptorMatcher> matcher;
+    } kinds[] = {
+        { "ORB, default binary matcher", ORB::create(1500), Ptr<DescriptorMatcher>() },
+        { "SIFT, FlannBasedMatcher", SIFT::create(), FlannBasedMatcher::create() },
+        { "SIFT, BFMatcher", SIFT::create(), BFMatcher::create(NORM_L2) },
+        { "SIFT, a matcher class of the user's", SIFT::create(), makePtr<OverlapCountingMatcher>(active, overlaps) },
+    };
+    for (const auto& kind : kinds)
+    {
+        Ptr<HoughRecognizer> rec = HoughRecognizer::create(kind.features, kind.matcher);
+        rec->addView(box, "box");
+        rec->train();
+        std::vector<Detection> dets;
+        rec->recognize(scene, dets);
+        ASSERT_FALSE(dets.empty()) << kind.what;
+        EXPECT_EQ("box", dets[0].label) << kind.what;
+        expectConcurrentRecognizeIsSerial(rec, { scene }, 4, 2, kind.what);
+    }
+    EXPECT_EQ(0, overlaps->load());
+    EXPECT_EQ(0, active->load());
+}
+
+}} // namespace
