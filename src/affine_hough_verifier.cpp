@@ -180,20 +180,17 @@ public:
     int getMinInliers() const CV_OVERRIDE { return minInliers_; }
     void setMinInliers(int n) CV_OVERRIDE
     {
-        CV_CheckGE(n, 3, "an affinity needs at least 3 matches");
-        minInliers_ = n;
+        minInliers_ = checkedValue(n, n >= 3, "an affinity needs at least 3 matches");
     }
     double getMinProbability() const CV_OVERRIDE { return minProbability_; }
     void setMinProbability(double p) CV_OVERRIDE
     {
-        CV_Check(p, p >= 0 && p <= 1, "minProbability must be in [0, 1]");
-        minProbability_ = p;
+        minProbability_ = checkedValue(p, p >= 0 && p <= 1, "minProbability must be in [0, 1]");
     }
     double getPriorProbability() const CV_OVERRIDE { return prior_; }
     void setPriorProbability(double p) CV_OVERRIDE
     {
-        CV_Check(p, p > 0 && p < 1, "priorProbability must be in (0, 1)");
-        prior_ = p;
+        prior_ = checkedValue(p, p > 0 && p < 1, "priorProbability must be in (0, 1)");
     }
     Ptr<SimilarityHough> getHough() const CV_OVERRIDE { return hough_; }
     void setHough(const Ptr<SimilarityHough>& hough) CV_OVERRIDE
@@ -204,8 +201,7 @@ public:
     int getMaxIterations() const CV_OVERRIDE { return maxIterations_; }
     void setMaxIterations(int n) CV_OVERRIDE
     {
-        CV_CheckGE(n, 1, "maxIterations must be at least 1");
-        maxIterations_ = n;
+        maxIterations_ = checkedValue(n, n >= 1, "maxIterations must be at least 1");
     }
 
     void write(FileStorage& fs) const CV_OVERRIDE
@@ -222,16 +218,10 @@ public:
     void readParameters(const FileNode& fn)
     {
         checkFormatHeader(fn, getDefaultName(), 1);
-        int mi = minInliers_, it = maxIterations_;
-        double mp = minProbability_, pp = prior_;
-        readOptional(fn, "minInliers", mi);
-        readOptional(fn, "minProbability", mp);
-        readOptional(fn, "priorProbability", pp);
-        readOptional(fn, "maxIterations", it);
-        setMinInliers(mi);
-        setMinProbability(mp);
-        setPriorProbability(pp);
-        setMaxIterations(it);
+        setMinInliers(readOr(fn, "minInliers", minInliers_));
+        setMinProbability(readOr(fn, "minProbability", minProbability_));
+        setPriorProbability(readOr(fn, "priorProbability", prior_));
+        setMaxIterations(readOr(fn, "maxIterations", maxIterations_));
     }
 
 private:
@@ -321,9 +311,10 @@ private:
         keepOnePerQuery(matches, out);
     }
 
-    int minInliers_ = 3;
-    double minProbability_ = 0.98, prior_ = 0.01;
-    int maxIterations_ = 10;
+    // Set by the constructor from create(), where the defaults are.
+    int minInliers_;
+    double minProbability_, prior_;
+    int maxIterations_;
     Ptr<SimilarityHough> hough_;
 };
 

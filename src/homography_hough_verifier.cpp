@@ -184,71 +184,57 @@ public:
     }
 
     double getSigma() const CV_OVERRIDE { return sigma_; }
-    void setSigma(double px) CV_OVERRIDE
-    {
-        CV_Check(px, px > 0, "sigma must be positive");
-        sigma_ = px;
-    }
+    void setSigma(double px) CV_OVERRIDE { sigma_ = checkedValue(px, px > 0, "sigma must be positive"); }
     double getInlierThreshold() const CV_OVERRIDE { return threshold_; }
     void setInlierThreshold(double px) CV_OVERRIDE
     {
-        CV_Check(px, px > 0, "inlierThreshold must be positive");
-        threshold_ = px;
+        threshold_ = checkedValue(px, px > 0, "inlierThreshold must be positive");
     }
     double getScaleTolerance() const CV_OVERRIDE { return scaleTol_; }
     void setScaleTolerance(double octaves) CV_OVERRIDE
     {
-        CV_Check(octaves, octaves > 0, "scaleTolerance must be positive");
-        scaleTol_ = octaves;
+        scaleTol_ = checkedValue(octaves, octaves > 0, "scaleTolerance must be positive");
     }
     double getOrientationTolerance() const CV_OVERRIDE { return orientTol_; }
     void setOrientationTolerance(double degrees) CV_OVERRIDE
     {
-        CV_Check(degrees, degrees >= 0, "orientationTolerance must be >= 0 (0 disables the check)");
-        orientTol_ = degrees;
+        orientTol_ = checkedValue(degrees, degrees >= 0, "orientationTolerance must be >= 0 (0 disables the check)");
     }
     int getMinInliers() const CV_OVERRIDE { return minInliers_; }
     void setMinInliers(int n) CV_OVERRIDE
     {
-        CV_CheckGE(n, 4, "a homography needs at least 4 inliers");
-        minInliers_ = n;
+        minInliers_ = checkedValue(n, n >= 4, "a homography needs at least 4 inliers");
     }
     double getAcceptFraction() const CV_OVERRIDE { return acceptFraction_; }
     void setAcceptFraction(double f) CV_OVERRIDE
     {
-        CV_Check(f, f >= 0 && f <= 1, "acceptFraction must be in [0, 1]");
-        acceptFraction_ = f;
+        acceptFraction_ = checkedValue(f, f >= 0 && f <= 1, "acceptFraction must be in [0, 1]");
     }
     int getMaxIterations() const CV_OVERRIDE { return maxIterations_; }
     void setMaxIterations(int n) CV_OVERRIDE
     {
-        CV_CheckGE(n, 1, "maxIterations must be at least 1");
-        maxIterations_ = n;
+        maxIterations_ = checkedValue(n, n >= 1, "maxIterations must be at least 1");
     }
     int getMaxFitIterations() const CV_OVERRIDE { return maxFitIterations_; }
     void setMaxFitIterations(int n) CV_OVERRIDE
     {
-        CV_CheckGE(n, 1, "maxFitIterations must be at least 1");
-        maxFitIterations_ = n;
+        maxFitIterations_ = checkedValue(n, n >= 1, "maxFitIterations must be at least 1");
     }
     double getMaxScaleChange() const CV_OVERRIDE { return maxScaleChange_; }
     void setMaxScaleChange(double f) CV_OVERRIDE
     {
-        CV_Check(f, f >= 1, "maxScaleChange must be >= 1");
-        maxScaleChange_ = f;
+        maxScaleChange_ = checkedValue(f, f >= 1, "maxScaleChange must be >= 1");
     }
 
     int getMinVisible() const CV_OVERRIDE { return minVisible_; }
     void setMinVisible(int keypoints) CV_OVERRIDE
     {
-        CV_CheckGE(keypoints, 0, "minVisible must be >= 0");
-        minVisible_ = keypoints;
+        minVisible_ = checkedValue(keypoints, keypoints >= 0, "minVisible must be >= 0");
     }
     int getRestartSupport() const CV_OVERRIDE { return restartSupport_; }
     void setRestartSupport(int n) CV_OVERRIDE
     {
-        CV_CheckGE(n, 0, "restartSupport must be >= 0 (0 disables the restarts)");
-        restartSupport_ = n;
+        restartSupport_ = checkedValue(n, n >= 0, "restartSupport must be >= 0 (0 disables the restarts)");
     }
 
     void write(FileStorage& fs) const CV_OVERRIDE
@@ -267,31 +253,17 @@ public:
     void readParameters(const FileNode& fn)
     {
         checkFormatHeader(fn, getDefaultName(), 1);
-        double s = sigma_, t = threshold_, st = scaleTol_, ot = orientTol_, af = acceptFraction_, ms = maxScaleChange_;
-        int mi = minInliers_, it = maxIterations_, fi = maxFitIterations_, rs = restartSupport_;
-        readOptional(fn, "sigma", s);
-        readOptional(fn, "inlierThreshold", t);
-        readOptional(fn, "scaleTolerance", st);
-        readOptional(fn, "orientationTolerance", ot);
-        readOptional(fn, "minInliers", mi);
-        readOptional(fn, "acceptFraction", af);
-        readOptional(fn, "maxIterations", it);
-        readOptional(fn, "maxFitIterations", fi);
-        readOptional(fn, "maxScaleChange", ms);
-        readOptional(fn, "restartSupport", rs);
-        int mv = minVisible_;
-        readOptional(fn, "minVisible", mv);
-        setMinVisible(mv);
-        setSigma(s);
-        setInlierThreshold(t);
-        setScaleTolerance(st);
-        setOrientationTolerance(ot);
-        setMinInliers(mi);
-        setAcceptFraction(af);
-        setMaxIterations(it);
-        setMaxFitIterations(fi);
-        setMaxScaleChange(ms);
-        setRestartSupport(rs);
+        setSigma(readOr(fn, "sigma", sigma_));
+        setInlierThreshold(readOr(fn, "inlierThreshold", threshold_));
+        setScaleTolerance(readOr(fn, "scaleTolerance", scaleTol_));
+        setOrientationTolerance(readOr(fn, "orientationTolerance", orientTol_));
+        setMinInliers(readOr(fn, "minInliers", minInliers_));
+        setAcceptFraction(readOr(fn, "acceptFraction", acceptFraction_));
+        setMaxIterations(readOr(fn, "maxIterations", maxIterations_));
+        setMaxFitIterations(readOr(fn, "maxFitIterations", maxFitIterations_));
+        setMaxScaleChange(readOr(fn, "maxScaleChange", maxScaleChange_));
+        setRestartSupport(readOr(fn, "restartSupport", restartSupport_));
+        setMinVisible(readOr(fn, "minVisible", minVisible_));
     }
 
 private:
@@ -569,11 +541,13 @@ private:
         return std::sqrt(maxDet / minDet) <= maxScaleChange_;
     }
 
-    double sigma_ = 1.5, threshold_ = 3., scaleTol_ = 0.5, orientTol_ = 30.;
-    int minInliers_ = 6;
-    double acceptFraction_ = 0.3;
-    int maxIterations_ = 5, maxFitIterations_ = 20;
-    double maxScaleChange_ = 10.;
+    // Set by the constructor from create(), where their defaults are.
+    double sigma_, threshold_, scaleTol_, orientTol_;
+    int minInliers_;
+    double acceptFraction_;
+    int maxIterations_, maxFitIterations_;
+    double maxScaleChange_;
+    // Not in create().
     int restartSupport_ = 40;
     int minVisible_ = 40;
 };

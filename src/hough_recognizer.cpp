@@ -402,11 +402,7 @@ public:
         ambiguityRatio_ = ratio;
     }
     int getMaxClusters() const CV_OVERRIDE { return maxClusters_; }
-    void setMaxClusters(int n) CV_OVERRIDE
-    {
-        CV_CheckGE(n, 1, "maxClusters must be at least 1");
-        maxClusters_ = n;
-    }
+    void setMaxClusters(int n) CV_OVERRIDE { maxClusters_ = checkedValue(n, n >= 1, "maxClusters must be at least 1"); }
     void setIntrinsics(const Matx33d& K) CV_OVERRIDE
     {
         checkIntrinsics(K);
@@ -454,19 +450,13 @@ public:
     void read(const FileNode& fn) CV_OVERRIDE
     {
         checkFormatHeader(fn, getDefaultName(), kRecognizerFormatVersion);
-        int method = method_, maxClusters = maxClusters_, hasK = 0;
-        double ambiguity = 0.;  // formats 1-3: no ratio test
-        readOptional(fn, "method", method);
         const OperatingPoint operating = readOperatingPoint(fn);
-        readOptional(fn, "ambiguityRatio", ambiguity);
-        readOptional(fn, "maxClusters", maxClusters);
-        readOptional(fn, "hasIntrinsics", hasK);
-        Matx33d K = Matx33d::eye();
-        readOptional(fn, "intrinsics", K);
+        const int hasK = readOr(fn, "hasIntrinsics", 0);
+        const Matx33d K = readOr(fn, "intrinsics", Matx33d::eye());
         HoughRecognizerImpl check{ Ptr<Feature2D>(), Ptr<DescriptorMatcher>() };
-        check.setMethod(method);
-        check.setMaxClusters(maxClusters);
-        check.setAmbiguityRatio(ambiguity);
+        check.setMethod(readOr(fn, "method", method_));
+        check.setMaxClusters(readOr(fn, "maxClusters", maxClusters_));
+        check.setAmbiguityRatio(readOr(fn, "ambiguityRatio", 0.));  // formats 1-3: no ratio test
         if (hasK)
             checkIntrinsics(K);
         const FileNode dbNode = fn["database"];
@@ -484,10 +474,10 @@ public:
         readChild(fn, "affine", affine_);
         readChild(fn, "homography", homography_);
         readChild(fn, "twoPlane", twoPlane_);
-        method_ = method;
-        maxClusters_ = maxClusters;
+        method_ = check.method_;
+        maxClusters_ = check.maxClusters_;
         operating_ = operating;
-        ambiguityRatio_ = ambiguity;
+        ambiguityRatio_ = check.ambiguityRatio_;
         hasK_ = hasK != 0;
         K_ = hasK_ ? K : Matx33d();
         viewK_ = viewK;

@@ -102,6 +102,13 @@ template <typename T> inline void readOptional(const FileNode& fn, const char* k
     readValue(n, value);
 }
 
+//! `key`'s value when present (checked as readOptional() does), else `fallback`.
+template <typename T> inline T readOr(const FileNode& fn, const char* key, T fallback)
+{
+    readOptional(fn, key, fallback);
+    return fallback;
+}
+
 template <typename T> inline void readRequired(const FileNode& fn, const char* key, T& value)
 {
     const FileNode n = fn[key];
@@ -110,6 +117,15 @@ template <typename T> inline void readRequired(const FileNode& fn, const char* k
     if (!nodeHasType(n, &value))
         CV_Error_(Error::StsParseError, ("'%s' has the wrong type", key));
     readValue(n, value);
+}
+
+/** A setter's check: `value` when `valid`, else a cv::Exception (StsOutOfRange) that gives `rule`
+and the value. A read() that goes through the setters checks what it reads the same way. */
+template <typename T> inline T checkedValue(T value, bool valid, const char* rule)
+{
+    if (!valid)
+        CV_Error_(Error::StsOutOfRange, ("%s (got %s)", rule, std::to_string(value).c_str()));
+    return value;
 }
 
 /** Algorithm::read() with the strong guarantee: `impl.readParameters(fn)` runs on a copy,

@@ -106,21 +106,18 @@ public:
     double getLocationBin() const CV_OVERRIDE { return locationBin_; }
     void setLocationBin(double fraction) CV_OVERRIDE
     {
-        CV_Check(fraction, fraction > 0, "locationBin must be positive");
-        locationBin_ = fraction;
+        locationBin_ = checkedValue(fraction, fraction > 0, "locationBin must be positive");
     }
     int getMinVotes() const CV_OVERRIDE { return minVotes_; }
     void setMinVotes(int votes) CV_OVERRIDE
     {
-        CV_CheckGE(votes, 1, "minVotes must be at least 1");
-        minVotes_ = votes;
+        minVotes_ = checkedValue(votes, votes >= 1, "minVotes must be at least 1");
     }
 
     int getMaxBinsPerView() const CV_OVERRIDE { return maxBinsPerView_; }
     void setMaxBinsPerView(int n) CV_OVERRIDE
     {
-        CV_CheckGE(n, 1, "maxBinsPerView must be at least 1");
-        maxBinsPerView_ = n;
+        maxBinsPerView_ = checkedValue(n, n >= 1, "maxBinsPerView must be at least 1");
     }
 
     void write(FileStorage& fs) const CV_OVERRIDE
@@ -136,18 +133,11 @@ public:
     void readParameters(const FileNode& fn)
     {
         checkFormatHeader(fn, getDefaultName(), 1);
-        double o = orientationBin_, s = scaleBin_, l = locationBin_;
-        int v = minVotes_, maxBins = maxBinsPerView_;
-        readOptional(fn, "orientationBin", o);
-        readOptional(fn, "scaleBin", s);
-        readOptional(fn, "locationBin", l);
-        readOptional(fn, "minVotes", v);
-        readOptional(fn, "maxBinsPerView", maxBins);
-        setOrientationBin(o);
-        setScaleBin(s);
-        setLocationBin(l);
-        setMinVotes(v);
-        setMaxBinsPerView(maxBins);
+        setOrientationBin(readOr(fn, "orientationBin", orientationBin_));
+        setScaleBin(readOr(fn, "scaleBin", scaleBin_));
+        setLocationBin(readOr(fn, "locationBin", locationBin_));
+        setMinVotes(readOr(fn, "minVotes", minVotes_));
+        setMaxBinsPerView(readOr(fn, "maxBinsPerView", maxBinsPerView_));
     }
 
 private:

@@ -131,27 +131,17 @@ public:
     double getMaxRelativeError() const CV_OVERRIDE { return maxRelativeError_; }
     void setMaxRelativeError(double e) CV_OVERRIDE
     {
-        CV_Check(e, e > 0, "maxRelativeError must be positive");
-        maxRelativeError_ = e;
+        maxRelativeError_ = checkedValue(e, e > 0, "maxRelativeError must be positive");
     }
     double getMinEigenGap() const CV_OVERRIDE { return minEigenGap_; }
-    void setMinEigenGap(double g) CV_OVERRIDE
-    {
-        CV_Check(g, g >= 0, "minEigenGap must be >= 0");
-        minEigenGap_ = g;
-    }
+    void setMinEigenGap(double g) CV_OVERRIDE { minEigenGap_ = checkedValue(g, g >= 0, "minEigenGap must be >= 0"); }
     int getMaxSecondClusters() const CV_OVERRIDE { return maxSecondClusters_; }
     void setMaxSecondClusters(int n) CV_OVERRIDE
     {
-        CV_CheckGE(n, 0, "maxSecondClusters must be >= 0");
-        maxSecondClusters_ = n;
+        maxSecondClusters_ = checkedValue(n, n >= 0, "maxSecondClusters must be >= 0");
     }
     double getMaskRadius() const CV_OVERRIDE { return maskRadius_; }
-    void setMaskRadius(double px) CV_OVERRIDE
-    {
-        CV_Check(px, px >= 0, "maskRadius must be >= 0");
-        maskRadius_ = px;
-    }
+    void setMaskRadius(double px) CV_OVERRIDE { maskRadius_ = checkedValue(px, px >= 0, "maskRadius must be >= 0"); }
 
     void write(FileStorage& fs) const CV_OVERRIDE
     {
@@ -168,25 +158,14 @@ public:
     void readParameters(const FileNode& fn)
     {
         checkFormatHeader(fn, getDefaultName(), kFormatVersion);
-        double e = maxError_, re = maxRelativeError_, g = minEigenGap_, r = maskRadius_;
-        int n = maxSecondClusters_;
-        readOptional(fn, "maxError", e);
-        readOptional(fn, "maxRelativeError", re);
-        bool robust = robustSecondSeed_, search = secondPlaneSearch_;
-        readOptional(fn, "robustSecondSeed", robust);
-        readOptional(fn, "secondPlaneSearch", search);
-        readOptional(fn, "minEigenGap", g);
-        readOptional(fn, "maxSecondClusters", n);
-        readOptional(fn, "maskRadius", r);
-        int refinement = POSE_REFINE_NONE;
-        readOptional(fn, "poseRefinement", refinement);
-        setMaxError(e);
-        setMaxRelativeError(re);
-        setRobustSecondSeed(robust);
-        setSecondPlaneSearch(search);
-        setMinEigenGap(g);
-        setMaxSecondClusters(n);
-        setMaskRadius(r);
+        setMaxError(readOr(fn, "maxError", maxError_));
+        setMaxRelativeError(readOr(fn, "maxRelativeError", maxRelativeError_));
+        setRobustSecondSeed(readOr(fn, "robustSecondSeed", robustSecondSeed_));
+        setSecondPlaneSearch(readOr(fn, "secondPlaneSearch", secondPlaneSearch_));
+        setMinEigenGap(readOr(fn, "minEigenGap", minEigenGap_));
+        setMaxSecondClusters(readOr(fn, "maxSecondClusters", maxSecondClusters_));
+        setMaskRadius(readOr(fn, "maskRadius", maskRadius_));
+        int refinement = readOr(fn, "poseRefinement", (int)POSE_REFINE_NONE);
         if (refinement != POSE_REFINE_NONE && refinement >= 0 && refinement <= POSE_REFINE_OPENGV &&
             !isPoseRefinementAvailable(refinement))
         {
@@ -200,11 +179,13 @@ public:
 private:
     TwoPlaneThresholds thresholds() const { return TwoPlaneThresholds{ maxError_, maxRelativeError_, minEigenGap_ }; }
 
-    // maxRelativeError 0.3: the 10th percentile of structureless near-identity pairs (0.29-0.35
-    // at every parallax); the true pairs of real scenes reach 0.24 (doc/notes.md).
-    double maxError_ = 0.03, maxRelativeError_ = 0.3, minEigenGap_ = 0.02;
-    int maxSecondClusters_ = 10;
-    double maskRadius_ = 4.;
+    // Set by the constructor from create(), where their defaults are. Why maxRelativeError is
+    // 0.3: the 10th percentile of structureless near-identity pairs (0.29-0.35 at every
+    // parallax); the true pairs of real scenes reach 0.24 (doc/notes.md).
+    double maxError_, maxRelativeError_, minEigenGap_;
+    int maxSecondClusters_;
+    double maskRadius_;
+    // Not in create().
     int poseRefinement_ = POSE_REFINE_NONE;
     bool robustSecondSeed_ = true;
     bool secondPlaneSearch_ = true;

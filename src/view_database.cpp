@@ -213,8 +213,7 @@ public:
     int getMaxKeypoints() const CV_OVERRIDE { return maxKeypoints_; }
     void setMaxKeypoints(int n) CV_OVERRIDE
     {
-        CV_CheckGE(n, 0, "maxKeypoints must be >= 0 (0: no cap)");
-        maxKeypoints_ = n;
+        maxKeypoints_ = checkedValue(n, n >= 0, "maxKeypoints must be >= 0 (0: no cap)");
     }
 
     void match(InputArray queryDescriptors, std::vector<DMatch>& matches) const CV_OVERRIDE
@@ -267,8 +266,7 @@ public:
     double getRatio() const CV_OVERRIDE { return ratio_; }
     void setRatio(double ratio) CV_OVERRIDE
     {
-        CV_Check(ratio, ratio > 0 && ratio <= 1, "ratio must be in (0, 1]");
-        ratio_ = ratio;
+        ratio_ = checkedValue(ratio, ratio > 0 && ratio <= 1, "ratio must be in (0, 1]");
     }
     double getDistinctiveness() const CV_OVERRIDE { return distinctiveness_; }
     void setDistinctiveness(double ratio) CV_OVERRIDE
@@ -323,18 +321,10 @@ public:
         checkFormatHeader(fn, getDefaultName(), kDatabaseFormatVersion);
         ViewDatabaseImpl next(readFeatures(fn), userMatcher_, ratio_, knn_);
         next.featuresGiven_ = featuresGiven_;
-        int maxKeypoints = maxKeypoints_;
-        double ratio = ratio_;
-        int knn = knn_;
-        readOptional(fn, "ratio", ratio);
-        readOptional(fn, "knn", knn);
-        readOptional(fn, "maxKeypoints", maxKeypoints);
-        double distinctiveness = 0.;  // format 2 and older: off
-        readOptional(fn, "distinctiveness", distinctiveness);
-        next.setDistinctiveness(distinctiveness);
-        next.setRatio(ratio);
-        next.setKnn(knn);
-        next.setMaxKeypoints(maxKeypoints);
+        next.setDistinctiveness(readOr(fn, "distinctiveness", 0.));  // format 2 and older: off
+        next.setRatio(readOr(fn, "ratio", ratio_));
+        next.setKnn(readOr(fn, "knn", knn_));
+        next.setMaxKeypoints(readOr(fn, "maxKeypoints", maxKeypoints_));
         FileNode views = fn["views"];
         if (!views.empty() && !views.isSeq())
             CV_Error(Error::StsParseError, "ViewDatabase::read: 'views' must be a sequence");

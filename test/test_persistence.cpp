@@ -4,6 +4,9 @@
 // What a saved model keeps (the caller's detector, the detector's name and stored
 // parameters), and that a model which fails to validate changes nothing.
 #include "test_precomp.hpp"
+
+#include <set>
+#include <sstream>
 #include "test_synthetic.hpp"
 
 namespace opencv_test { namespace {
@@ -145,6 +148,42 @@ TEST(Recog3D_Persistence, failed_read_leaves_the_recognizer_as_it_was)
     EXPECT_EQ(3, rec->getDatabase()->getNumViews());
     EXPECT_EQ(3, rec->getHough()->getMinVotes());
     EXPECT_EQ(modelString(other), modelString(rec));
+}
+
+// Every read() checks what it reads as the setters do: each parameter of each stage, taken
+// from the stage's own file (so a parameter added later is covered too), set out of range,
+// is refused. Flags (any integer reads as true or false) are the only keys left out.
+TEST(Recog3D_Persistence, every_stage_refuses_every_out_of_range_parameter)
+{
+    const std::vector<Ptr<Algorithm> > stages = { SimilarityHough::create(), AffineHoughVerifier::create(),
+                                                  HomographyHoughVerifier::create(),
+                                                  TwoPlaneEpipolarConsistency::create() };
+    const std::set<String> flags = { "name", "format_version", "secondPlaneSearch", "robustSecondSeed" };
+    int refused = 0;
+    for (const Ptr<Algorithm>& stage : stages)
+    {
+        const String good = modelString(stage);
+        FileStorage in(good, FileStorage::READ | FileStorage::MEMORY);
+        const FileNode node = in[stage->getDefaultName()];
+        for (FileNodeIterator it = node.begin(); it != node.end(); ++it)
+        {
+            const String key = (*it).name();
+            if (flags.count(key))
+                continue;
+            std::ostringstream value;
+            value << key << ": ";
+            const size_t at = good.find(value.str());
+            ASSERT_NE(String::npos, at) << key;
+            const size_t end = good.find('\n', at);
+            const String spoiled = good.substr(0, at) + value.str() + "-1000000" + good.substr(end);
+            FileStorage fs(spoiled, FileStorage::READ | FileStorage::MEMORY);
+            EXPECT_THROW(stage->read(fs[stage->getDefaultName()]), cv::Exception)
+                << stage->getDefaultName() << "." << key;
+            refused++;
+        }
+        EXPECT_EQ(good, modelString(stage)) << "a refused read changed " << stage->getDefaultName();
+    }
+    EXPECT_GE(refused, 25);
 }
 
 // The stages' own read() has the strong guarantee too: the third value fails, the first two

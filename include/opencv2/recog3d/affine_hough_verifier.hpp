@@ -79,19 +79,19 @@ public:
                                           int numInliers, Size trainSize, Size querySize,
                                           double databaseShare = 1.) const = 0;
 
-    //! Fewest inliers to accept (default 3); see create().
+    //! Fewest inliers to accept (default: create()).
     CV_WRAP virtual int getMinInliers() const = 0;
     //! Sets the fewest inliers to accept (>= 3; throws otherwise).
     CV_WRAP virtual void setMinInliers(int n) = 0;
-    //! The P(m|f) needed to accept (default 0.98); see create().
+    //! The P(m|f) needed to accept (default: create()).
     CV_WRAP virtual double getMinProbability() const = 0;
     //! Sets the P(m|f) needed to accept, in [0, 1].
     CV_WRAP virtual void setMinProbability(double p) = 0;
-    //! The prior P(m) of Lowe's model (default 0.01); see create().
+    //! The prior P(m) of Lowe's model (default: create()).
     CV_WRAP virtual double getPriorProbability() const = 0;
     //! Sets the prior P(m), in (0, 1).
     CV_WRAP virtual void setPriorProbability(double p) = 0;
-    //! Cap on the fit / re-collection rounds (default 10); see create().
+    //! Cap on the fit / re-collection rounds (default: create()).
     CV_WRAP virtual int getMaxIterations() const = 0;
     //! Sets the cap on the fit / re-collection rounds (>= 1).
     CV_WRAP virtual void setMaxIterations(int n) = 0;

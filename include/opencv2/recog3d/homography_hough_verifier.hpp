@@ -105,39 +105,39 @@ public:
                                         const Matx33d& seedTransform = Matx33d::zeros(),
                                         Size trainSize = Size(), Size querySize = Size()) const = 0;
 
-    //! Scale of the damping f(e/sigma), px (default 1.5); see the class description.
+    //! Scale of the damping f(e/sigma), px (default: create()); see the class description.
     CV_WRAP virtual double getSigma() const = 0;
     //! Sets the damping scale sigma (px, > 0).
     CV_WRAP virtual void setSigma(double px) = 0;
-    //! Largest transfer error of an inlier, px (default 3).
+    //! Largest transfer error of an inlier, px (default: create()).
     CV_WRAP virtual double getInlierThreshold() const = 0;
     //! Sets the largest transfer error of an inlier (px, > 0).
     CV_WRAP virtual void setInlierThreshold(double px) = 0;
-    //! Largest disagreement, in octaves, between a match's scale ratio and the local scale of H (default 0.5).
+    //! Largest disagreement, in octaves, between a match's scale ratio and the local scale of H (default: create()).
     CV_WRAP virtual double getScaleTolerance() const = 0;
     //! Sets the scale tolerance (octaves, > 0).
     CV_WRAP virtual void setScaleTolerance(double octaves) = 0;
-    //! Largest disagreement, in degrees, with the local rotation of H (0: not checked; default 30).
+    //! Largest disagreement, in degrees, with the local rotation of H (0: not checked; default: create()).
     CV_WRAP virtual double getOrientationTolerance() const = 0;
     //! Sets the orientation tolerance (degrees, >= 0; 0 disables the check).
     CV_WRAP virtual void setOrientationTolerance(double degrees) = 0;
-    //! Fewest inliers of a valid homography (default 6).
+    //! Fewest inliers of a valid homography (default: create()).
     CV_WRAP virtual int getMinInliers() const = 0;
     //! Sets the fewest inliers of a valid homography (>= 4).
     CV_WRAP virtual void setMinInliers(int n) = 0;
-    //! The inlier fraction that accepts a valid homography on its own (default 0.3).
+    //! The inlier fraction that accepts a valid homography on its own (default: create()).
     CV_WRAP virtual double getAcceptFraction() const = 0;
     //! Sets the inlier fraction that accepts (in [0, 1]; 1 leaves every valid H undecided).
     CV_WRAP virtual void setAcceptFraction(double fraction) = 0;
-    //! Cap on the fit / re-collection rounds of one run (default 5).
+    //! Cap on the fit / re-collection rounds of one run (default: create()).
     CV_WRAP virtual int getMaxIterations() const = 0;
     //! Sets the cap on the fit / re-collection rounds (>= 1).
     CV_WRAP virtual void setMaxIterations(int n) = 0;
-    //! Cap on the Levenberg-Marquardt steps of one fit (default 20).
+    //! Cap on the Levenberg-Marquardt steps of one fit (default: create()).
     CV_WRAP virtual int getMaxFitIterations() const = 0;
     //! Sets the cap on the Levenberg-Marquardt steps of one fit (>= 1).
     CV_WRAP virtual void setMaxFitIterations(int n) = 0;
-    //! Largest ratio of the local scale of H between two points of the training view (default 10).
+    //! Largest ratio of the local scale of H between two points of the training view (default: create()).
     CV_WRAP virtual double getMaxScaleChange() const = 0;
     //! Sets the largest local scale ratio over the training view (>= 1).
     CV_WRAP virtual void setMaxScaleChange(double factor) = 0;

@@ -67,19 +67,19 @@ public:
                                  const std::vector<Size>& viewSizes,
                                  CV_OUT std::vector<HoughCluster>& clusters) const = 0;
 
-    //! Width of an orientation bin, degrees (default 30).
+    //! Width of an orientation bin, degrees (default: create()).
     CV_WRAP virtual double getOrientationBin() const = 0;
     //! Sets the orientation bin width: degrees in (0, 180] that divide 360.
     CV_WRAP virtual void setOrientationBin(double degrees) = 0;
-    //! Scale factor spanned by one scale bin (default 2).
+    //! Scale factor spanned by one scale bin (default: create()).
     CV_WRAP virtual double getScaleBin() const = 0;
     //! Sets the scale factor of one bin (> 1).
     CV_WRAP virtual void setScaleBin(double factor) = 0;
-    //! Location bin width as a fraction of the view's larger side (times the bin's scale; default 0.25).
+    //! Location bin width as a fraction of the view's larger side (times the bin's scale; default: create()).
     CV_WRAP virtual double getLocationBin() const = 0;
     //! Sets the location bin width fraction (> 0).
     CV_WRAP virtual void setLocationBin(double fraction) = 0;
-    //! Fewest distinct matches of a returned bin (default 3).
+    //! Fewest distinct matches of a returned bin (default: create()).
     CV_WRAP virtual int getMinVotes() const = 0;
     //! Sets the fewest distinct matches of a returned bin (>= 1).
     CV_WRAP virtual void setMinVotes(int votes) = 0;

@@ -175,7 +175,7 @@ public:
     CV_WRAP virtual bool computePose(CV_IN_OUT TwoPlaneResult& result, const Matx33d& K1, const Matx33d& K2,
                                      InputArray points1, InputArray points2) const = 0;
 
-    //! The Eq. 7 error below which a pair is consistent (dimensionless, default 0.03).
+    //! The Eq. 7 error below which a pair is consistent (dimensionless, default: create()).
     CV_WRAP virtual double getMaxError() const = 0;
     //! Sets the Eq. 7 acceptance threshold (> 0).
     CV_WRAP virtual void setMaxError(double maxError) = 0;
@@ -191,20 +191,20 @@ public:
     CV_WRAP virtual bool getRobustSecondSeed() const = 0;
     //! Turns the robust second seed of verify() on or off.
     CV_WRAP virtual void setRobustSecondSeed(bool on) = 0;
-    //! The largest `relativeError` (Eq. 7 over the parallax) of a consistent pair (default 0.3).
+    //! The largest `relativeError` (Eq. 7 over the parallax) of a consistent pair (default: create()).
     CV_WRAP virtual double getMaxRelativeError() const = 0;
     //! Sets the relative-error acceptance threshold (> 0).
     CV_WRAP virtual void setMaxRelativeError(double maxRelativeError) = 0;
-    //! Relative eigen-gap of H2^-1 H1 below which the pair gives no 3D evidence (default 0.02).
+    //! Relative eigen-gap of H2^-1 H1 below which the pair gives no 3D evidence (default: create()).
     CV_WRAP virtual double getMinEigenGap() const = 0;
     //! Sets the smallest relative eigen-gap (>= 0).
     CV_WRAP virtual void setMinEigenGap(double gap) = 0;
-    //! How many further clusters verify() tries for H2 (default 10).
+    //! How many further clusters verify() tries for H2 (default: create()).
     CV_WRAP virtual int getMaxSecondClusters() const = 0;
     /** @brief Sets how many further clusters verify() tries for H2 (>= 0; throws below; 0: only the
     robust seed, when on). To turn the search off, use setSecondPlaneSearch(false). */
     CV_WRAP virtual void setMaxSecondClusters(int n) = 0;
-    //! Radius (px) masked around every H1 inlier before H2 is fitted (default 4).
+    //! Radius (px) masked around every H1 inlier before H2 is fitted (default: create()).
     CV_WRAP virtual double getMaskRadius() const = 0;
     //! Sets the mask radius around H1 inliers (px, >= 0).
     CV_WRAP virtual void setMaskRadius(double px) = 0;

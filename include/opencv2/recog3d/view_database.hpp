@@ -112,11 +112,11 @@ public:
     //! Sizes of every view image, indexed by view.
     virtual const std::vector<Size>& viewSizes() const = 0;
 
-    //! Threshold of the ratio test: nearest over nearest-other-label distance must be below it (default 0.8).
+    //! Threshold of the ratio test: nearest over nearest-other-label distance must be below it (default: create()).
     CV_WRAP virtual double getRatio() const = 0;
     //! Sets the ratio-test threshold, in (0, 1].
     CV_WRAP virtual void setRatio(double ratio) = 0;
-    //! Neighbours fetched per query descriptor (to find one with another label; default 6).
+    //! Neighbours fetched per query descriptor (to find one with another label; default: create()).
     CV_WRAP virtual int getKnn() const = 0;
     //! Sets the neighbours fetched per query descriptor (>= 2).
     CV_WRAP virtual void setKnn(int knn) = 0;
