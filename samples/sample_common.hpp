@@ -42,6 +42,8 @@ public:
     }
     int argc() const { return (int)args_.size(); }
     char** argv() { return ptrs_.data(); }
+    //! The arguments that are not options, in their order.
+    const std::vector<std::string>& positional() const { return positional_; }
 
 private:
     bool rewrite(int argc, char** argv, const char* keys, std::string& error)
@@ -63,12 +65,14 @@ private:
                     (isHelp ? flags : valued).insert(n);
         }
         args_.assign(argv, argv + (argc > 0 ? 1 : 0));
+        positional_.clear();
         for (int i = 1; i < argc; i++)
         {
             const std::string a = argv[i];
             if (a.size() < 2 || a[0] != '-' || (a[1] >= '0' && a[1] <= '9'))
             {
                 args_.push_back(a);
+                positional_.push_back(a);
                 continue;
             }
             const std::string body = a.substr(a[1] == '-' ? 2 : 1);
@@ -101,12 +105,10 @@ private:
         return true;
     }
 
-    std::vector<std::string> args_;
+    std::vector<std::string> args_, positional_;
     std::vector<char*> ptrs_;
 };
 
-/** Prints the usage when --help is given or a required key is missing. Returns the exit
-code to leave with (0 after --help, 1 for a missing key), or -1 to go on. */
 //! The usage, and the two option forms that ArgvWithValues accepts.
 inline void printUsage(const cv::CommandLineParser& parser)
 {
@@ -114,6 +116,8 @@ inline void printUsage(const cv::CommandLineParser& parser)
     std::cout << "Options take their value as --key=value or as --key value." << std::endl;
 }
 
+/** Prints the usage when --help is given or a required key is missing. Returns the exit
+code to leave with (0 after --help, 1 for a missing key), or -1 to go on. */
 inline int helpExitCode(const cv::CommandLineParser& parser, std::initializer_list<const char*> required)
 {
     bool missing = false;
@@ -311,6 +315,16 @@ struct Figure
 inline void writeImage(const std::string& path, const cv::Mat& image)
 {
     if (!cv::imwrite(path, image))
+        CV_Error(cv::Error::StsError, "cannot write " + path);
+}
+
+//! Writes `text` to `path`; throws a cv::Exception naming the file when it cannot.
+inline void writeTextFile(const std::string& path, const std::string& text)
+{
+    std::ofstream out(path);
+    out << text;
+    out.close();
+    if (!out)
         CV_Error(cv::Error::StsError, "cannot write " + path);
 }
 

@@ -10,7 +10,6 @@
 #include "sample_common.hpp"
 
 #include <algorithm>
-#include <cctype>
 #include <cstdio>
 #include <iostream>
 
@@ -33,40 +32,33 @@ const char* kKeys =
 //! A camera index ("0", "1", ...) rather than a file name.
 bool isCameraIndex(const std::string& source)
 {
-    return !source.empty() &&
-           std::all_of(source.begin(), source.end(), [](char c) { return std::isdigit((unsigned char)c) != 0; });
+    return !source.empty() && source.find_first_not_of("0123456789") == std::string::npos;
 }
 
 cv::VideoCapture openVideo(const std::string& source)
 {
     cv::VideoCapture cap;
-    const bool camera = isCameraIndex(source);
-    if (camera)
-        cap.open(std::stoi(source));
-    else
-        cap.open(source);
-    if (!cap.isOpened())
-        CV_Error(cv::Error::StsError, "cannot open video " + source);
-    return cap;
+    if (isCameraIndex(source) ? cap.open(std::stoi(source)) : cap.open(source))
+        return cap;
+    CV_Error(cv::Error::StsError, "cannot open video " + source);
 }
 
 cv::Rect parseRoi(const std::string& s)
 {
     cv::Rect r;
-    if (std::sscanf(s.c_str(), "%d,%d,%d,%d", &r.x, &r.y, &r.width, &r.height) != 4 || r.width <= 0 ||
-        r.height <= 0)
+    if (std::sscanf(s.c_str(), "%d,%d,%d,%d", &r.x, &r.y, &r.width, &r.height) != 4 || r.empty())
         CV_Error(cv::Error::StsBadArg, "--roi must be x,y,w,h with positive w and h, not " + s);
     return r;
 }
 
-cv::Mat toGray(const cv::Mat& frame)
+//! The frame in BGR (for drawing) and in gray (for recognition).
+void convertFrame(const cv::Mat& frame, cv::Mat& bgr, cv::Mat& gray)
 {
-    cv::Mat gray;
-    if (frame.channels() == 1)
-        gray = frame;
-    else
-        cv::cvtColor(frame, gray, frame.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
-    return gray;
+    const int ch = frame.channels();
+    bgr = ch == 3 ? frame.clone() : cv::Mat();
+    if (ch != 3)
+        cv::cvtColor(frame, bgr, ch == 1 ? cv::COLOR_GRAY2BGR : cv::COLOR_BGRA2BGR);
+    cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
 }
 
 } // namespace
@@ -76,9 +68,7 @@ int main(int argc, char** argv)
     ArgvWithValues args;
     if (!args.parse(argc, argv, kKeys))
         return 1;
-    argc = args.argc();  // later code reads argv too: let it see the --key=value form
-    argv = args.argv();
-    cv::CommandLineParser parser(argc, argv, kKeys);
+    cv::CommandLineParser parser(args.argc(), args.argv(), kKeys);
     parser.about("Recognize trained objects frame by frame in a video file or camera stream.");
     if (parser.has("help"))
     {
@@ -104,10 +94,11 @@ int main(int argc, char** argv)
             for (int i = 0; i <= trainFrame; i++)
                 if (!cap.read(frame))
                     CV_Error(cv::Error::StsError, "the video has no frame " + std::to_string(trainFrame));
-            const cv::Rect inside = roi & cv::Rect(0, 0, frame.cols, frame.rows);
-            if (inside != roi)
+            if ((roi & cv::Rect(0, 0, frame.cols, frame.rows)) != roi)
                 CV_Error(cv::Error::StsBadArg, "--roi lies outside the frame");
-            rec->addView(toGray(frame)(roi).clone(), "object");
+            cv::Mat bgr, gray;
+            convertFrame(frame, bgr, gray);
+            rec->addView(gray(roi).clone(), "object");
             viewSizes.push_back(roi.size());
             std::cout << "trained on frame " << trainFrame << ", region " << roi << "\n";
             // A file plays again from the start; a camera goes on.
@@ -142,9 +133,11 @@ int main(int argc, char** argv)
                 CV_Error(cv::Error::StsError, "the video has no frame " + std::to_string(start));
         for (int n = start; (maxFrames <= 0 || n < start + maxFrames) && cap.read(frame); n++)
         {
+            cv::Mat canvas, gray;
+            convertFrame(frame, canvas, gray);
             const double t0 = nowMs();
             std::vector<cv::Detection> dets;
-            rec->recognize(toGray(frame), dets);
+            rec->recognize(gray, dets);
             const double ms = nowMs() - t0;
             times.push_back(ms);
             framesWithDetection += !dets.empty();
@@ -155,9 +148,6 @@ int main(int argc, char** argv)
                             d.has3D && d.geometry.decision == cv::TWO_PLANE_CONSISTENT ? ", 3D-verified" : "");
             std::printf("\n");
 
-            cv::Mat canvas = frame.channels() == 3 ? frame.clone() : cv::Mat();
-            if (canvas.empty())
-                cv::cvtColor(frame, canvas, frame.channels() == 1 ? cv::COLOR_GRAY2BGR : cv::COLOR_BGRA2BGR);
             for (const cv::Detection& d : dets)
                 drawOutline(canvas, viewSizes[d.view], d, cv::Scalar(0, 0, 255));
             char text[64];

@@ -34,16 +34,6 @@ inline std::string jsonNumber(double v)
     return o.str();
 }
 
-//! Writes `text` to `path`; throws a cv::Exception naming the file when it cannot.
-inline void writeTextFile(const std::string& path, const std::string& text)
-{
-    std::ofstream out(path);
-    out << text;
-    out.close();
-    if (!out)
-        CV_Error(cv::Error::StsError, "cannot write " + path);
-}
-
 //! Closes `out`, a stream written to `path`; throws a cv::Exception naming it when a write failed.
 inline void closeWritten(std::ofstream& out, const std::string& path)
 {
