@@ -131,11 +131,10 @@ public:
     CV_WRAP virtual void setMaxKeypoints(int n) = 0;
     /** The training-side ratio (see the class description): a match to training keypoint t is
     kept only when its distance is below distinctiveness x (t's distance to the nearest
-    descriptor of another label among its k neighbours); 0 (the default) turns the test off.
-    At 0.8 it lowered TPR at FPR 0 and AUC on both recognition dev sets, while fewer absent
-    products were accepted (doc/results.md), hence off by default. Takes effect
-    at the next train(), which computes those distances: one kNN search of every training
-    descriptor, about the cost of matching a query with all of them (doc/perf.md). */
+    descriptor of another label among its k neighbours); 0 (the default) turns the test off
+    (doc/results.md measures it on the dev sets). Takes effect at the next train(), which
+    computes those distances: one kNN search of every training descriptor, about the cost of
+    matching a query with all of them. */
     CV_WRAP virtual double getDistinctiveness() const = 0;
     //! Sets the training-side ratio: 0 (off) or in (0, 1]; throws for another value. Train again after it.
     CV_WRAP virtual void setDistinctiveness(double ratio) = 0;
