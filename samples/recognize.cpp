@@ -97,18 +97,9 @@ int main(int argc, char** argv)
         else
         {
             rec = cv::HoughRecognizer::create();
-            const int method = methodFromName(parser.get<std::string>("method"));
-            if (method < 0)
-                CV_Error(cv::Error::StsBadArg, "unknown --method " + parser.get<std::string>("method"));
-            rec->setMethod(method);
+            rec->setMethod(methodFromName(parser.get<std::string>("method")));
             views = readTrain(positional[0]);
-            for (const View& v : views)
-            {
-                viewImages.push_back(cv::imread(v.path, cv::IMREAD_GRAYSCALE));
-                if (viewImages.back().empty())
-                    CV_Error(cv::Error::StsError, "cannot read training view " + v.path);
-                rec->addView(viewImages.back(), v.label);
-            }
+            viewImages = addViews(*rec, views);
             rec->train();
         }
         if (!parser.get<std::string>("save").empty())

@@ -279,13 +279,27 @@ inline std::vector<View> readTrain(const std::string& train)
     return views;
 }
 
-//! The RecognitionMethod named lowe, homography or homography3d; -1 for another name.
+//! The RecognitionMethod named lowe, homography, homography3d or combined; throws for another name.
 inline int methodFromName(const std::string& name)
 {
     for (int m : { cv::RECOG3D_LOWE, cv::RECOG3D_HOMOGRAPHY, cv::RECOG3D_HOMOGRAPHY_3D, cv::RECOG3D_COMBINED })
         if (name == methodName(m))
             return m;
-    return -1;
+    CV_Error(cv::Error::StsBadArg, "unknown --method " + name);
+}
+
+//! Adds `views` to `rec` (to train after); returns their images.
+inline std::vector<cv::Mat> addViews(cv::HoughRecognizer& rec, const std::vector<View>& views)
+{
+    std::vector<cv::Mat> images;
+    for (const View& v : views)
+    {
+        images.push_back(cv::imread(v.path, cv::IMREAD_GRAYSCALE));
+        if (images.back().empty())
+            CV_Error(cv::Error::StsError, "cannot read training view " + v.path);
+        rec.addView(images.back(), v.label);
+    }
+    return images;
 }
 
 //! Draws the training view's outline mapped into the image by the detection, and its label.

@@ -26,24 +26,16 @@ const char* kKeys =
 
 int refinementFromName(const std::string& name)
 {
-    if (name == "none")
-        return cv::POSE_REFINE_NONE;
-    if (name == "ceres")
-        return cv::POSE_REFINE_CERES;
-    if (name == "opengv")
-        return cv::POSE_REFINE_OPENGV;
+    const char* names[] = { "none", "ceres", "opengv" };  // in PoseRefinement's order
+    for (int m = cv::POSE_REFINE_NONE; m <= cv::POSE_REFINE_OPENGV; m++)
+        if (name == names[m])
+            return m;
     CV_Error(cv::Error::StsBadArg, "--refine must be none, ceres or opengv, not " + name);
 }
 
 void printMatrix(const char* name, const cv::Matx33d& M)
 {
     std::cout << name << " = " << cv::Mat(M).reshape(1, 1) << "\n";
-}
-
-const char* decisionName(int d)
-{
-    return d == cv::TWO_PLANE_CONSISTENT ? "consistent" : d == cv::TWO_PLANE_INCONSISTENT ? "inconsistent"
-                                                                                            : "no 3D evidence";
 }
 
 } // namespace
@@ -53,9 +45,7 @@ int main(int argc, char** argv)
     ArgvWithValues args;
     if (!args.parse(argc, argv, kKeys))
         return 1;
-    argc = args.argc();  // later code reads argv too: let it see the --key=value form
-    argv = args.argv();
-    cv::CommandLineParser parser(argc, argv, kKeys);
+    cv::CommandLineParser parser(args.argc(), args.argv(), kKeys);
     parser.about("Two-view geometry of the paper for one image pair: H1, H2, F, epipoles, pose.");
     const int code = helpExitCode(parser, { "@image1", "@image2" });
     if (code >= 0)
@@ -131,7 +121,11 @@ int main(int argc, char** argv)
             }
             printMatrix("H2", g.H2);
             std::cout << "H2 inliers: " << g.inliers2.size() << "\n"
-                      << "two-plane check: " << decisionName(g.decision) << ", Eq. 7 error " << g.consistencyError
+                      << "two-plane check: "
+                      << (g.decision == cv::TWO_PLANE_CONSISTENT     ? "consistent"
+                          : g.decision == cv::TWO_PLANE_INCONSISTENT ? "inconsistent"
+                                                                     : "no 3D evidence")
+                      << ", Eq. 7 error " << g.consistencyError
                       << " (max " << rec->getTwoPlane()->getMaxError() << "), relative error " << g.relativeError
                       << " (max " << rec->getTwoPlane()->getMaxRelativeError() << ", parallax " << g.parallax
                       << ")\n";

@@ -78,14 +78,10 @@ int main(int argc, char** argv)
     try
     {
         const std::string source = parser.get<std::string>("video");
-        const int method = methodFromName(parser.get<std::string>("method"));
-        if (method < 0)
-            CV_Error(cv::Error::StsBadArg, "unknown --method " + parser.get<std::string>("method"));
         cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
-        rec->setMethod(method);
+        rec->setMethod(methodFromName(parser.get<std::string>("method")));
 
         cv::VideoCapture cap = openVideo(source);
-        std::vector<cv::Size> viewSizes;
         if (!parser.get<std::string>("roi").empty())
         {
             const cv::Rect roi = parseRoi(parser.get<std::string>("roi"));
@@ -99,7 +95,6 @@ int main(int argc, char** argv)
             cv::Mat bgr, gray;
             convertFrame(frame, bgr, gray);
             rec->addView(gray(roi).clone(), "object");
-            viewSizes.push_back(roi.size());
             std::cout << "trained on frame " << trainFrame << ", region " << roi << "\n";
             // A file plays again from the start; a camera goes on.
             if (!isCameraIndex(source))
@@ -109,25 +104,16 @@ int main(int argc, char** argv)
         {
             if (parser.get<std::string>("@train").empty())
                 CV_Error(cv::Error::StsBadArg, "give training images or --roi (see --help)");
-            for (const View& v : readTrain(parser.get<std::string>("@train")))
-            {
-                const cv::Mat img = cv::imread(v.path, cv::IMREAD_GRAYSCALE);
-                if (img.empty())
-                    CV_Error(cv::Error::StsError, "cannot read training view " + v.path);
-                rec->addView(img, v.label);
-                viewSizes.push_back(img.size());
-            }
+            addViews(*rec, readTrain(parser.get<std::string>("@train")));
         }
         rec->train();
 
-        const int maxFrames = parser.get<int>("max-frames");
-        const bool show = parser.get<int>("show") != 0;
+        const int maxFrames = parser.get<int>("max-frames"), start = std::max(0, parser.get<int>("start"));
         const std::string outPath = parser.get<std::string>("out");
         cv::VideoWriter writer;
         std::vector<double> times;
         int framesWithDetection = 0;
         cv::Mat frame;
-        const int start = std::max(0, parser.get<int>("start"));
         for (int n = 0; n < start; n++)
             if (!cap.read(frame))
                 CV_Error(cv::Error::StsError, "the video has no frame " + std::to_string(start));
@@ -149,29 +135,21 @@ int main(int argc, char** argv)
             std::printf("\n");
 
             for (const cv::Detection& d : dets)
-                drawOutline(canvas, viewSizes[d.view], d, cv::Scalar(0, 0, 255));
+                drawOutline(canvas, rec->getDatabase()->viewSizes()[d.view], d, cv::Scalar(0, 0, 255));
             char text[64];
             std::snprintf(text, sizeof(text), "frame %d  %.1f ms", n, ms);
             cv::putText(canvas, text, cv::Point(10, 25), cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 255, 0), 2);
-            if (!outPath.empty())
-            {
-                if (!writer.isOpened())
-                {
-                    const double fps = cap.get(cv::CAP_PROP_FPS);
-                    writer.open(outPath, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps > 0 ? fps : 25.,
-                                canvas.size());
-                    if (!writer.isOpened())
-                        CV_Error(cv::Error::StsError, "cannot write video " + outPath);
-                }
+            const double fps = cap.get(cv::CAP_PROP_FPS);
+            if (!outPath.empty() && !writer.isOpened() &&
+                !writer.open(outPath, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps > 0 ? fps : 25., canvas.size()))
+                CV_Error(cv::Error::StsError, "cannot write video " + outPath);
+            if (writer.isOpened())
                 writer.write(canvas);
-            }
-            if (show)
-            {
+            if (parser.get<int>("show") != 0)
                 cv::imshow("recog3d", canvas);
-                const int key = cv::waitKey(1) & 0xff;
-                if (key == 'q' || key == 27)
-                    break;
-            }
+            const int key = parser.get<int>("show") != 0 ? cv::waitKey(1) & 0xff : -1;
+            if (key == 'q' || key == 27)
+                break;
         }
         if (times.empty())
             CV_Error(cv::Error::StsError, "no frames read from " + source);
