@@ -61,9 +61,7 @@ struct SampsonResidual
 bool refinePoseCeres(const std::vector<Point2d>& p1, const std::vector<Point2d>& p2, const Matx33d& K1,
                      const Matx33d& K2, double lossScale, Matx33d& R, Vec3d& t)
 {
-    CV_Assert(p1.size() == p2.size() && lossScale > 0);
-    if (p1.size() < 5)
-        return false;
+    CV_Assert(p1.size() == p2.size() && p1.size() >= 5 && lossScale > 0);
     Vec3d rvec;
     Rodrigues(R, rvec);
     double q[4], tv[3] = { t[0], t[1], t[2] };

@@ -28,9 +28,7 @@ opengv::bearingVector_t bearing(const Matx33d& Ki, const Point2d& p)
 bool refinePoseOpenGV(const std::vector<Point2d>& p1, const std::vector<Point2d>& p2, const Matx33d& K1,
                       const Matx33d& K2, double gate, Matx33d& R, Vec3d& t)
 {
-    CV_Assert(p1.size() == p2.size() && gate > 0);
-    if (p1.size() < 5)
-        return false;
+    CV_Assert(p1.size() == p2.size() && p1.size() >= 5 && gate > 0);
     const Matx33d K1i = K1.inv(), K2i = K2.inv();
     Matx33d Rc = R;
     Vec3d tc = t;

@@ -13,7 +13,7 @@ namespace cv {
 namespace recog3d {
 
 /** Refines R and t (X2 = R X1 + t, |t| = 1, from a cheirality-checked start) on pixel
-correspondences p1 (view, intrinsics K1) and p2 (query, K2). Each returns false, with
+correspondences p1 (view, intrinsics K1) and p2 (query, K2), at least 5. Each returns false, with
 R and t unchanged, when the optimiser fails or gives non-finite values. */
 #ifdef HAVE_CERES
 //! Ceres: the Sampson error in pixels under a Cauchy loss of scale `lossScale` px.
