@@ -3,15 +3,15 @@
 //
 // Lowe's 4D Hough transform. A bin is (view, x, y, log-scale, orientation); the
 // location bin width depends on the scale bin (0.25 x view size x bin scale).
-// The votes are collected view by view: each match's 16 (bin, match) pairs, sorted,
-// so that a bin's matches are one run, in match order.
+// The votes are collected view by view: each match's 16 (bin, match) pairs, sorted, so
+// that a bin's votes are one run, in vote order (and so in match order).
 #include "precomp.hpp"
 #include "geometry.hpp"
 #include "persistence.hpp"
 
 #include <opencv2/core/utils/logger.hpp>
 
-#include <unordered_map>
+#include <climits>
 
 namespace cv {
 namespace {
@@ -35,18 +35,24 @@ struct BinKey
     }
 };
 
-struct BinKeyHash
-{
-    size_t operator()(const BinKey& k) const
-    {
-        const uint64_t a = (uint64_t)(uint32_t)k.x | (uint64_t)(uint32_t)k.y << 32;
-        const uint64_t b = (uint64_t)(uint32_t)k.s | (uint64_t)(uint32_t)k.o << 32;
-        return std::hash<uint64_t>()(a * 0x9E3779B97F4A7C15ull ^ b);
-    }
-};
-
 // Location bin indices beyond this are garbage input (coordinates near float limits).
 const double kMaxBinIndex = 1e6;
+
+//! One vote of a match for a bin.
+struct Vote
+{
+    BinKey key;
+    int seq, match;  // seq: the vote's place in vote order
+    bool operator<(const Vote& b) const { return key == b.key ? seq < b.seq : key < b.key; }
+};
+
+//! What vote() collects for one view, reused across the views of one call.
+struct ViewVotes
+{
+    std::vector<Vote> votes;
+    std::vector<std::pair<size_t, size_t> > runs;  // the bins: votes[first, second)
+    std::vector<int> queries;
+};
 
 //! A bin with enough votes: what orders the clusters, and its matches, keptMatches[begin, begin + size).
 struct Kept
@@ -162,12 +168,13 @@ private:
         }
         std::vector<Kept> kept;
         std::vector<int> keptMatches;
+        ViewVotes scratch;
         size_t refused = 0;
         for (int v = 0; v < nViews; v++)
             // A bin counts distinct query keypoints, so a view needs minVotes matches for any.
             if ((int)byView[v].size() >= minVotes_)
-                refused += vote(v, byView[v], queryKeypoints, viewKeypoints[v], viewSizes[v], matches, kept,
-                                keptMatches);
+                refused += vote(v, byView[v], queryKeypoints, viewKeypoints[v], viewSizes[v], matches, scratch,
+                                kept, keptMatches);
         if (refused)
             CV_LOG_WARNING(NULL, "recog3d: SimilarityHough: a view reached maxBinsPerView (" << maxBinsPerView_ << "); "
                                  << refused << " votes for new bins were dropped");
@@ -189,17 +196,14 @@ private:
     keypoints is kept; its matches are appended to keptMatches. */
     size_t vote(int v, const std::vector<int>& idx, const std::vector<KeyPoint>& queryKeypoints,
                 const std::vector<KeyPoint>& viewKeypoints, Size viewSize, const std::vector<DMatch>& matches,
-                std::vector<Kept>& kept, std::vector<int>& keptMatches) const
+                ViewVotes& scratch, std::vector<Kept>& kept, std::vector<int>& keptMatches) const
     {
+        std::vector<Vote>& votes = scratch.votes;
+        std::vector<std::pair<size_t, size_t> >& runs = scratch.runs;
         const int nOrient = cvRound(360. / orientationBin_);
         const double maxDim = std::max(viewSize.width, viewSize.height), logScaleBin = std::log(scaleBin_);
         const Point2d centre((viewSize.width - 1) * 0.5, (viewSize.height - 1) * 0.5);
-        std::unordered_map<BinKey, int, BinKeyHash> binOf;
-        std::vector<BinKey> keys;
-        std::vector<std::pair<int, int> > votes;  // (bin, match), bins numbered as opened
-        std::vector<int> queries;
-        binOf.reserve(16 * idx.size());
-        size_t refused = 0;
+        votes.clear();
         for (int i : idx)
         {
             const KeyPoint& q = queryKeypoints[matches[i].queryIdx];
@@ -223,39 +227,49 @@ private:
                 for (int dx = 0; dx < 2; dx++)
                     for (int dy = 0; dy < 2; dy++)
                         for (int dor = 0; dor < 2; dor++)
-                        {
-                            const BinKey key{ x + dx, y + dy, s + ds, (o + dor) % nOrient };
-                            auto bin = binOf.find(key);
-                            if (bin == binOf.end())
-                            {
-                                if ((int)keys.size() >= maxBinsPerView_)
-                                {
-                                    refused++;
-                                    continue;
-                                }
-                                bin = binOf.emplace(key, (int)keys.size()).first;
-                                keys.push_back(key);
-                            }
-                            votes.emplace_back(bin->second, i);
-                        }
+                            votes.push_back(Vote{ BinKey{ x + dx, y + dy, s + ds, (o + dor) % nOrient },
+                                                  (int)votes.size(), i });
             }
         }
         std::sort(votes.begin(), votes.end());
+        // The bins, each a run of votes; with more than maxBinsPerView, the ones opened first.
+        runs.clear();
         for (size_t a = 0, b; a < votes.size(); a = b)
         {
-            for (b = a; b < votes.size() && votes[b].first == votes[a].first; b++) {}
+            for (b = a; b < votes.size() && votes[b].key == votes[a].key; b++) {}
+            runs.emplace_back(a, b);
+        }
+        size_t refused = 0;
+        int opened = INT_MAX;  // a bin first voted for before this vote is open
+        if (runs.size() > (size_t)maxBinsPerView_)
+        {
+            std::vector<int> firsts;
+            for (const std::pair<size_t, size_t>& r : runs)
+                firsts.push_back(votes[r.first].seq);
+            std::nth_element(firsts.begin(), firsts.begin() + maxBinsPerView_, firsts.end());
+            opened = firsts[maxBinsPerView_];
+        }
+        std::vector<int>& queries = scratch.queries;
+        for (const std::pair<size_t, size_t>& r : runs)
+        {
+            const size_t a = r.first, b = r.second;
+            if (votes[a].seq >= opened)
+            {
+                refused += b - a;
+                continue;
+            }
             if ((int)(b - a) < minVotes_)
                 continue;
             // A bin counts its distinct query keypoints.
             queries.clear();
             for (size_t k = a; k < b; k++)
-                queries.push_back(matches[votes[k].second].queryIdx);
+                queries.push_back(matches[votes[k].match].queryIdx);
             std::sort(queries.begin(), queries.end());
             if (std::unique(queries.begin(), queries.end()) - queries.begin() < minVotes_)
                 continue;
-            kept.push_back(Kept{ (int)(b - a), v, keys[votes[a].first], (int)keptMatches.size() });
+            kept.push_back(Kept{ (int)(b - a), v, votes[a].key, (int)keptMatches.size() });
             for (size_t k = a; k < b; k++)
-                keptMatches.push_back(votes[k].second);
+                keptMatches.push_back(votes[k].match);
         }
         return refused;
     }
