@@ -37,7 +37,8 @@ const char* kKeys =
     "{ambiguity-ratio | -1  | HoughRecognizer ambiguityRatio, the object-level ratio test (-1: the default) }"
     "{distinctiveness | -1  | ViewDatabase distinctiveness, the training-side ratio test (-1: the default) }"
     "{second-plane   | 1    | 0: no second-plane search (TwoPlaneEpipolarConsistency::setSecondPlaneSearch) }"
-    "{limit          | 0    | use N test images, a seeded sample with the set's share of positives (0: all) }";
+    "{limit          | 0    | use N test images, a seeded sample with the set's share of positives (0: all) }"
+    "{distractors    |      | more training views for scale runs: a CSV of image,label (paths relative to it) }";
 
 const char* kDefinitions =
     "Every method gives each test image its best detection (label, view, score; higher = more\n"
@@ -493,7 +494,7 @@ bool parseMethods(const std::string& list, std::vector<std::string>& out)
 //! The command line, checked.
 struct Options
 {
-    std::string dataset, outDir;
+    std::string dataset, outDir, distractors;
     int threads = -1, limit = 0, folds = 5, peerMinInliers = 10, resamples = 1000;
     double costRatio = 1, acceptFraction = -1, ambiguityRatio = -1, distinctiveness = -1;
     std::vector<double> costRatios;  // with costRatio among them
@@ -518,6 +519,7 @@ int parseOptions(int argc, char** argv, Options& o)
     o.outDir = parser.get<std::string>("out");
     o.threads = parser.get<int>("threads");
     o.limit = parser.get<int>("limit");
+    o.distractors = parser.get<std::string>("distractors");
     o.folds = parser.get<int>("folds");
     o.costRatio = parser.get<double>("cost-ratio");
     o.resamples = parser.get<int>("resamples");
@@ -553,7 +555,7 @@ int parseOptions(int argc, char** argv, Options& o)
 //! train.csv and test.csv, with each test image's true label (and view, where given).
 struct TestSet
 {
-    std::vector<CsvRow> train, test;
+    std::vector<CsvRow> train, test, distractors;  // distractors: image paths made absolute
     std::vector<std::string> truth, truthView;
     bool hasView = false;
     int nTest = 0, nPos = 0, nNeg = 0;
@@ -609,6 +611,20 @@ TestSet readTestSet(const Options& o)
         }
     }
     t.nNeg = t.nTest - t.nPos;
+    if (!o.distractors.empty())
+    {
+        std::set<std::string> labels;
+        for (const CsvRow& r : t.train)
+            labels.insert(r.at("label"));
+        for (CsvRow r : readCsv(o.distractors))
+        {
+            if (!r.count("image") || !r.count("label") || r.at("label").empty() || labels.count(r.at("label")))
+                CV_Error(cv::Error::StsBadArg, o.distractors + ": every row needs an image and a label that is not "
+                                                               "a label of the dataset");
+            r["image"] = joinPath(dirname(o.distractors), r.at("image"));
+            t.distractors.push_back(r);
+        }
+    }
     std::cerr << o.dataset << ": " << t.train.size() << " views, " << t.nTest << " test images (" << t.nPos
               << " positive, " << t.nNeg << " negative)" << std::endl;
     return t;
@@ -618,7 +634,8 @@ TestSet readTestSet(const Options& o)
 struct Prepared
 {
     std::vector<Features> trainF, testF;
-    std::vector<double> extractMs, matchMs;
+    std::vector<double> extractMs, matchMs;  // extractMs: the training views', then the test images'
+    double distractorExtractMs = 0;          // all distractor views, summed over threads
     double trainMs = 0;  // HoughRecognizer::train() on the extracted features
     std::vector<std::vector<cv::DMatch> > matches;
 };
@@ -638,6 +655,26 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
     });
     for (size_t i = 0; i < t.train.size(); i++)
         rec->addViewFeatures(p.trainF[i].keypoints, p.trainF[i].descriptors, t.train[i].at("label"), p.trainF[i].size);
+    std::vector<Features>().swap(p.trainF);  // in the database now
+    // Distractors after the set's own views (whose indices stay), a chunk at a time: the tool
+    // holds no more than a chunk of their features beside the database.
+    const int chunk = 256;
+    for (size_t first = 0; first < t.distractors.size(); first += chunk)
+    {
+        const int n = (int)std::min<size_t>(chunk, t.distractors.size() - first);
+        std::vector<Features> f(n);
+        std::vector<double> ms(n);
+        runParallel("distractor views", n, [&](int i) {
+            const double t0 = nowMs();
+            f[i] = extract(db, t.distractors[first + i].at("image"));
+            ms[i] = nowMs() - t0;
+        });
+        for (int i = 0; i < n; i++)
+        {
+            rec->addViewFeatures(f[i].keypoints, f[i].descriptors, t.distractors[first + i].at("label"), f[i].size);
+            p.distractorExtractMs += ms[i];
+        }
+    }
     const double trainStart = nowMs();
     rec->train();
     p.trainMs = nowMs() - trainStart;
@@ -1091,9 +1128,12 @@ void writeOutputs(const Options& o, const TestSet& t, const Folds& folds, const 
         std::find_if(results.begin(), results.end(), [](const MethodResult& r) { return r.name == "combined"; });
     const std::vector<std::vector<int> > samples = bootstrapSamples(t.nTest, o.resamples, 0x5eed);
 
-    double extractSum = 0, matchSum = 0;
-    for (double v : p.extractMs)
-        extractSum += v;
+    double extractSum = 0, queryExtractSum = 0, matchSum = 0;
+    for (size_t i = 0; i < p.extractMs.size(); i++)
+    {
+        extractSum += p.extractMs[i];
+        queryExtractSum += i >= t.train.size() ? p.extractMs[i] : 0.;
+    }
     for (double v : p.matchMs)
         matchSum += v;
     std::ofstream roc(o.outDir + "/roc.csv");
@@ -1106,9 +1146,12 @@ void writeOutputs(const Options& o, const TestSet& t, const Folds& folds, const 
     js << "{\n  \"dataset\": " << jsonString(o.dataset) << ",\n  \"n_train\": " << t.train.size()
        << ",\n  \"n_test\": " << t.nTest << ",\n  \"n_positive\": " << t.nPos << ",\n  \"n_negative\": " << t.nNeg
        << ",\n  \"threads\": " << cv::getNumThreads() << ",\n  \"resamples\": " << o.resamples
-       << ",\n  \"folds\": " << folds.k << ",\n  \"timing\": {\"extract_ms_per_image\": "
-       << jsonNumber(extractSum / p.extractMs.size()) << ", \"match_ms_per_query\": " << jsonNumber(matchSum / t.nTest)
-       << ", \"train_ms\": " << jsonNumber(p.trainMs) << "},\n";
+       << ",\n  \"n_distractors\": " << t.distractors.size() << ",\n  \"folds\": " << folds.k
+       << ",\n  \"timing\": {\"extract_ms_per_image\": " << jsonNumber(extractSum / p.extractMs.size())
+       << ", \"extract_ms_per_query\": " << jsonNumber(queryExtractSum / t.nTest)
+       << ", \"match_ms_per_query\": " << jsonNumber(matchSum / t.nTest) << ", \"train_ms\": " << jsonNumber(p.trainMs)
+       << ", \"distractor_extract_ms_per_view\": "
+       << jsonNumber(t.distractors.empty() ? 0. : p.distractorExtractMs / t.distractors.size()) << "},\n";
     if (comb != results.end())
     {
         writeCalibration(js, comb->held, o.costRatio);

@@ -4,7 +4,7 @@
 # the outputs' structure and a few measured facts.
 #   cmake -DBIN=<dir with the samples> -DDATA=<opencv-doc data> -DWORK=<scratch> -P this
 include("${CMAKE_CURRENT_LIST_DIR}/common.cmake")
-recog3d_tool_test_setup(box.png box_in_scene.png graf1.png graf3.png H1to3p.xml aloeL.jpg)
+recog3d_tool_test_setup(box.png box_in_scene.png graf1.png graf3.png H1to3p.xml aloeL.jpg baboon.jpg fruits.jpg)
 
 file(REMOVE_RECURSE "${WORK}")
 file(MAKE_DIRECTORY "${WORK}/set")
@@ -53,6 +53,31 @@ foreach(m lowe homography)
     message(FATAL_ERROR "${m}: product_accuracy ${acc}, view_accuracy ${va}, fpr_at_default ${fpr}; expected 1, 1, 0")
   endif()
 endforeach()
+
+# --distractors adds views of other labels after the set's own (paths relative to the CSV):
+# the objects are still found, the summary counts them, and the queries' extraction time is
+# reported apart from the views'. A distractor with a label of the set is refused.
+file(MAKE_DIRECTORY "${WORK}/distractors")
+file(COPY "${DATA}/baboon.jpg" "${DATA}/fruits.jpg" DESTINATION "${WORK}/distractors")
+file(WRITE "${WORK}/distractors/views.csv" "image,label\nbaboon.jpg,distractor_0\nfruits.jpg,distractor_1\n")
+run("${BIN}/example_recog3d_evaluate" --dataset=${WORK}/set --out=${WORK}/eval_distractors
+    --distractors=${WORK}/distractors/views.csv --methods=lowe,homography --resamples=50)
+file(READ "${WORK}/eval_distractors/summary.json" js)
+string(JSON nd GET "${js}" n_distractors)
+string(JSON nt GET "${js}" n_train)
+string(JSON qms GET "${js}" timing extract_ms_per_query)
+string(JSON dms GET "${js}" timing distractor_extract_ms_per_view)
+string(JSON acc GET "${js}" methods lowe product_accuracy)
+if(NOT nd EQUAL 2 OR NOT nt EQUAL 2 OR NOT qms GREATER 0 OR NOT dms GREATER 0 OR NOT acc EQUAL 1)
+  message(FATAL_ERROR "--distractors: n_distractors ${nd}, n_train ${nt}, extract_ms_per_query ${qms}, "
+                      "distractor_extract_ms_per_view ${dms}, lowe product_accuracy ${acc}")
+endif()
+file(WRITE "${WORK}/distractors/clash.csv" "image,label\nbaboon.jpg,box\n")
+execute_process(COMMAND "${BIN}/example_recog3d_evaluate" --dataset=${WORK}/set --out=${WORK}/eval_clash
+                        --distractors=${WORK}/distractors/clash.csv RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+if(rc EQUAL 0 OR NOT err MATCHES "not a label of the dataset")
+  message(FATAL_ERROR "a distractor labelled like the set: exit ${rc}, '${err}'")
+endif()
 
 # Small and skewed sets finish with every output written: two test images (one positive: too
 # few to calibrate on other folds), and a limit that the file's first rows, all negatives, would
