@@ -216,22 +216,17 @@ inline void checkMatch(const DMatch& m, size_t index, size_t nQuery, size_t nTra
 }
 
 /** Keeps one entry per query keypoint in `idx` (indices into `matches`): the lowest index,
-so that the result does not depend on anything but the input order; `idx` ends ascending. */
+so that the result does not depend on anything but the input order; `idx` ends ascending.
+Sorts the entries themselves, so the cost follows them, not the query's keypoint count. */
 inline void keepOnePerQuery(const std::vector<DMatch>& matches, std::vector<int>& idx)
 {
+    std::sort(idx.begin(), idx.end(), [&](int a, int b) {
+        return matches[a].queryIdx != matches[b].queryIdx ? matches[a].queryIdx < matches[b].queryIdx : a < b;
+    });
+    idx.erase(std::unique(idx.begin(), idx.end(),
+                          [&](int a, int b) { return matches[a].queryIdx == matches[b].queryIdx; }),
+              idx.end());
     std::sort(idx.begin(), idx.end());
-    int maxQuery = -1;
-    for (int i : idx)
-        maxQuery = std::max(maxQuery, matches[i].queryIdx);
-    std::vector<char> seen(maxQuery + 1, 0);
-    size_t w = 0;
-    for (int i : idx)
-        if (!seen[matches[i].queryIdx])
-        {
-            seen[matches[i].queryIdx] = 1;
-            idx[w++] = i;
-        }
-    idx.resize(w);
 }
 
 //! The seed's indices whose pool entries are usable, distinct and ascending; throws on an index outside the pool.
