@@ -110,6 +110,8 @@ int main(int argc, char** argv)
 
         const int maxFrames = parser.get<int>("max-frames"), start = std::max(0, parser.get<int>("start"));
         const std::string outPath = parser.get<std::string>("out");
+        const bool show = parser.get<int>("show") != 0;
+        const double fps = cap.get(cv::CAP_PROP_FPS);
         cv::VideoWriter writer;
         std::vector<double> times;
         int framesWithDetection = 0;
@@ -139,15 +141,14 @@ int main(int argc, char** argv)
             char text[64];
             std::snprintf(text, sizeof(text), "frame %d  %.1f ms", n, ms);
             cv::putText(canvas, text, cv::Point(10, 25), cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 255, 0), 2);
-            const double fps = cap.get(cv::CAP_PROP_FPS);
             if (!outPath.empty() && !writer.isOpened() &&
                 !writer.open(outPath, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps > 0 ? fps : 25., canvas.size()))
                 CV_Error(cv::Error::StsError, "cannot write video " + outPath);
             if (writer.isOpened())
                 writer.write(canvas);
-            if (parser.get<int>("show") != 0)
+            if (show)
                 cv::imshow("recog3d", canvas);
-            const int key = parser.get<int>("show") != 0 ? cv::waitKey(1) & 0xff : -1;
+            const int key = show ? cv::waitKey(1) & 0xff : -1;
             if (key == 'q' || key == 27)
                 break;
         }

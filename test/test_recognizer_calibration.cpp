@@ -245,9 +245,7 @@ TEST(Recog3D_HoughRecognizer, recognize_applies_the_calibrated_classifier)
 {
     RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
     RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
-    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
-    rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
-    rec->train();
+    Ptr<HoughRecognizer> rec = boxRecognizer(boxPath);
     const Mat scene = imread(scenePath, IMREAD_GRAYSCALE);
     std::vector<Detection> before;
     rec->recognize(scene, before);

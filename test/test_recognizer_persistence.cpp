@@ -45,9 +45,7 @@ TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
 {
     RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
     RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
-    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
-    rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
-    rec->train();
+    Ptr<HoughRecognizer> rec = boxRecognizer(boxPath);
     const Mat scene = imread(scenePath, IMREAD_GRAYSCALE);
     const RocOperatingPoint op = rec->calibrate(std::vector<Mat>{ scene, Mat(scene.size(), CV_8U, Scalar(128)) },
                                                 { "box", "" }, 1.);

@@ -187,6 +187,15 @@ inline Detection candidate(const String& label, double tiered, double lowe, doub
     return d;
 }
 
+//! A recognizer trained on one view, the image at `viewPath` labelled "box".
+inline Ptr<HoughRecognizer> boxRecognizer(const std::string& viewPath)
+{
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->addView(imread(viewPath, IMREAD_GRAYSCALE), "box");
+    rec->train();
+    return rec;
+}
+
 } // namespace recog3d_test
 } // namespace opencv_test
 
