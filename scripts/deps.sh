@@ -2,7 +2,7 @@
 # Installs the Debian packages recog3d needs, only when something is missing.
 set -euo pipefail
 packages=(build-essential cmake pkg-config ccache libopencv-dev opencv-doc libeigen3-dev
-          libgtest-dev libbenchmark-dev libceres-dev libopengv-dev dpkg-dev xz-utils zlib1g-dev libpng-dev
+          libgtest-dev libbenchmark-dev libceres-dev libopengv-dev libfaiss-dev dpkg-dev xz-utils zlib1g-dev libpng-dev
           libjpeg-dev python3 python3-dev python3-numpy pybind11-dev python3-opencv doxygen texlive-binaries)
 missing=()
 for p in "${packages[@]}"; do

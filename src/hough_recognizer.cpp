@@ -468,7 +468,8 @@ public:
         readChild(fn, "homography", check.homography_);
         readChild(fn, "twoPlane", check.twoPlane_);
         db_->read(dbNode);
-        db_->train();
+        if (!db_->isTrained())  // a stored FAISS index is read trained
+            db_->train();
         // Validated above: these cannot throw.
         readChild(fn, "hough", hough_);
         readChild(fn, "affine", affine_);

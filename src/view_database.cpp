@@ -6,17 +6,20 @@
 // indices stay stable) but never enter the matcher; `matcherView_` maps the
 // matcher's image index back to the view.
 //
-// Float descriptors (the default matcher) are searched by a FLANN kd-tree that the
-// database builds on its own storage: at train() the views' descriptors move into one
-// matrix, each view keeps a row range of it, and the index points into it. A
-// FlannBasedMatcher would hold two more copies (its merged matrix, and
-// cv::flann::Index's copy of that): 3.6x the raw descriptors per view instead of 1.6x.
+// Without a matcher, an index engine (descriptor_index.hpp) searches the views. The
+// default for float descriptors is a FLANN kd-tree that the database builds on its own
+// storage: at train() the views' descriptors move into one matrix, each view keeps a row
+// range of it, and the index points into it. A FlannBasedMatcher would hold two more
+// copies (its merged matrix, and cv::flann::Index's copy of that): 3.6x the raw
+// descriptors per view instead of 1.6x. A FAISS engine (setIndex()) holds the
+// descriptors itself, so the views keep none; it grows in place, and save() stores it.
+// Removed views stay in the index until train() and are skipped by searchKnn().
 #include "precomp.hpp"
 #include "geometry.hpp"
 #include "persistence.hpp"
+#include "descriptor_index.hpp"
 
 #include <opencv2/core/utils/logger.hpp>
-#include <opencv2/flann.hpp>
 
 #include <map>
 #include <memory>
@@ -30,7 +33,8 @@ using namespace recog3d;
 
 // 2: the detector's parameters, when Feature2D::write() stores any (featureParameters).
 // 3: distinctiveness, the training-side ratio test.
-const int kDatabaseFormatVersion = 3;
+// 4: the index engine, its FAISS index (indexData) and removed views.
+const int kDatabaseFormatVersion = 4;
 
 Ptr<Feature2D> featuresByName(const String& name)
 {
@@ -72,93 +76,75 @@ public:
                    "addViewFeatures: one descriptor row per keypoint is required");
         std::vector<KeyPoint> keypoints = keypointsIn;
         capFeatures(keypoints, desc, "addViewFeatures");
-        CV_CheckGT(imageSize.width, 0, "addViewFeatures: imageSize must be positive");
-        CV_CheckGT(imageSize.height, 0, "addViewFeatures: imageSize must be positive");
-        if (!desc.empty())
+        checkViewFeatures(keypoints, desc, imageSize);
+        const int view = appendView(keypoints, desc.clone(), label, imageSize);
+        if (desc.empty() || !trained_)
+            return view;
+        // Grows a trained index in place; an engine that cannot grow, a matcher, or the
+        // training-side distances (which every new view changes) wait for the next train().
+        if (!index_ || !index_->canAdd() || !otherLabelDistance_.empty())
         {
-            CV_CheckEQ(desc.channels(), 1, "addViewFeatures: descriptors must be single-channel");
-            CV_Check(desc.type(), desc.type() == CV_32F || desc.type() == CV_8U,
-                     "addViewFeatures: descriptors must be CV_32F or CV_8U");
-            if (desc.type() == CV_32F && !checkRange(desc))
-                CV_Error(Error::StsBadArg, "addViewFeatures: descriptors contain NaN or Inf");
-            for (const Mat& d : descriptors_)
-                if (!d.empty() && (d.type() != desc.type() || d.cols != desc.cols))
-                    CV_Error(Error::StsBadArg, "addViewFeatures: descriptor type/width differs from earlier views");
+            trained_ = false;
+            return view;
         }
-        for (const KeyPoint& k : keypoints)
-            if (!std::isfinite(k.pt.x) || !std::isfinite(k.pt.y) || !std::isfinite(k.size) || !std::isfinite(k.angle))
-                CV_Error(Error::StsBadArg, "addViewFeatures: keypoints contain NaN or Inf");
-        keypoints_.push_back(keypoints);
-        descriptors_.push_back(desc.clone());
-        labels_.push_back(label);
-        sizes_.push_back(imageSize);
-        trained_ = false;
-        return (int)labels_.size() - 1;
+        index_->add(desc);
+        indexView(view, desc.rows);
+        descriptors_[view].release();  // the index holds it
+        return view;
     }
 
+    /** Builds the index from every view that has descriptors and is not removed. A view whose
+    descriptors live only in a FAISS index is read back from it first. */
     void train() CV_OVERRIDE
     {
-        std::map<String, int> ids;
-        labelIds_.assign(labels_.size(), 0);
+        std::vector<Mat> used;
+        std::vector<int> usedViews;
         for (size_t v = 0; v < labels_.size(); v++)
         {
-            std::map<String, int>::iterator it = ids.find(labels_[v]);
-            if (it == ids.end())
-                it = ids.insert(std::make_pair(labels_[v], (int)ids.size())).first;
-            labelIds_[v] = it->second;
-        }
-        std::vector<Mat> used;
-        matcherView_.clear();
-        descType_ = -1;
-        descCols_ = 0;
-        for (size_t v = 0; v < descriptors_.size(); v++)
-        {
-            if (descriptors_[v].empty())
+            const Mat d = getViewDescriptors((int)v);
+            if (removed_[v])
+                descriptors_[v].release();
+            if (d.empty())
                 continue;
-            used.push_back(descriptors_[v]);
-            matcherView_.push_back((int)v);
-            descType_ = descriptors_[v].type();
-            descCols_ = descriptors_[v].cols;
+            used.push_back(d);
+            usedViews.push_back((int)v);
         }
-        activeMatcher_.release();
-        lockMatcher_ = false;
-        kdTree_.reset();
-        merged_.release();
-        viewStart_.clear();
-        otherLabelDistance_.clear();
+        resetIndex();
+        for (size_t v = 0; v < labels_.size(); v++)
+            labelIds_.push_back(labelId(labels_[v]));
         if (used.empty())
         {
             trained_ = true;
             return;
         }
-        // FLANN's randomised kd-trees draw from cv::theRNG(): a fixed seed makes training
-        // repeatable; the caller's generator state is restored afterwards.
-        const RNG saved = theRNG();
-        theRNG() = RNG(0x5eed);
-        try
+        for (size_t k = 0; k < used.size(); k++)
+            descriptors_[usedViews[k]] = used[k];
+        if (userMatcher_ || (used[0].type() == CV_8U && indexDescription_.empty()))
+            trainMatcher(used);
+        else
         {
-            if (userMatcher_ || descType_ == CV_8U)
-            {
-                activeMatcher_ = userMatcher_ ? userMatcher_->clone(true)
-                                              : Ptr<DescriptorMatcher>(BFMatcher::create(binaryNorm()));
-                activeMatcher_->add(used);
-                activeMatcher_->train();
-                // OpenCV's two matchers only read their state in knnMatch() once trained; any
-                // other class is called under a lock (see the class description).
-                const DescriptorMatcher& trained = *activeMatcher_;
-                const std::type_info& type = typeid(trained);
-                lockMatcher_ = type != typeid(BFMatcher) && type != typeid(FlannBasedMatcher);
-            }
+            Mat merged;
+            vconcat(used, merged);
+            if (indexDescription_.empty())
+                index_ = createKdTreeIndex(merged);
             else
-                buildKdTree(used);
+            {
+                index_ = createFaissIndex(indexDescription_, indexParameters_, merged.type(), merged.cols, merged);
+                index_->add(merged);
+                merged.release();
+            }
+            int at = 0;
+            for (size_t k = 0; k < used.size(); k++)
+            {
+                const int rows = used[k].rows;
+                // The kd-tree searches the database's own storage; FAISS keeps its copy.
+                descriptors_[usedViews[k]] = merged.empty() ? Mat() : merged.rowRange(at, at + rows);
+                at += rows;
+            }
         }
-        catch (...)
-        {
-            theRNG() = saved;
-            throw;
-        }
-        theRNG() = saved;
-        findOtherLabelDistances((int)ids.size());
+        for (size_t k = 0; k < used.size(); k++)
+            indexView(usedViews[k], used[k].rows);
+        findOtherLabelDistances();
         trained_ = true;
     }
 
@@ -170,17 +156,54 @@ public:
         descriptors_.clear();
         labels_.clear();
         sizes_.clear();
-        labelIds_.clear();
-        matcherView_.clear();
-        activeMatcher_.release();
-        kdTree_.reset();
-        merged_.release();
-        viewStart_.clear();
-        otherLabelDistance_.clear();
+        removed_.clear();
+        firstRow_.clear();
+        resetIndex();
+        descType_ = -1;
+        descCols_ = 0;
         trained_ = false;
     }
 
     bool empty() const CV_OVERRIDE { return labels_.empty(); }
+
+    void removeView(int view) CV_OVERRIDE
+    {
+        checkView(view);
+        removed_[view] = 1;
+        keypoints_[view].clear();
+        if (firstRow_[view] < 0)
+            descriptors_[view].release();
+    }
+
+    int removeLabel(const String& label) CV_OVERRIDE
+    {
+        int removed = 0;
+        for (size_t v = 0; v < labels_.size(); v++)
+            if (labels_[v] == label && !removed_[v])
+            {
+                removeView((int)v);
+                removed++;
+            }
+        return removed;
+    }
+
+    bool isViewRemoved(int view) const CV_OVERRIDE { return removed_[checkView(view)] != 0; }
+
+    String getIndex() const CV_OVERRIDE { return indexDescription_; }
+    void setIndex(const String& description) CV_OVERRIDE
+    {
+        if (!description.empty() && !haveFaiss())
+            CV_Error(Error::StsNotImplemented, "ViewDatabase::setIndex: this build has no FAISS (libfaiss-dev, "
+                                               "RECOG3D_WITH_FAISS); only the default index (\"\") is available");
+        indexDescription_ = description;
+        trained_ = false;
+    }
+    String getIndexParameters() const CV_OVERRIDE { return indexParameters_; }
+    void setIndexParameters(const String& parameters) CV_OVERRIDE
+    {
+        indexParameters_ = parameters;
+        trained_ = false;
+    }
 
     void detectAndCompute(InputArray image, std::vector<KeyPoint>& keypoints, OutputArray descriptors) const CV_OVERRIDE
     {
@@ -222,7 +245,7 @@ public:
         if (!trained_)
             CV_Error(Error::StsError, "ViewDatabase::match: call train() first");
         Mat q = queryDescriptors.getMat();
-        if (q.empty() || (!activeMatcher_ && !kdTree_))
+        if (q.empty() || (!activeMatcher_ && !index_))
             return;
         if (q.type() != descType_ || q.cols != descCols_)
             CV_Error_(Error::StsBadArg, ("ViewDatabase::match: query descriptors are type %d x %d columns, the views "
@@ -238,11 +261,10 @@ public:
             if (nn.empty())
                 continue;
             DMatch best = nn[0];
-            best.imgIdx = matcherView_[best.imgIdx];
             const int label = labelIds_[best.imgIdx];
             const DMatch* reference = 0;
             for (size_t j = 1; j < nn.size() && !reference; j++)
-                if (labelIds_[matcherView_[nn[j].imgIdx]] != label)
+                if (labelIds_[nn[j].imgIdx] != label)
                     reference = &nn[j];
             if (!reference && nn.size() > 1)
                 reference = &nn[1];
@@ -259,7 +281,15 @@ public:
     String getLabel(int view) const CV_OVERRIDE { return labels_[checkView(view)]; }
     Size getViewSize(int view) const CV_OVERRIDE { return sizes_[checkView(view)]; }
     std::vector<KeyPoint> getViewKeypoints(int view) const CV_OVERRIDE { return keypoints_[checkView(view)]; }
-    Mat getViewDescriptors(int view) const CV_OVERRIDE { return descriptors_[checkView(view)]; }
+    Mat getViewDescriptors(int view) const CV_OVERRIDE
+    {
+        checkView(view);
+        if (removed_[view])
+            return Mat();
+        if (!descriptors_[view].empty() || firstRow_[view] < 0)
+            return descriptors_[view];
+        return index_->reconstruct(firstRow_[view], firstRow_[view] + (int)keypoints_[view].size());
+    }
     const std::vector<std::vector<KeyPoint> >& viewKeypoints() const CV_OVERRIDE { return keypoints_; }
     const std::vector<Size>& viewSizes() const CV_OVERRIDE { return sizes_; }
 
@@ -299,18 +329,31 @@ public:
     {
         writeFormatHeader(fs, getDefaultName(), kDatabaseFormatVersion);
         fs << "ratio" << ratio_ << "knn" << knn_ << "maxKeypoints" << maxKeypoints_ << "distinctiveness"
-           << distinctiveness_;
+           << distinctiveness_ << "indexDescription" << indexDescription_ << "indexParameters" << indexParameters_;
         fs << "features" << String(features_->getDefaultName());
         fs << "featureParameters" << "{";
         features_->write(fs);
         fs << "}";
+        // A FAISS index is stored as it is, and the views it holds are written without descriptors.
+        const std::vector<uchar> bytes = index_ ? index_->serialize() : std::vector<uchar>();
         fs << "views" << "[";
         for (size_t v = 0; v < labels_.size(); v++)
         {
             fs << "{" << "label" << labels_[v] << "size" << sizes_[v] << "count" << (int)keypoints_[v].size();
-            fs << "keypoints" << keypoints_[v] << "descriptors" << descriptors_[v] << "}";
+            if (removed_[v])
+                fs << "removed" << 1;
+            const bool inIndex = !bytes.empty() && firstRow_[v] >= 0;
+            fs << "keypoints" << keypoints_[v];
+            fs << "descriptors" << (inIndex ? Mat() : getViewDescriptors((int)v)) << "}";
         }
         fs << "]";
+        if (bytes.empty())
+            return;
+        fs << "indexData" << "{" << "trained" << (int)trained_ << "type" << descType_ << "cols" << descCols_;
+        fs << "views" << matcherView_ << "starts" << viewStart_ << "checksum" << checksum(bytes);
+        fs << "bytes" << "[:";
+        fs.writeRaw("u", bytes.data(), bytes.size());
+        fs << "]" << "}";
     }
 
     /** Validates everything into a new database first and takes its contents only then, so a
@@ -325,6 +368,8 @@ public:
         next.setRatio(readOr(fn, "ratio", ratio_));
         next.setKnn(readOr(fn, "knn", knn_));
         next.setMaxKeypoints(readOr(fn, "maxKeypoints", maxKeypoints_));
+        next.setIndex(readOr(fn, "indexDescription", String()));  // format 3 and older: the kd-tree
+        next.setIndexParameters(readOr(fn, "indexParameters", String()));
         FileNode views = fn["views"];
         if (!views.empty() && !views.isSeq())
             CV_Error(Error::StsParseError, "ViewDatabase::read: 'views' must be a sequence");
@@ -347,8 +392,20 @@ public:
                 CV_Error_(Error::StsParseError, ("ViewDatabase::read: view %d claims %d keypoints, holds %d keypoints "
                                                  "and %d descriptors",
                                                  next.getNumViews(), count, (int)kps.size(), desc.rows));
-            next.addViewFeatures(kps, desc, label, size);
+            if (desc.empty())  // an empty view, or one whose descriptors are in indexData
+            {
+                next.checkViewFeatures(kps, desc, size);
+                next.appendView(kps, desc, label, size);
+            }
+            else
+                next.addViewFeatures(kps, desc, label, size);
+            if (readOr(vn, "removed", 0))
+                next.removeView(next.getNumViews() - 1);
         }
+        next.readIndex(fn["indexData"]);
+        for (int v = 0; v < next.getNumViews(); v++)
+            if (!next.keypoints_[v].empty() && next.descriptors_[v].empty() && next.firstRow_[v] < 0)
+                CV_Error_(Error::StsParseError, ("ViewDatabase::read: view %d has keypoints but no descriptors", v));
         *this = std::move(next);
     }
 
@@ -407,112 +464,264 @@ private:
         desc = selectRows(desc, keep);
     }
 
-    //! The k (knn_, at most the database's size) nearest training descriptors of each row of q.
+    /** The FAISS index of a model (its "indexData" node), checked against the views read
+    before it: the checksum, the engine's type and width, and each indexed view's row count. */
+    void readIndex(const FileNode& node)
+    {
+        if (node.empty())
+            return;
+        if (!node.isMap())
+            CV_Error(Error::StsParseError, "ViewDatabase::read: 'indexData' must be a map");
+        std::vector<int> views, starts;
+        String sum;
+        int type = -1, cols = 0;
+        readRequired(node, "type", type);
+        readRequired(node, "cols", cols);
+        readRequired(node, "views", views);
+        readRequired(node, "starts", starts);
+        readRequired(node, "checksum", sum);
+        const FileNode raw = node["bytes"];
+        if (!raw.isSeq())
+            CV_Error(Error::StsParseError, "ViewDatabase::read: 'indexData' has no 'bytes'");
+        std::vector<uchar> bytes(raw.size());
+        raw.readRaw("u", bytes.data(), bytes.size());
+        if (checksum(bytes) != sum)
+            CV_Error(Error::StsParseError, "ViewDatabase::read: the stored index does not match its checksum "
+                                           "(a damaged or foreign index)");
+        if (starts.size() != views.size() + 1 || starts[0] != 0)
+            CV_Error(Error::StsParseError, "ViewDatabase::read: the index's view ranges are malformed");
+        if (descType_ >= 0 && (type != descType_ || cols != descCols_))
+            CV_Error(Error::StsParseError, "ViewDatabase::read: the index's descriptors differ from the views'");
+        for (size_t k = 0; k < views.size(); k++)
+        {
+            const int v = views[k];
+            if (v < 0 || v >= getNumViews() || (k > 0 && v <= views[k - 1]) || starts[k + 1] < starts[k] ||
+                !descriptors_[v].empty() || (!removed_[v] && starts[k + 1] - starts[k] != (int)keypoints_[v].size()))
+                CV_Error_(Error::StsParseError, ("ViewDatabase::read: the index does not hold view %d's keypoints", v));
+        }
+        std::unique_ptr<DescriptorIndex> index = readFaissIndex(bytes, indexParameters_, type, cols);
+        if (index->rows() != starts.back())
+            CV_Error_(Error::StsParseError, ("ViewDatabase::read: the index holds %d descriptors, its views %d",
+                                             index->rows(), starts.back()));
+        index_ = std::move(index);
+        descType_ = type;
+        descCols_ = cols;
+        for (size_t k = 0; k < views.size(); k++)
+            indexView(views[k], starts[k + 1] - starts[k]);
+        if (readOr(node, "trained", 0))
+        {
+            for (size_t v = 0; v < labels_.size(); v++)
+                labelIds_.push_back(labelId(labels_[v]));
+            findOtherLabelDistances();
+            trained_ = true;
+        }
+    }
+
+    //! FNV-1a over the bytes: a stored index that was damaged, or swapped for another, is refused.
+    static String checksum(const std::vector<uchar>& bytes)
+    {
+        uint64_t h = 1469598103934665603ull;
+        for (uchar b : bytes)
+            h = (h ^ b) * 1099511628211ull;
+        return format("%016llx", (unsigned long long)h);
+    }
+
+    void checkViewFeatures(const std::vector<KeyPoint>& keypoints, const Mat& desc, Size imageSize) const
+    {
+        CV_CheckGT(imageSize.width, 0, "addViewFeatures: imageSize must be positive");
+        CV_CheckGT(imageSize.height, 0, "addViewFeatures: imageSize must be positive");
+        if (!desc.empty())
+        {
+            CV_CheckEQ(desc.channels(), 1, "addViewFeatures: descriptors must be single-channel");
+            CV_Check(desc.type(), desc.type() == CV_32F || desc.type() == CV_8U,
+                     "addViewFeatures: descriptors must be CV_32F or CV_8U");
+            if (desc.type() == CV_32F && !checkRange(desc))
+                CV_Error(Error::StsBadArg, "addViewFeatures: descriptors contain NaN or Inf");
+            if (descType_ >= 0 && (desc.type() != descType_ || desc.cols != descCols_))
+                CV_Error(Error::StsBadArg, "addViewFeatures: descriptor type/width differs from earlier views");
+        }
+        for (const KeyPoint& k : keypoints)
+            if (!std::isfinite(k.pt.x) || !std::isfinite(k.pt.y) || !std::isfinite(k.size) || !std::isfinite(k.angle))
+                CV_Error(Error::StsBadArg, "addViewFeatures: keypoints contain NaN or Inf");
+    }
+
+    int appendView(const std::vector<KeyPoint>& keypoints, const Mat& desc, const String& label, Size imageSize)
+    {
+        if (!desc.empty() && descType_ < 0)
+        {
+            descType_ = desc.type();
+            descCols_ = desc.cols;
+        }
+        keypoints_.push_back(keypoints);
+        descriptors_.push_back(desc);
+        labels_.push_back(label);
+        sizes_.push_back(imageSize);
+        removed_.push_back(0);
+        firstRow_.push_back(-1);
+        if (trained_)
+            labelIds_.push_back(labelId(label));
+        return (int)labels_.size() - 1;
+    }
+
+    int labelId(const String& label)
+    {
+        return labelIndex_.insert(std::make_pair(label, (int)labelIndex_.size())).first->second;
+    }
+
+    //! The view's descriptors are the next `rows` rows of the index (or the matcher's next image).
+    void indexView(int view, int rows)
+    {
+        if (viewStart_.empty())
+            viewStart_.push_back(0);
+        firstRow_[view] = viewStart_.back();
+        matcherView_.push_back(view);
+        viewStart_.push_back(viewStart_.back() + rows);
+    }
+
+    void resetIndex()
+    {
+        index_.reset();
+        activeMatcher_.release();
+        lockMatcher_ = false;
+        matcherView_.clear();
+        viewStart_.clear();
+        labelIds_.clear();
+        labelIndex_.clear();
+        otherLabelDistance_.clear();
+        firstRow_.assign(labels_.size(), -1);
+    }
+
+    //! A clone of the caller's matcher, or the default binary one, trained on the views' descriptors.
+    void trainMatcher(const std::vector<Mat>& used)
+    {
+        // FLANN's randomised kd-trees draw from cv::theRNG() (a FlannBasedMatcher given): a fixed
+        // seed makes training repeatable; the caller's generator state is restored afterwards.
+        const RNG saved = theRNG();
+        theRNG() = RNG(0x5eed);
+        try
+        {
+            activeMatcher_ = userMatcher_ ? userMatcher_->clone(true)
+                                          : Ptr<DescriptorMatcher>(BFMatcher::create(binaryNorm()));
+            activeMatcher_->add(used);
+            activeMatcher_->train();
+        }
+        catch (...)
+        {
+            theRNG() = saved;
+            throw;
+        }
+        theRNG() = saved;
+        // OpenCV's two matchers only read their state in knnMatch() once trained; any
+        // other class is called under a lock (see the class description).
+        const DescriptorMatcher& trained = *activeMatcher_;
+        const std::type_info& type = typeid(trained);
+        lockMatcher_ = type != typeid(BFMatcher) && type != typeid(FlannBasedMatcher);
+    }
+
+    /** The k (knn_, at most the database's size) nearest training descriptors of each row of q,
+    as DMatch with imgIdx the view. Neighbours in removed views are left out, and a row left
+    with fewer than k is searched again with 4x as many, so that the ratio test sees what an
+    index without those views would give. */
     void searchKnn(const Mat& q, std::vector<std::vector<DMatch> >& knn) const
     {
         // FLANN refuses k above the index size (a database of one or two keypoints).
-        int total = 0;
-        for (int v : matcherView_)
-            total += descriptors_[v].rows;
+        const int total = viewStart_.empty() ? 0 : viewStart_.back();
         const int k = std::min(knn_, total);
-        if (kdTree_)
-            kdTreeKnn(q, k, knn);
-        else if (lockMatcher_)
+        knn.assign(q.rows, std::vector<DMatch>());
+        if (k <= 0)
+            return;
+        std::vector<int> rows;
+        Mat part = q;
+        for (int wanted = k;; wanted = std::min(4 * wanted, total))
         {
-            std::lock_guard<std::mutex> lock(*matcherMutex_);
+            std::vector<std::vector<DMatch> > found;
+            searchIndex(part, wanted, found);
+            std::vector<int> again;
+            for (size_t i = 0; i < found.size(); i++)
+            {
+                std::vector<DMatch>& nn = found[i];
+                const size_t all = nn.size();
+                nn.erase(std::remove_if(nn.begin(), nn.end(), [&](const DMatch& m) { return removed_[m.imgIdx]; }),
+                         nn.end());
+                const int row = rows.empty() ? (int)i : rows[i];
+                if ((int)nn.size() < k && nn.size() < all && wanted < total)
+                {
+                    again.push_back(row);
+                    continue;
+                }
+                if ((int)nn.size() > k)
+                    nn.resize(k);
+                for (DMatch& m : nn)
+                    m.queryIdx = row;
+                knn[row].swap(nn);
+            }
+            if (again.empty())
+                return;
+            rows.swap(again);
+            part = selectRows(q, rows);
+        }
+    }
+
+    //! The k nearest rows of the index or matcher for each row of q, removed views included,
+    //! as DMatch with imgIdx the view.
+    void searchIndex(const Mat& q, int k, std::vector<std::vector<DMatch> >& knn) const
+    {
+        if (index_)
+        {
+            Mat indices, distances;
+            index_->search(q, k, indices, distances);
+            knn.assign(q.rows, std::vector<DMatch>());
+            for (int i = 0; i < q.rows; i++)
+            {
+                knn[i].reserve(k);
+                for (int j = 0; j < k; j++)
+                {
+                    const int row = indices.at<int>(i, j);
+                    if (row < 0)
+                        continue;
+                    const int m = (int)(std::upper_bound(viewStart_.begin(), viewStart_.end(), row) -
+                                        viewStart_.begin()) - 1;
+                    knn[i].push_back(DMatch(i, row - viewStart_[m], matcherView_[m], distances.at<float>(i, j)));
+                }
+            }
+            return;
+        }
+        {
+            std::unique_lock<std::mutex> lock(*matcherMutex_, std::defer_lock);
+            if (lockMatcher_)
+                lock.lock();
+            knn.clear();  // OpenCV's matchers append to it
             activeMatcher_->knnMatch(q, knn, k);
         }
-        else
-            activeMatcher_->knnMatch(q, knn, k);
+        for (std::vector<DMatch>& nn : knn)
+            for (DMatch& m : nn)
+                m.imgIdx = matcherView_[m.imgIdx];
     }
 
     /** With distinctiveness on: each training keypoint's distance to the nearest descriptor of
     another label among its k neighbours (+inf when there is none), by view. Off, or with one
-    of the `labels`, there is nothing to compare and nothing is stored. */
-    void findOtherLabelDistances(int labels)
+    label, there is nothing to compare and nothing is stored. */
+    void findOtherLabelDistances()
     {
         otherLabelDistance_.clear();
-        if (distinctiveness_ <= 0 || matcherView_.empty() || labels < 2)
+        if (distinctiveness_ <= 0 || matcherView_.empty() || labelIndex_.size() < 2)
             return;
         std::vector<std::vector<float> > distance(labels_.size());
         for (int v : matcherView_)
         {
-            distance[v].assign(descriptors_[v].rows, std::numeric_limits<float>::infinity());
+            const Mat d = getViewDescriptors(v);
+            distance[v].assign(d.rows, std::numeric_limits<float>::infinity());
             std::vector<std::vector<DMatch> > knn;
-            searchKnn(descriptors_[v], knn);
+            searchKnn(d, knn);
             for (size_t i = 0; i < knn.size(); i++)
                 for (const DMatch& n : knn[i])
-                    if (labelIds_[matcherView_[n.imgIdx]] != labelIds_[v])
+                    if (labelIds_[n.imgIdx] != labelIds_[v])
                     {
                         distance[v][i] = n.distance;
                         break;
                     }
         }
         otherLabelDistance_.swap(distance);
-    }
-
-    typedef cvflann::L2<float> KdDistance;
-    typedef cvflann::Index<KdDistance> KdTree;
-
-    /** Moves the descriptors of the matcher's views into one matrix (each view keeps a
-    row range of it) and builds 4 randomised kd-trees on it, as FlannBasedMatcher with
-    KDTreeIndexParams(4) would, without its copies. cvflann's index API, not cv::flann::Index
-    (which copies its data): the database holds 1.57x the raw descriptors, against 3.6x
-    through FlannBasedMatcher (doc/perf.md, Recognize), with the same matches
-    (Recog3D_ViewDatabase.default_kd_tree_matches_flann_based_matcher). */
-    void buildKdTree(const std::vector<Mat>& used)
-    {
-        int rows = 0;
-        for (const Mat& d : used)
-            rows += d.rows;
-        merged_.create(rows, descCols_, CV_32F);
-        viewStart_.resize(used.size() + 1);
-        int at = 0;
-        for (size_t k = 0; k < used.size(); k++)
-        {
-            viewStart_[k] = at;
-            used[k].copyTo(merged_.rowRange(at, at + used[k].rows));
-            descriptors_[matcherView_[k]] = merged_.rowRange(at, at + used[k].rows);
-            at += used[k].rows;
-        }
-        viewStart_[used.size()] = at;
-        const cvflann::Matrix<float> data(merged_.ptr<float>(), (size_t)merged_.rows, (size_t)merged_.cols);
-        kdTree_.reset(new KdTree(data, cvflann::KDTreeIndexParams(4)));
-        kdTree_->buildIndex();
-    }
-
-    /** k nearest neighbours of each query row in the kd-tree (64 checks), converted as
-    FlannBasedMatcher does: imgIdx the matcher's view, distance the L2 norm. The rows are
-    searched in blocks under cv::parallel_for_ (cvflann searches one row at a time, with
-    its own result set: the same neighbours for any thread count). */
-    void kdTreeKnn(const Mat& queryIn, int k, std::vector<std::vector<DMatch> >& knn) const
-    {
-        const Mat query = queryIn.isContinuous() ? queryIn : queryIn.clone();
-        knn.assign(query.rows, std::vector<DMatch>());
-        const int blockRows = 32;
-        const int blocks = (query.rows + blockRows - 1) / blockRows;
-        parallel_for_(Range(0, blocks), [&](const Range& range) {
-            const int begin = range.start * blockRows, end = std::min(query.rows, range.end * blockRows);
-            Mat indices(end - begin, k, CV_32S), dists(end - begin, k, CV_32F);
-            const cvflann::Matrix<float> q((float*)query.ptr<float>(begin), (size_t)(end - begin), (size_t)query.cols);
-            cvflann::Matrix<int> idx(indices.ptr<int>(), (size_t)indices.rows, (size_t)k);
-            cvflann::Matrix<float> dst(dists.ptr<float>(), (size_t)dists.rows, (size_t)k);
-            kdTree_->knnSearch(q, idx, dst, k, cvflann::SearchParams(64));
-            for (int i = begin; i < end; i++)
-            {
-                knn[i].reserve(k);
-                for (int j = 0; j < k; j++)
-                {
-                    const int global = indices.at<int>(i - begin, j);
-                    if (global < 0)
-                        continue;
-                    const int view = (int)(std::upper_bound(viewStart_.begin(), viewStart_.end(), global) -
-                                           viewStart_.begin()) - 1;
-                    const float distance = std::sqrt(dists.at<float>(i - begin, j));
-                    knn[i].push_back(DMatch(i, global - viewStart_[view], view, distance));
-                }
-            }
-        });
     }
 
     int checkView(int view) const
@@ -528,20 +737,26 @@ private:
     Ptr<DescriptorMatcher> activeMatcher_;
     bool lockMatcher_ = false;        // activeMatcher_ is neither BFMatcher nor FlannBasedMatcher
     std::shared_ptr<std::mutex> matcherMutex_ = std::make_shared<std::mutex>();
-    std::unique_ptr<KdTree> kdTree_;  // float descriptors and no matcher given
-    Mat merged_;                      // the kd-tree's data; descriptors_ of its views are row ranges of it
-    std::vector<int> viewStart_;      // first row in merged_ of each matcher view, and the total
+    std::unique_ptr<DescriptorIndex> index_;  // no matcher: the kd-tree, or FAISS
+    String indexDescription_;         // empty: the kd-tree (float) or brute force (binary)
+    String indexParameters_;
     double ratio_;
     int knn_;
     double distinctiveness_ = 0.;     // the training-side ratio, 0: off
     // With distinctiveness on, by view: each keypoint's distance to the nearest other label.
     std::vector<std::vector<float> > otherLabelDistance_;
+    // By view. descriptors_ is empty for a view that only the FAISS index holds (firstRow_ >= 0).
     std::vector<std::vector<KeyPoint> > keypoints_;
     std::vector<Mat> descriptors_;
     std::vector<String> labels_;
     std::vector<Size> sizes_;
-    std::vector<int> labelIds_;
+    std::vector<uchar> removed_;
+    std::vector<int> firstRow_;       // the view's first row in the index or matcher, -1: none
+    std::vector<int> labelIds_;       // while trained
+    std::map<String, int> labelIndex_;
+    // The index's (or matcher's) views in row order, and their first rows, then the total.
     std::vector<int> matcherView_;
+    std::vector<int> viewStart_;
     int descType_ = -1;
     int descCols_ = 0;
     int maxKeypoints_ = 100000;

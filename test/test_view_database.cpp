@@ -278,9 +278,19 @@ TEST(Recog3D_ViewDatabase, persistence_round_trip)
     // The training-side ratio is stored; a format-2 model (without it) loads with it off.
     db->setDistinctiveness(0.75);
     const std::string text = yamlOf(db);
-    ASSERT_NE(std::string::npos, text.find("format_version: 3"));
+    ASSERT_NE(std::string::npos, text.find("format_version: 4"));
     EXPECT_EQ(0.75, readYaml(text, back)->getDistinctiveness());
     EXPECT_EQ(0., readYaml(olderFormat(text, 2, "distinctiveness"), back)->getDistinctiveness());
+
+    // A removed view stays removed; a format-3 model (no index keys) loads with the default index.
+    db->removeView(0);
+    readYaml(yamlOf(db), back);
+    EXPECT_TRUE(back->isViewRemoved(0));
+    EXPECT_FALSE(back->isViewRemoved(1));
+    EXPECT_TRUE(back->getViewKeypoints(0).empty());
+    const std::string format3 = olderFormat(olderFormat(text, 3, "indexDescription"), 3, "indexParameters");
+    EXPECT_EQ("", readYaml(format3, back)->getIndex());
+    EXPECT_EQ(2, back->getNumViews());
 }
 
 

@@ -51,8 +51,11 @@ BFMatcher and FlannBasedMatcher are searched concurrently (after train() they on
 their state); a matcher of any other class is called under a lock, one query at a time,
 because DescriptorMatcher::knnMatch() is not const and such a class promises nothing.
 
-Persistence (Algorithm::save(), read()): the views, the ratio-test parameters (the
-distinctiveness too; a format-2 model loads with it off), the keypoint cap, the detector's
+Persistence (Algorithm::save(), read()): the views (removed ones marked), the ratio-test
+parameters (the distinctiveness too; a format-2 model loads with it off), the keypoint cap,
+the index engine and its parameters (a format-3 model loads with the default), a FAISS index
+itself with its checksum (read() then needs no train(), and refuses an index that does not
+match its checksum or its views), the detector's
 name and, when its Feature2D::write() stores any (AKAZE in OpenCV 4.6; SIFT, ORB and BRISK
 store none), its parameters. read() keeps a detector that the caller
 gave (create() or setFeature2D()) and throws when the model names another one; without one
@@ -149,6 +152,45 @@ public:
     CV_WRAP virtual Ptr<DescriptorMatcher> getMatcher() const = 0;
     //! Replaces the matcher; the database must be trained again.
     CV_WRAP virtual void setMatcher(const Ptr<DescriptorMatcher>& matcher) = 0;
+
+    /** @brief Removes a view: its matches stop at once, without train().
+    The view keeps its index (view indices stay stable), its label and size; its keypoints are
+    dropped and getViewDescriptors() returns an empty matrix. Until the next train() the index
+    still holds its descriptors and skips them, searching further where they were nearest, so
+    the matches are those of a database without the view (for an exact index; an approximate
+    one may differ a little), at some cost in time while many removed views remain; train()
+    leaves them out. Removal persists (save(), read()). Throws for an index out of range;
+    removing a removed view does nothing. */
+    CV_WRAP virtual void removeView(int view) = 0;
+    //! Removes every view of a label (see removeView()); returns how many were removed (0: none had it).
+    CV_WRAP virtual int removeLabel(const String& label) = 0;
+    //! True when removeView() or removeLabel() removed the view (throws for an index out of range).
+    CV_WRAP virtual bool isViewRemoved(int view) const = 0;
+
+    /** The index engine, as a FAISS index_factory() string; empty (the default) for the
+    database's own kd-tree over float descriptors (see the class description) and brute force
+    over binary ones. Float descriptors take any FAISS factory string of an L2 index, e.g. "Flat"
+    (exact), "HNSW32" (a graph over the raw vectors), "HNSW32,SQ8" (over 8-bit scalar-quantised
+    ones, 1/4 of the memory), "IVF1024,SQ8"; binary descriptors take FAISS's binary indexes,
+    "BFlat" (exact Hamming) or "BHNSW32" (FAISS has no NORM_HAMMING2: ORB with WTA_K 3 or 4 needs
+    the default). A FAISS index holds the descriptors itself (the views' copies are released),
+    grows in place when addView() follows train() (no rebuild), and is stored inside the model by
+    save() in FAISS's own format, so read() rebuilds nothing.
+    FAISS searches with its OpenMP threads (OMP_NUM_THREADS) rather than cv::setNumThreads(); an
+    exact index gives the same neighbours for any number of threads, while HNSW graphs built with
+    more than one thread differ from run to run (their searches on a given graph do not).
+    Indexes that need training (IVF, PQ, SQ) are trained at train() on the views' descriptors. */
+    CV_WRAP virtual String getIndex() const = 0;
+    /** Sets the index engine (see getIndex()); train() builds it, and a factory string FAISS
+    refuses throws there. A non-empty string throws StsNotImplemented in a build without FAISS
+    (libfaiss-dev, CMake option RECOG3D_WITH_FAISS). The database must be trained again. */
+    CV_WRAP virtual void setIndex(const String& description) = 0;
+    /** Search parameters of a FAISS index, in FAISS's ParameterSpace syntax: comma-separated
+    name=value pairs, e.g. "efSearch=64" (HNSW) or "nprobe=16" (IVF); empty: FAISS's defaults.
+    Binary indexes take efSearch and nprobe. Stored with the model. */
+    CV_WRAP virtual String getIndexParameters() const = 0;
+    //! Sets the FAISS search parameters (see getIndexParameters()); applied at the next train() or read().
+    CV_WRAP virtual void setIndexParameters(const String& parameters) = 0;
 
     //! The node name of this algorithm in files written by Algorithm::save().
     String getDefaultName() const CV_OVERRIDE { return "Recog3D_ViewDatabase"; }

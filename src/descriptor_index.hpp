@@ -1,0 +1,62 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// The nearest-neighbour engines behind ViewDatabase. Rows are numbered 0, 1, ... in
+// the order they were added; the database maps a row back to its view. The rest of
+// the module sees this interface, never an engine's types.
+#ifndef OPENCV_RECOG3D_DESCRIPTOR_INDEX_HPP
+#define OPENCV_RECOG3D_DESCRIPTOR_INDEX_HPP
+
+#include "precomp.hpp"
+
+#include <memory>
+
+namespace cv {
+namespace recog3d {
+
+class DescriptorIndex
+{
+public:
+    virtual ~DescriptorIndex() {}
+    //! Whether add() works after the index was built (else the database rebuilds it).
+    virtual bool canAdd() const = 0;
+    //! Appends rows of the index's type and width.
+    virtual void add(const Mat& rows) = 0;
+    /** The k nearest rows of each query row: indices CV_32S (-1 where there are fewer) and
+    distances CV_32F (L2, not squared, for float descriptors; Hamming for binary ones), both
+    query.rows x k. Const and safe to call from several threads at once. */
+    virtual void search(const Mat& query, int k, Mat& indices, Mat& distances) const = 0;
+    virtual int rows() const = 0;
+    //! Rows [begin, end) as stored: exact for flat storage, decoded for compressed codes.
+    virtual Mat reconstruct(int begin, int end) const = 0;
+    //! The engine's own serialisation (empty: the engine is rebuilt from the views instead).
+    virtual std::vector<uchar> serialize() const = 0;
+};
+
+/** The default engine for float descriptors: 4 randomised kd-trees over `data` (CV_32F, kept
+by reference, not copied), searched with 64 checks, as FlannBasedMatcher(KDTreeIndexParams(4),
+SearchParams(64)) would, built with a fixed seed. It cannot grow: the database rebuilds it. */
+std::unique_ptr<DescriptorIndex> createKdTreeIndex(const Mat& data);
+
+//! Whether this build has the FAISS engine (CMake option RECOG3D_WITH_FAISS, libfaiss-dev).
+bool haveFaiss();
+
+/** A FAISS index over descriptors of `type` (CV_32F: faiss::index_factory, L2; CV_8U:
+faiss::index_binary_factory, Hamming) and `cols` columns, from a factory `description`
+such as "Flat", "HNSW32" or "IVF1024,SQ8" ("BFlat", "BHNSW32" for binary descriptors),
+trained on `sample` when the index needs training, then given `searchParameters`
+(faiss::ParameterSpace syntax, "efSearch=64,nprobe=16"; empty: FAISS's defaults). Throws
+cv::Exception for an unknown description or parameter, a sample too small to train on,
+or a build without FAISS. */
+std::unique_ptr<DescriptorIndex> createFaissIndex(const String& description, const String& searchParameters,
+                                                  int type, int cols, const Mat& sample);
+
+//! An index written by DescriptorIndex::serialize(); throws when the bytes are not a FAISS
+//! index of `type` and `cols`.
+std::unique_ptr<DescriptorIndex> readFaissIndex(const std::vector<uchar>& bytes, const String& searchParameters,
+                                                int type, int cols);
+
+} // namespace recog3d
+} // namespace cv
+
+#endif

@@ -1,0 +1,237 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// The FAISS engine behind ViewDatabase: any index that faiss::index_factory (float
+// descriptors, L2) or faiss::index_binary_factory (binary descriptors, Hamming) builds,
+// serialised in FAISS's own format. FAISS exceptions become cv::Exception here, so the
+// rest of the module never sees FAISS's types.
+#include "precomp.hpp"
+#include "descriptor_index.hpp"
+
+#ifdef HAVE_FAISS
+#include <faiss/AutoTune.h>
+#include <faiss/IndexBinary.h>
+#include <faiss/IndexBinaryHNSW.h>
+#include <faiss/IndexBinaryIVF.h>
+#include <faiss/impl/FaissException.h>
+#include <faiss/impl/io.h>
+#include <faiss/index_factory.h>
+#include <faiss/index_io.h>
+#endif
+
+#include <sstream>
+
+namespace cv {
+namespace recog3d {
+
+#ifdef HAVE_FAISS
+namespace {
+
+template <typename F> auto callFaiss(const char* what, F f) -> decltype(f())
+{
+    try
+    {
+        return f();
+    }
+    catch (const faiss::FaissException& e)
+    {
+        CV_Error_(Error::StsBadArg, ("ViewDatabase: FAISS %s failed: %s", what, e.what()));
+    }
+    catch (const std::bad_alloc&)
+    {
+        CV_Error_(Error::StsNoMem, ("ViewDatabase: FAISS %s ran out of memory", what));
+    }
+}
+
+//! "key=value,key=value" for the binary indexes, which faiss::ParameterSpace does not cover.
+void setBinaryParameters(faiss::IndexBinary* index, const String& parameters)
+{
+    std::stringstream list(parameters);
+    std::string item;
+    while (std::getline(list, item, ','))
+    {
+        const size_t eq = item.find('=');
+        const std::string key = item.substr(0, eq);
+        const int value = eq == std::string::npos ? -1 : std::atoi(item.c_str() + eq + 1);
+        CV_Check(value, value > 0, "ViewDatabase: binary index parameters are efSearch=N or nprobe=N, N > 0");
+        if (faiss::IndexBinaryHNSW* hnsw = dynamic_cast<faiss::IndexBinaryHNSW*>(index))
+            if (key == "efSearch")
+            {
+                hnsw->hnsw.efSearch = value;
+                continue;
+            }
+        if (faiss::IndexBinaryIVF* ivf = dynamic_cast<faiss::IndexBinaryIVF*>(index))
+            if (key == "nprobe")
+            {
+                ivf->nprobe = (size_t)value;
+                continue;
+            }
+        CV_Error_(Error::StsBadArg, ("ViewDatabase: the binary index has no parameter '%s'", key.c_str()));
+    }
+}
+
+class FaissIndex CV_FINAL : public DescriptorIndex
+{
+public:
+    FaissIndex(faiss::Index* floats, faiss::IndexBinary* binary, const String& searchParameters, int cols)
+        : floats_(floats), binary_(binary), cols_(cols)
+    {
+        if (searchParameters.empty())
+            return;
+        if (floats_)
+            callFaiss("search parameters", [&] {
+                faiss::ParameterSpace().set_index_parameters(floats_.get(), searchParameters.c_str());
+            });
+        else
+            setBinaryParameters(binary_.get(), searchParameters);
+    }
+
+    bool canAdd() const CV_OVERRIDE { return true; }
+
+    void add(const Mat& rowsIn) CV_OVERRIDE
+    {
+        const Mat rows = rowsIn.isContinuous() ? rowsIn : rowsIn.clone();
+        callFaiss("add", [&] {
+            if (floats_)
+                floats_->add(rows.rows, rows.ptr<float>());
+            else
+                binary_->add(rows.rows, rows.ptr<uchar>());
+        });
+    }
+
+    void search(const Mat& queryIn, int k, Mat& indices, Mat& distances) const CV_OVERRIDE
+    {
+        const Mat query = queryIn.isContinuous() ? queryIn : queryIn.clone();
+        std::vector<faiss::Index::idx_t> labels((size_t)query.rows * k);
+        distances.create(query.rows, k, CV_32F);
+        indices.create(query.rows, k, CV_32S);
+        if (floats_)
+        {
+            callFaiss("search", [&] {
+                floats_->search(query.rows, query.ptr<float>(), k, distances.ptr<float>(), labels.data());
+            });
+            for (float* d = distances.ptr<float>(), *end = d + distances.total(); d != end; ++d)
+                *d = std::sqrt(std::max(*d, 0.f));  // squared L2; FAISS's BLAS path can go just below 0
+        }
+        else
+        {
+            Mat hamming(query.rows, k, CV_32S);
+            callFaiss("search", [&] {
+                binary_->search(query.rows, query.ptr<uchar>(), k, hamming.ptr<int32_t>(), labels.data());
+            });
+            hamming.convertTo(distances, CV_32F);
+        }
+        int* out = indices.ptr<int>();
+        for (size_t i = 0; i < labels.size(); i++)
+            out[i] = (int)labels[i];
+    }
+
+    int rows() const CV_OVERRIDE { return (int)(floats_ ? floats_->ntotal : binary_->ntotal); }
+
+    Mat reconstruct(int begin, int end) const CV_OVERRIDE
+    {
+        Mat rows(end - begin, cols_, floats_ ? CV_32F : CV_8U);
+        if (rows.empty())
+            return rows;
+        callFaiss("reconstruct", [&] {
+            if (floats_)
+                floats_->reconstruct_n(begin, end - begin, rows.ptr<float>());
+            else
+                binary_->reconstruct_n(begin, end - begin, rows.ptr<uchar>());
+        });
+        return rows;
+    }
+
+    std::vector<uchar> serialize() const CV_OVERRIDE
+    {
+        faiss::VectorIOWriter writer;
+        callFaiss("write", [&] {
+            if (floats_)
+                faiss::write_index(floats_.get(), &writer);
+            else
+                faiss::write_index_binary(binary_.get(), &writer);
+        });
+        return std::vector<uchar>(writer.data.begin(), writer.data.end());
+    }
+
+private:
+    std::unique_ptr<faiss::Index> floats_;
+    std::unique_ptr<faiss::IndexBinary> binary_;
+    int cols_;
+};
+
+void checkType(int type)
+{
+    CV_Check(type, type == CV_32F || type == CV_8U, "ViewDatabase: FAISS indexes take CV_32F or CV_8U descriptors");
+}
+
+} // namespace
+
+bool haveFaiss()
+{
+    return true;
+}
+
+std::unique_ptr<DescriptorIndex> createFaissIndex(const String& description, const String& searchParameters,
+                                                  int type, int cols, const Mat& sampleIn)
+{
+    checkType(type);
+    const Mat sample = sampleIn.isContinuous() ? sampleIn : sampleIn.clone();
+    if (type == CV_32F)
+    {
+        std::unique_ptr<faiss::Index> index(
+            callFaiss("index_factory", [&] { return faiss::index_factory(cols, description.c_str()); }));
+        if (!index->is_trained)
+            callFaiss("training", [&] { index->train(sample.rows, sample.ptr<float>()); });
+        return std::unique_ptr<DescriptorIndex>(new FaissIndex(index.release(), 0, searchParameters, cols));
+    }
+    std::unique_ptr<faiss::IndexBinary> index(
+        callFaiss("index_binary_factory", [&] { return faiss::index_binary_factory(cols * 8, description.c_str()); }));
+    if (!index->is_trained)
+        callFaiss("training", [&] { index->train(sample.rows, sample.ptr<uchar>()); });
+    return std::unique_ptr<DescriptorIndex>(new FaissIndex(0, index.release(), searchParameters, cols));
+}
+
+std::unique_ptr<DescriptorIndex> readFaissIndex(const std::vector<uchar>& bytes, const String& searchParameters,
+                                                int type, int cols)
+{
+    checkType(type);
+    faiss::VectorIOReader reader;
+    reader.data.assign(bytes.begin(), bytes.end());
+    if (type == CV_32F)
+    {
+        std::unique_ptr<faiss::Index> index(callFaiss("read", [&] { return faiss::read_index(&reader); }));
+        if (index->d != cols)
+            CV_Error_(Error::StsParseError, ("ViewDatabase: the stored FAISS index has %d dimensions, the views %d",
+                                             (int)index->d, cols));
+        return std::unique_ptr<DescriptorIndex>(new FaissIndex(index.release(), 0, searchParameters, cols));
+    }
+    std::unique_ptr<faiss::IndexBinary> index(callFaiss("read", [&] { return faiss::read_index_binary(&reader); }));
+    if (index->d != cols * 8)
+        CV_Error_(Error::StsParseError, ("ViewDatabase: the stored FAISS index has %d bits, the views %d",
+                                         (int)index->d, cols * 8));
+    return std::unique_ptr<DescriptorIndex>(new FaissIndex(0, index.release(), searchParameters, cols));
+}
+
+#else
+
+bool haveFaiss()
+{
+    return false;
+}
+
+std::unique_ptr<DescriptorIndex> createFaissIndex(const String&, const String&, int, int, const Mat&)
+{
+    CV_Error(Error::StsNotImplemented, "ViewDatabase: this build has no FAISS (libfaiss-dev, RECOG3D_WITH_FAISS)");
+}
+
+std::unique_ptr<DescriptorIndex> readFaissIndex(const std::vector<uchar>&, const String&, int, int)
+{
+    CV_Error(Error::StsNotImplemented, "ViewDatabase: the model holds a FAISS index and this build has no FAISS "
+                                       "(libfaiss-dev, RECOG3D_WITH_FAISS)");
+}
+
+#endif
+
+} // namespace recog3d
+} // namespace cv

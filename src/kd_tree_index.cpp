@@ -1,0 +1,83 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// The default engine for float descriptors: FLANN's randomised kd-trees on the
+// database's own storage. cvflann's index API, not cv::flann::Index (which copies its
+// data): the database holds 1.57x the raw descriptors, against 3.6x through
+// FlannBasedMatcher (doc/perf.md, Recognize), with the same matches
+// (Recog3D_ViewDatabase.default_kd_tree_matches_flann_based_matcher).
+#include "precomp.hpp"
+#include "descriptor_index.hpp"
+
+#include <opencv2/flann.hpp>
+
+namespace cv {
+namespace recog3d {
+namespace {
+
+class KdTreeIndex CV_FINAL : public DescriptorIndex
+{
+public:
+    explicit KdTreeIndex(const Mat& data) : data_(data)
+    {
+        CV_Assert(data_.type() == CV_32F && data_.isContinuous());
+        // FLANN's randomised kd-trees draw from cv::theRNG(): a fixed seed makes training
+        // repeatable; the caller's generator state is restored afterwards.
+        const RNG saved = theRNG();
+        theRNG() = RNG(0x5eed);
+        try
+        {
+            const cvflann::Matrix<float> rows(data_.ptr<float>(), (size_t)data_.rows, (size_t)data_.cols);
+            tree_.reset(new Tree(rows, cvflann::KDTreeIndexParams(4)));
+            tree_->buildIndex();
+        }
+        catch (...)
+        {
+            theRNG() = saved;
+            throw;
+        }
+        theRNG() = saved;
+    }
+
+    bool canAdd() const CV_OVERRIDE { return false; }
+    void add(const Mat&) CV_OVERRIDE { CV_Error(Error::StsNotImplemented, "the kd-tree cannot grow; rebuild it"); }
+
+    /** 64 checks. The rows are searched in blocks under cv::parallel_for_ (cvflann searches one
+    row at a time, with its own result set: the same neighbours for any thread count). */
+    void search(const Mat& queryIn, int k, Mat& indices, Mat& distances) const CV_OVERRIDE
+    {
+        const Mat query = queryIn.isContinuous() ? queryIn : queryIn.clone();
+        indices.create(query.rows, k, CV_32S);
+        distances.create(query.rows, k, CV_32F);
+        const int blockRows = 32;
+        const int blocks = (query.rows + blockRows - 1) / blockRows;
+        parallel_for_(Range(0, blocks), [&](const Range& range) {
+            const int begin = range.start * blockRows, end = std::min(query.rows, range.end * blockRows);
+            const size_t n = (size_t)(end - begin);
+            const cvflann::Matrix<float> q((float*)query.ptr<float>(begin), n, (size_t)query.cols);
+            cvflann::Matrix<int> idx(indices.ptr<int>(begin), n, (size_t)k);
+            cvflann::Matrix<float> dst(distances.ptr<float>(begin), n, (size_t)k);
+            tree_->knnSearch(q, idx, dst, k, cvflann::SearchParams(64));
+        });
+        cv::sqrt(distances, distances);  // cvflann's L2 is squared
+    }
+
+    int rows() const CV_OVERRIDE { return data_.rows; }
+    Mat reconstruct(int begin, int end) const CV_OVERRIDE { return data_.rowRange(begin, end); }
+    std::vector<uchar> serialize() const CV_OVERRIDE { return std::vector<uchar>(); }
+
+private:
+    typedef cvflann::Index<cvflann::L2<float> > Tree;
+    Mat data_;
+    std::unique_ptr<Tree> tree_;
+};
+
+} // namespace
+
+std::unique_ptr<DescriptorIndex> createKdTreeIndex(const Mat& data)
+{
+    return std::unique_ptr<DescriptorIndex>(new KdTreeIndex(data));
+}
+
+} // namespace recog3d
+} // namespace cv

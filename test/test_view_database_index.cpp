@@ -1,0 +1,310 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// The FAISS index engines of ViewDatabase. A build without FAISS refuses every engine
+// but the default, which each test checks before it returns.
+#include "test_precomp.hpp"
+#include "test_synthetic.hpp"
+
+namespace opencv_test { namespace {
+
+using namespace recog3d_test;
+
+//! True when this build has FAISS; else checks that a FAISS engine is refused as documented.
+bool haveFaissEngine()
+{
+    Ptr<ViewDatabase> db = ViewDatabase::create();
+    try
+    {
+        db->setIndex("Flat");
+        return true;
+    }
+    catch (const cv::Exception& e)
+    {
+        EXPECT_EQ(Error::StsNotImplemented, e.code);
+        EXPECT_EQ("", db->getIndex());
+        db->setIndex("");
+        return false;
+    }
+}
+
+//! Five views of random float descriptors (labels A, A, A, B, B) and queries: noisy copies
+//! of the views' descriptors, and every fourth one random.
+struct RandomViews
+{
+    std::vector<std::vector<KeyPoint> > keypoints;
+    std::vector<Mat> descriptors;
+    Mat query;
+
+    explicit RandomViews(int views = 5)
+    {
+        RNG rng(31);
+        for (int v = 0; v < views; v++)
+        {
+            const int n = 150 + 40 * v;
+            Mat d(n, 128, CV_32F);
+            rng.fill(d, RNG::UNIFORM, 0, 60);
+            std::vector<KeyPoint> k;
+            for (int i = 0; i < n; i++)
+                k.push_back(KeyPoint(rng.uniform(0.f, 300.f), rng.uniform(0.f, 200.f), 4.f));
+            keypoints.push_back(k);
+            descriptors.push_back(d);
+        }
+        query.create(400, 128, CV_32F);
+        for (int i = 0; i < query.rows; i++)
+        {
+            const Mat& d = descriptors[i % views];
+            if (i % 4 == 3)
+                rng.fill(query.row(i), RNG::UNIFORM, 0, 60);
+            else
+            {
+                Mat noise(1, 128, CV_32F);
+                rng.fill(noise, RNG::NORMAL, 0, 3);
+                query.row(i) = d.row(i % d.rows) + noise;
+            }
+        }
+    }
+
+    void addTo(ViewDatabase& db, int first = 0, int end = -1) const
+    {
+        for (int v = first; v < (end < 0 ? (int)descriptors.size() : end); v++)
+            db.addViewFeatures(keypoints[v], descriptors[v], v < 3 ? "A" : "B", Size(300, 200));
+    }
+};
+
+//! The matches of `a` and `b` are the same neighbours, with distances equal to `tolerance`.
+void expectSameMatches(const std::vector<DMatch>& a, const std::vector<DMatch>& b, float tolerance, const char* what)
+{
+    ASSERT_EQ(a.size(), b.size()) << what;
+    for (size_t i = 0; i < a.size(); i++)
+    {
+        ASSERT_TRUE(a[i].queryIdx == b[i].queryIdx && a[i].trainIdx == b[i].trainIdx && a[i].imgIdx == b[i].imgIdx)
+            << what << ", match " << i << ": " << a[i].queryIdx << "/" << a[i].trainIdx << "/" << a[i].imgIdx
+            << " vs " << b[i].queryIdx << "/" << b[i].trainIdx << "/" << b[i].imgIdx;
+        ASSERT_NEAR(a[i].distance, b[i].distance, tolerance) << what << ", match " << i;
+    }
+}
+
+std::vector<DMatch> matchesOf(const ViewDatabase& db, const Mat& query)
+{
+    std::vector<DMatch> m;
+    db.match(query, m);
+    return m;
+}
+
+// "Flat" is exact: the matches of a brute-force L2 matcher, for the same ratio test.
+TEST(Recog3D_ViewDatabaseIndex, flat_gives_the_matches_of_brute_force)
+{
+    if (!haveFaissEngine())
+        return;
+    const RandomViews views;
+    Ptr<ViewDatabase> brute = ViewDatabase::create(Ptr<Feature2D>(), BFMatcher::create(NORM_L2), 0.9);
+    Ptr<ViewDatabase> flat = ViewDatabase::create(Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), 0.9);
+    flat->setIndex("Flat");
+    EXPECT_EQ("Flat", flat->getIndex());
+    views.addTo(*brute);
+    views.addTo(*flat);
+    brute->train();
+    flat->train();
+    const std::vector<DMatch> expected = matchesOf(*brute, views.query);
+    ASSERT_GT(expected.size(), 250u);
+    expectSameMatches(expected, matchesOf(*flat, views.query), 1e-2f, "Flat");
+    // The index holds the descriptors: the views' copies are released and read back from it.
+    for (int v = 0; v < 5; v++)
+        EXPECT_EQ(0., cv::norm(views.descriptors[v], flat->getViewDescriptors(v), NORM_INF)) << "view " << v;
+}
+
+// A graph index is approximate: on this easy set it finds nearly every exact match.
+TEST(Recog3D_ViewDatabaseIndex, hnsw_finds_nearly_the_exact_matches)
+{
+    if (!haveFaissEngine())
+        return;
+    const RandomViews views;
+    Ptr<ViewDatabase> flat = ViewDatabase::create(), hnsw = ViewDatabase::create();
+    flat->setIndex("Flat");
+    hnsw->setIndex("HNSW32");
+    hnsw->setIndexParameters("efSearch=64");
+    views.addTo(*flat);
+    views.addTo(*hnsw);
+    flat->train();
+    hnsw->train();
+    const std::vector<DMatch> exact = matchesOf(*flat, views.query), approx = matchesOf(*hnsw, views.query);
+    ASSERT_GT(exact.size(), 250u);
+    size_t same = 0;
+    for (const DMatch& a : approx)
+        for (const DMatch& e : exact)
+            same += a.queryIdx == e.queryIdx && a.trainIdx == e.trainIdx && a.imgIdx == e.imgIdx;
+    EXPECT_GE(same, exact.size() * 95 / 100);
+    EXPECT_LE(approx.size(), exact.size() + exact.size() / 20);
+}
+
+// addView() after train() grows a FAISS index in place; the default kd-tree is rebuilt.
+TEST(Recog3D_ViewDatabaseIndex, adding_a_view_grows_the_index_without_train)
+{
+    const RandomViews views;
+    Ptr<ViewDatabase> kd = ViewDatabase::create();
+    views.addTo(*kd, 0, 4);
+    kd->train();
+    views.addTo(*kd, 4, 5);
+    EXPECT_FALSE(kd->isTrained());
+    std::vector<DMatch> none;
+    EXPECT_THROW(kd->match(views.query, none), cv::Exception);
+    if (!haveFaissEngine())
+        return;
+    Ptr<ViewDatabase> grown = ViewDatabase::create(), whole = ViewDatabase::create();
+    grown->setIndex("Flat");
+    whole->setIndex("Flat");
+    views.addTo(*grown, 0, 4);
+    grown->train();
+    views.addTo(*grown, 4, 5);
+    EXPECT_TRUE(grown->isTrained());
+    views.addTo(*whole);
+    whole->train();
+    const std::vector<DMatch> expected = matchesOf(*whole, views.query);
+    size_t fromLast = 0;
+    for (const DMatch& m : expected)
+        fromLast += m.imgIdx == 4;
+    EXPECT_GT(fromLast, 40u);
+    expectSameMatches(expected, matchesOf(*grown, views.query), 1e-2f, "grown");
+}
+
+// A removed view stops matching at once, stays removed through save() and read(), and
+// train() leaves it out; for the default kd-tree and for FAISS.
+TEST(Recog3D_ViewDatabaseIndex, removed_views_stop_matching)
+{
+    const RandomViews views;
+    const bool faiss = haveFaissEngine();
+    for (const char* engine : { "", "Flat" })
+    {
+        if (*engine && !faiss)
+            continue;
+        Ptr<ViewDatabase> db = ViewDatabase::create();
+        db->setIndex(engine);
+        views.addTo(*db);
+        db->train();
+        size_t before = 0;
+        for (const DMatch& m : matchesOf(*db, views.query))
+            before += m.imgIdx == 1;
+        EXPECT_GT(before, 40u) << engine;
+        db->removeView(1);
+        EXPECT_EQ(2, db->removeLabel("B"));
+        EXPECT_EQ(0, db->removeLabel("B"));
+        EXPECT_EQ(0, db->removeLabel("no such label"));
+        EXPECT_TRUE(db->isTrained()) << engine;
+        EXPECT_TRUE(db->isViewRemoved(1) && db->isViewRemoved(3) && db->isViewRemoved(4) && !db->isViewRemoved(0));
+        EXPECT_TRUE(db->getViewDescriptors(1).empty());
+        EXPECT_THROW(db->removeView(5), cv::Exception);
+        EXPECT_THROW(db->isViewRemoved(-1), cv::Exception);
+        const std::vector<DMatch> left = matchesOf(*db, views.query);
+        EXPECT_GT(left.size(), 50u) << engine;
+        for (const DMatch& m : left)
+            ASSERT_TRUE(m.imgIdx == 0 || m.imgIdx == 2) << engine;
+        Ptr<ViewDatabase> back = readYaml(yamlOf(db), ViewDatabase::create());
+        if (!back->isTrained())
+            back->train();
+        expectSameMatches(left, matchesOf(*back, views.query), 1e-2f, engine);
+        db->train();
+        expectSameMatches(left, matchesOf(*db, views.query), 1e-2f, engine);
+        EXPECT_EQ(5, db->getNumViews());
+    }
+}
+
+// A saved FAISS index is read as it was stored: trained, the same matches, without train().
+// One that does not match its checksum or its views is refused, and the database kept.
+TEST(Recog3D_ViewDatabaseIndex, stored_index_is_read_back_and_checked)
+{
+    if (!haveFaissEngine())
+        return;
+    const RandomViews views;
+    Ptr<ViewDatabase> db = ViewDatabase::create();
+    db->setIndex("HNSW16");
+    db->setIndexParameters("efSearch=32");
+    views.addTo(*db);
+    db->train();
+    const std::vector<DMatch> expected = matchesOf(*db, views.query);
+    const std::string text = yamlOf(db);
+    EXPECT_NE(std::string::npos, text.find("indexData"));
+    Ptr<ViewDatabase> back = readYaml(text, ViewDatabase::create());
+    EXPECT_TRUE(back->isTrained());
+    EXPECT_EQ("HNSW16", back->getIndex());
+    EXPECT_EQ("efSearch=32", back->getIndexParameters());
+    expectSameMatches(expected, matchesOf(*back, views.query), 0.f, "read back");
+    for (int v = 0; v < 5; v++)
+        EXPECT_EQ(0., cv::norm(views.descriptors[v], back->getViewDescriptors(v), NORM_INF)) << "view " << v;
+
+    // A view's keypoint count that disagrees with the index, and a damaged checksum.
+    std::string fewer = text;
+    const size_t count = fewer.find("count: 150");
+    ASSERT_NE(std::string::npos, count);
+    fewer.replace(count, 10, "count: 149");
+    std::string damaged = text;
+    const size_t sum = damaged.find("checksum: ");
+    ASSERT_NE(std::string::npos, sum);
+    damaged[sum + 12] = damaged[sum + 12] == '0' ? '1' : '0';
+    for (const std::string& bad : { fewer, damaged })
+    {
+        Ptr<ViewDatabase> kept = ViewDatabase::create();
+        views.addTo(*kept, 0, 1);
+        EXPECT_THROW(readYaml(bad, kept), cv::Exception);
+        EXPECT_EQ(1, kept->getNumViews());
+        EXPECT_EQ("", kept->getIndex());
+    }
+}
+
+// Binary descriptors: "BFlat" is exact Hamming search, the default brute force's matches.
+TEST(Recog3D_ViewDatabaseIndex, binary_flat_gives_the_matches_of_brute_force)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
+    if (!haveFaissEngine())
+        return;
+    const Mat box = imread(boxPath, IMREAD_GRAYSCALE), scene = imread(scenePath, IMREAD_GRAYSCALE);
+    Ptr<ViewDatabase> brute = ViewDatabase::create(ORB::create(1500)), flat = ViewDatabase::create(ORB::create(1500));
+    flat->setIndex("BFlat");
+    for (Ptr<ViewDatabase> db : { brute, flat })
+    {
+        db->addView(box, "box");
+        db->addView(scene(Rect(0, 0, 300, 200)), "corner");
+        db->train();
+    }
+    std::vector<KeyPoint> kps;
+    Mat desc;
+    brute->detectAndCompute(scene, kps, desc);
+    const std::vector<DMatch> expected = matchesOf(*brute, desc), got = matchesOf(*flat, desc);
+    ASSERT_GT(expected.size(), 100u);
+    // Equal Hamming distances may be ordered differently: compare the distances and views.
+    ASSERT_EQ(expected.size(), got.size());
+    for (size_t i = 0; i < expected.size(); i++)
+    {
+        EXPECT_EQ(expected[i].queryIdx, got[i].queryIdx);
+        EXPECT_EQ(expected[i].distance, got[i].distance);
+    }
+    Ptr<ViewDatabase> back = readYaml(yamlOf(flat), ViewDatabase::create(ORB::create(1500)));
+    EXPECT_TRUE(back->isTrained());
+    EXPECT_EQ(got.size(), matchesOf(*back, desc).size());
+}
+
+// Engines and parameters FAISS refuses throw cv::Exception at train(), not at setIndex().
+TEST(Recog3D_ViewDatabaseIndex, refused_engines_throw)
+{
+    if (!haveFaissEngine())
+        return;
+    const RandomViews views;
+    const char* bad[][2] = { { "NoSuchIndex", "" }, { "HNSW32", "noSuchParameter=3" }, { "BFlat", "" },
+                             { "IVF4096,Flat", "" } };
+    for (const auto& engine : bad)
+    {
+        Ptr<ViewDatabase> db = ViewDatabase::create();
+        db->setIndex(engine[0]);
+        db->setIndexParameters(engine[1]);
+        views.addTo(*db);
+        EXPECT_THROW(db->train(), cv::Exception) << engine[0] << " " << engine[1];
+        EXPECT_FALSE(db->isTrained());
+        db->setIndex("");
+        db->setIndexParameters("");
+        db->train();
+        EXPECT_FALSE(matchesOf(*db, views.query).empty());
+    }
+}
+
+}} // namespace
