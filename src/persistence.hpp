@@ -37,6 +37,11 @@ template <typename T> inline bool nodeHasType(const FileNode& n, const T*)
 {
     return n.isMap() || n.isSeq();
 }
+//! An empty sequence is a none node in XML (an empty element).
+template <typename T> inline bool nodeHasType(const FileNode& n, const std::vector<T>*)
+{
+    return n.isSeq() || n.isNone();
+}
 inline bool nodeHasType(const FileNode& n, const int*) { return n.isInt(); }
 inline bool nodeHasType(const FileNode& n, const bool*) { return n.isInt(); }
 inline bool nodeHasType(const FileNode& n, const double*) { return n.isReal() || n.isInt(); }
@@ -69,7 +74,8 @@ inline void readValue(const FileNode& n, Mat& m)
     if (n.isNone())
         return;
     const FileNode rows = n["rows"], cols = n["cols"], dt = n["dt"], data = n["data"];
-    if (!rows.isInt() || !cols.isInt() || !dt.isString() || !(data.isSeq() || data.empty()))
+    // An empty matrix: XML writes its data as an empty element (a none node), YAML and JSON as [].
+    if (!rows.isInt() || !cols.isInt() || !dt.isString() || !(data.isSeq() || data.isNone()))
         CV_Error(Error::StsParseError, "a matrix needs integer 'rows' and 'cols', a 'dt' string and a 'data' sequence");
     const String type = (String)dt;
     int channels = 0;
@@ -78,9 +84,9 @@ inline void readValue(const FileNode& n, Mat& m)
         channels = channels * 10 + (type[i++] - '0');
     channels = std::max(channels, 1);
     const double claimed = (double)(int)rows * (int)cols * channels;
-    if ((int)rows < 0 || (int)cols < 0 || i >= type.size() || claimed != (double)(data.empty() ? 0 : data.size()))
+    if ((int)rows < 0 || (int)cols < 0 || i >= type.size() || claimed != (double)(data.isSeq() ? data.size() : 0))
         CV_Error_(Error::StsParseError, ("a matrix claims %d x %d x %d elements and holds %d", (int)rows, (int)cols,
-                                         channels, data.empty() ? 0 : (int)data.size()));
+                                         channels, data.isSeq() ? (int)data.size() : 0));
     n >> m;
 }
 inline void readValue(const FileNode& n, Matx33d& v)

@@ -371,7 +371,7 @@ public:
         next.setIndex(readOr(fn, "indexDescription", String()));  // format 3 and older: the kd-tree
         next.setIndexParameters(readOr(fn, "indexParameters", String()));
         FileNode views = fn["views"];
-        if (!views.empty() && !views.isSeq())
+        if (!views.isNone() && !views.isSeq())
             CV_Error(Error::StsParseError, "ViewDatabase::read: 'views' must be a sequence");
         for (FileNodeIterator it = views.begin(); it != views.end(); ++it)
         {

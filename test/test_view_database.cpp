@@ -282,6 +282,18 @@ TEST(Recog3D_ViewDatabase, persistence_round_trip)
     EXPECT_EQ(0.75, readYaml(text, back)->getDistinctiveness());
     EXPECT_EQ(0., readYaml(olderFormat(text, 2, "distinctiveness"), back)->getDistinctiveness());
 
+    // A view without features (its descriptors an empty matrix) in each format.
+    db->addViewFeatures({}, Mat(), "empty", Size(8, 8));
+    for (const char* ext : { ".yml", ".xml", ".json" })
+    {
+        FileStorage out(ext, FileStorage::WRITE | FileStorage::MEMORY);
+        db->write(out);
+        FileStorage in(out.releaseAndGetString(), FileStorage::READ | FileStorage::MEMORY);
+        back->read(in.root());
+        ASSERT_EQ(3, back->getNumViews()) << ext;
+        EXPECT_TRUE(back->getViewDescriptors(2).empty()) << ext;
+    }
+
     // A removed view stays removed; a format-3 model (no index keys) loads with the default index.
     db->removeView(0);
     readYaml(yamlOf(db), back);
