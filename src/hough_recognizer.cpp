@@ -12,6 +12,9 @@
 
 #include <opencv2/core/utils/logger.hpp>
 
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <map>
 
 namespace cv {
@@ -1084,6 +1087,53 @@ Ptr<HoughRecognizer> HoughRecognizer::load(const String& filepath, const Ptr<Fea
                                            const Ptr<DescriptorMatcher>& matcher, const String& nodeName)
 {
     return readModel(filepath, FileStorage::READ, features, matcher, nodeName, "HoughRecognizer::load(" + filepath + ")");
+}
+
+void HoughRecognizer::save(const String& filename) const
+{
+    const size_t slash = filename.find_last_of("/\\");
+    const String dir = slash == String::npos ? String() : filename.substr(0, slash + 1);
+    const String name = filename.substr(dir.size());
+    if (name.empty())
+        CV_Error_(Error::StsBadArg, ("HoughRecognizer::save(%s): no file name", filename.c_str()));
+    // Beside the target (a rename within one file system is atomic), ending as it does (the format).
+    const String partial = dir + format("partial-%llx-", (unsigned long long)getTickCount()) + name;
+    try
+    {
+        FileStorage fs(partial, FileStorage::WRITE);
+        if (!fs.isOpened())
+            CV_Error_(Error::StsError, ("HoughRecognizer::save(%s): cannot write %s", filename.c_str(),
+                                        partial.c_str()));
+        fs << getDefaultName() << "{";
+        write(fs);
+        fs << "}";
+        fs.release();
+        // FileStorage reports no short write (a full disk): the file must parse back to the model's node.
+        bool readsBack = false;
+        try
+        {
+            FileStorage check(partial, FileStorage::READ);
+            readsBack = check.isOpened() && check[getDefaultName()].isMap();
+        }
+        catch (const std::exception&)
+        {
+        }
+        if (!readsBack)
+            CV_Error_(Error::StsError, ("HoughRecognizer::save(%s): the written file does not read back",
+                                        filename.c_str()));
+    }
+    catch (...)
+    {
+        std::remove(partial.c_str());
+        throw;
+    }
+    if (std::rename(partial.c_str(), filename.c_str()) != 0)
+    {
+        const int error = errno;
+        std::remove(partial.c_str());
+        CV_Error_(Error::StsError, ("HoughRecognizer::save(%s): cannot replace it: %s", filename.c_str(),
+                                    std::strerror(error)));
+    }
 }
 
 Ptr<HoughRecognizer> HoughRecognizer::loadFromString(const String& model, const Ptr<Feature2D>& features,

@@ -74,6 +74,67 @@ TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
     EXPECT_THROW(HoughRecognizer::loadFromString(olderModel(model, 9, "")), cv::Exception);
 }
 
+//! SIFT whose write() throws on demand: a save that fails part-way through the model.
+class FailingWriteSift : public Feature2D
+{
+public:
+    bool fail = false;
+    void detectAndCompute(InputArray image, InputArray mask, std::vector<KeyPoint>& keypoints,
+                          OutputArray descriptors, bool useProvided) CV_OVERRIDE
+    {
+        sift_->detectAndCompute(image, mask, keypoints, descriptors, useProvided);
+    }
+    int descriptorSize() const CV_OVERRIDE { return sift_->descriptorSize(); }
+    int descriptorType() const CV_OVERRIDE { return sift_->descriptorType(); }
+    int defaultNorm() const CV_OVERRIDE { return sift_->defaultNorm(); }
+    String getDefaultName() const CV_OVERRIDE { return sift_->getDefaultName(); }
+    void write(FileStorage&) const CV_OVERRIDE
+    {
+        if (fail)
+            CV_Error(Error::StsError, "write failed");
+    }
+
+private:
+    Ptr<SIFT> sift_ = SIFT::create();
+};
+
+std::vector<String> filesNamed(const String& dir, const String& name)
+{
+    std::vector<String> found;
+    glob(dir + "/*" + name, found, false);
+    return found;
+}
+
+// save() replaces a model only once the new one is written and reads back: a save that fails
+// part-way, or cannot replace the target, throws and leaves the previous model loadable.
+TEST(Recog3D_HoughRecognizer, failed_save_leaves_the_previous_model)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    const Ptr<FailingWriteSift> sift = makePtr<FailingWriteSift>();
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create(sift);
+    rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
+    rec->train();
+    const std::string path = cv::tempfile(".yml.gz");
+    const size_t slash = path.find_last_of('/');
+    const String dir = path.substr(0, slash), name = path.substr(slash + 1);
+    rec->save(path);
+    ASSERT_EQ(1, HoughRecognizer::load(path)->getDatabase()->getNumViews());
+    rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "second box");
+    sift->fail = true;
+    EXPECT_THROW(rec->save(path), cv::Exception);
+    EXPECT_EQ(1, HoughRecognizer::load(path)->getDatabase()->getNumViews()) << "the previous model";
+    EXPECT_EQ(1u, filesNamed(dir, name).size()) << "no partial file left";
+    sift->fail = false;
+    rec->save(path);
+    EXPECT_EQ(2, HoughRecognizer::load(path)->getDatabase()->getNumViews());
+    std::remove(path.c_str());
+    // A target that cannot be replaced (a directory), and a directory that does not exist.
+    EXPECT_THROW(rec->save(dir), cv::Exception);
+    EXPECT_THROW(rec->save(dir + "/no such directory/model.yml"), cv::Exception);
+    EXPECT_THROW(rec->save(dir + "/"), cv::Exception);
+    EXPECT_TRUE(filesNamed(dir, name).empty());
+}
+
 // A whole model round trip: both 3D methods, global and per-view K, a parameter off its
 // default in every stage, a detector off its defaults (which the caller passes back: SIFT
 // stores no parameters). The detections are the same bit for bit, F and pose included.

@@ -174,6 +174,13 @@ public:
     CV_WRAP static Ptr<HoughRecognizer> load(const String& filepath, const Ptr<Feature2D>& features = Ptr<Feature2D>(),
                                              const Ptr<DescriptorMatcher>& matcher = Ptr<DescriptorMatcher>(),
                                              const String& nodeName = String());
+    /** @brief Saves the recognizer (the format follows the extension, as in Algorithm::save()),
+    atomically: the model is written to a file beside `filename`, read back, and only then
+    renamed over it, so a save that fails part-way (an exception from a stage's write(), an
+    unwritable or full disk, a file that does not read back) throws cv::Exception, removes its
+    partial file and leaves a previous model at `filename` as it was. Hides Algorithm::save(),
+    which a call through Ptr<Algorithm> still reaches (it writes in place). */
+    CV_WRAP void save(const String& filename) const;
     //! The same as load(), from the contents of a model file held in memory.
     CV_WRAP static Ptr<HoughRecognizer> loadFromString(const String& model,
                                                        const Ptr<Feature2D>& features = Ptr<Feature2D>(),

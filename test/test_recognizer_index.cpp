@@ -1,0 +1,116 @@
+// This file is part of the recog3d module. It is subject to the license terms
+// in the LICENSE file found in the top-level directory of this distribution.
+//
+// HoughRecognizer over a FAISS index: the detections of exact search, views added after
+// train(), and models that keep their index. Skipped (after checking the refusal) in a
+// build without FAISS.
+#include "test_precomp.hpp"
+#include "test_recognizer_scenes.hpp"
+
+namespace opencv_test { namespace {
+
+using namespace recog3d_test;
+
+//! Two noise objects pasted with perspective warps into clutter, and a distractor view.
+struct TwoObjects
+{
+    Mat objects[2] = { noiseImage(Size(240, 180), 61), noiseImage(Size(200, 200), 62) };
+    Mat distractor = noiseImage(Size(240, 180), 63);
+    Mat query = texturedImage(Size(800, 600), 64);
+    TwoObjects()
+    {
+        pasteWarped(query, objects[0], Matx33d(0.9, 0.1, 40, -0.05, 0.95, 100, 3e-4, 1e-4, 1));
+        pasteWarped(query, objects[1], Matx33d(1.0, -0.1, 450, 0.1, 0.9, 250, -2e-4, 3e-4, 1));
+    }
+};
+
+/** A recognizer with the given matcher and index engine, trained on the first object and the
+distractor; the second object is added after train() when `addLater`, else before it. */
+Ptr<HoughRecognizer> twoObjectRecognizer(const TwoObjects& scene, const Ptr<DescriptorMatcher>& matcher,
+                                         const String& index, bool addLater = false)
+{
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create(Ptr<Feature2D>(), matcher);
+    rec->getDatabase()->setIndex(index);
+    rec->addView(scene.objects[0], "first");
+    rec->addView(scene.distractor, "distractor");
+    if (!addLater)
+        rec->addView(scene.objects[1], "second");
+    rec->train();
+    if (addLater)
+        rec->addView(scene.objects[1], "second");
+    return rec;
+}
+
+std::vector<String> labelsOf(std::vector<Detection> dets)
+{
+    std::sort(dets.begin(), dets.end(), [](const Detection& a, const Detection& b) { return a.view < b.view; });
+    std::vector<String> labels;
+    for (const Detection& d : dets)
+        labels.push_back(d.label);
+    return labels;
+}
+
+bool faissRefusedUnlessBuilt()
+{
+    try
+    {
+        ViewDatabase::create()->setIndex("Flat");
+        return true;
+    }
+    catch (const cv::Exception& e)
+    {
+        EXPECT_EQ(Error::StsNotImplemented, e.code);
+        return false;
+    }
+}
+
+// FAISS's exact index gives the detections of brute-force search; a graph index the labels.
+TEST(Recog3D_HoughRecognizer, faiss_index_gives_the_detections_of_exact_search)
+{
+    if (!faissRefusedUnlessBuilt())
+        return;
+    const TwoObjects scene;
+    std::vector<Detection> exact, flat, hnsw, grown;
+    twoObjectRecognizer(scene, BFMatcher::create(NORM_L2), "")->recognize(scene.query, exact);
+    twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "Flat")->recognize(scene.query, flat);
+    twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "HNSW32")->recognize(scene.query, hnsw);
+    ASSERT_EQ((std::vector<String>{ "first", "second" }), labelsOf(exact));
+    expectSameDetections(exact, flat, "Flat");
+    EXPECT_EQ(labelsOf(exact), labelsOf(hnsw));
+    // The second object added after train(): searchable at once, without a rebuild.
+    Ptr<HoughRecognizer> rec = twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "Flat", true);
+    EXPECT_TRUE(rec->getDatabase()->isTrained());
+    rec->recognize(scene.query, grown);
+    EXPECT_EQ(labelsOf(exact), labelsOf(grown));
+    // Removed: the second object is no longer found, at once.
+    EXPECT_EQ(1, rec->getDatabase()->removeLabel("second"));
+    rec->recognize(scene.query, grown);
+    EXPECT_EQ((std::vector<String>{ "first" }), labelsOf(grown));
+}
+
+// A model keeps its FAISS index in every format: load() gives the same detections and
+// rebuilds nothing (the database is read trained).
+TEST(Recog3D_HoughRecognizer, model_keeps_its_faiss_index)
+{
+    if (!faissRefusedUnlessBuilt())
+        return;
+    const TwoObjects scene;
+    Ptr<HoughRecognizer> rec = twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "HNSW16", true);
+    std::vector<Detection> expected;
+    rec->recognize(scene.query, expected);
+    ASSERT_EQ(2u, expected.size());
+    for (const char* ext : { ".yml", ".xml.gz", ".json" })
+    {
+        const std::string path = cv::tempfile(ext);
+        rec->save(path);
+        Ptr<HoughRecognizer> back = HoughRecognizer::load(path);
+        std::remove(path.c_str());
+        EXPECT_EQ("HNSW16", back->getDatabase()->getIndex()) << ext;
+        EXPECT_TRUE(back->getDatabase()->isTrained()) << ext;
+        std::vector<Detection> got;
+        back->recognize(scene.query, got);
+        expectSameDetections(expected, got, ext);
+    }
+}
+
+}} // namespace
