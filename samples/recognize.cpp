@@ -21,6 +21,9 @@ const char* kKeys =
     "{method         | combined | combined (default), lowe, homography or homography3d (not with --model) }"
     "{save           |      | save the trained model to this file (.yml, .json, .xml, optionally .gz) }"
     "{model          |      | query this saved model instead of training: every image given is a query }"
+    "{add            |      | with --model: add the views of this train.csv (image,label) or image to the model }"
+    "{index          |      | index engine: a FAISS factory string (Flat, HNSW32, ...; a build with FAISS), "
+    "empty: the default kd-tree; with --model the index is rebuilt }"
     "{@train         |      | train.csv (image,label) or one image (label = file stem) }"
     "{@queries       |      | query images (one or more) }";
 
@@ -57,7 +60,9 @@ std::string detectionJson(const cv::Detection& d, const std::vector<View>& views
 {
     std::ostringstream j;
     j << "{\"label\": \"" << jsonEscape(d.label) << "\", \"view\": " << d.view << ", \"view_image\": "
-      << (views.empty() ? "null" : "\"" + jsonEscape(views[d.view].path) + "\"") << ", \"score\": " << d.score
+      << (d.view < (int)views.size() && !views[d.view].path.empty() ? "\"" + jsonEscape(views[d.view].path) + "\""
+                                                                    : "null")
+      << ", \"score\": " << d.score
       << ", \"probability\": " << (d.probability >= 0 ? std::to_string(d.probability) : "null")
       << ", \"inliers\": " << d.numInliers << ", \"transform\": [";
     for (int i = 0; i < 9; i++)
@@ -77,12 +82,20 @@ int main(int argc, char** argv)
     cv::CommandLineParser parser(args.argc(), args.argv(), kKeys);
     parser.about("Recognize trained objects in query images (Lowe's Hough recognition with 3D constraints).");
     const std::vector<std::string> positional = args.positional();
-    if (parser.has("help") || positional.size() < 2 - parser.has("model"))
+    const std::string modelPath = parser.get<std::string>("model"), outDir = parser.get<std::string>("out");
+    const std::string addPath = parser.get<std::string>("add"), index = parser.get<std::string>("index");
+    // A training set and queries; or a model and queries; or a model, views to add and --save.
+    const size_t needed = modelPath.empty() ? 2 : !addPath.empty() && parser.has("save") ? 0 : 1;
+    if (!addPath.empty() && modelPath.empty())
+    {
+        std::cerr << "error: --add adds views to the model given by --model" << std::endl;
+        return 1;
+    }
+    if (parser.has("help") || positional.size() < needed)
     {
         printUsage(parser);
         return parser.has("help") ? 0 : 1;
     }
-    const std::string modelPath = parser.get<std::string>("model"), outDir = parser.get<std::string>("out");
     // With --model every positional argument is a query; without, the first one is the training set.
     const std::vector<std::string> queries(positional.begin() + (modelPath.empty() ? 1 : 0), positional.end());
     try
@@ -93,15 +106,32 @@ int main(int argc, char** argv)
         std::vector<View> views;
         std::vector<cv::Mat> viewImages;
         if (!modelPath.empty())
-            rec = cv::HoughRecognizer::load(modelPath);
-        else
         {
-            rec = cv::HoughRecognizer::create();
-            rec->setMethod(methodFromName(parser.get<std::string>("method")));
-            views = readTrain(positional[0]);
-            viewImages = addViews(*rec, views);
-            rec->train();
+            rec = cv::HoughRecognizer::load(modelPath);
+            // The model's own views have no image here: their entries stay empty.
+            views.resize(rec->getDatabase()->getNumViews());
+            viewImages.resize(views.size());
         }
+        else
+            rec = cv::HoughRecognizer::create();
+        if (modelPath.empty())
+            rec->setMethod(methodFromName(parser.get<std::string>("method")));
+        if (parser.has("index"))
+            rec->getDatabase()->setIndex(index);
+        std::vector<View> added;
+        if (modelPath.empty() || !addPath.empty())
+            added = readTrain(modelPath.empty() ? positional[0] : addPath);
+        const double addStart = nowMs();
+        const std::vector<cv::Mat> addedImages = addViews(*rec, added);
+        views.insert(views.end(), added.begin(), added.end());
+        viewImages.insert(viewImages.end(), addedImages.begin(), addedImages.end());
+        // A FAISS index grows in place: a model trained before stays trained.
+        const bool rebuilt = !rec->getDatabase()->isTrained();
+        if (rebuilt)
+            rec->train();
+        if (!addPath.empty())
+            std::cout << "added " << added.size() << " view(s) in " << cv::format("%.0f", nowMs() - addStart)
+                      << " ms, extraction included" << (rebuilt ? "; index rebuilt" : "; index grown") << std::endl;
         if (!parser.get<std::string>("save").empty())
         {
             rec->save(parser.get<std::string>("save"));

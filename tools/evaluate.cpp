@@ -38,7 +38,9 @@ const char* kKeys =
     "{distinctiveness | -1  | ViewDatabase distinctiveness, the training-side ratio test (-1: the default) }"
     "{second-plane   | 1    | 0: no second-plane search (TwoPlaneEpipolarConsistency::setSecondPlaneSearch) }"
     "{limit          | 0    | use N test images, a seeded sample with the set's share of positives (0: all) }"
-    "{distractors    |      | more training views for scale runs: a CSV of image,label (paths relative to it) }";
+    "{distractors    |      | more training views for scale runs: a CSV of image,label (paths relative to it) }"
+    "{index          |      | ViewDatabase index engine: a FAISS factory string (Flat, HNSW32; empty: the kd-tree) }"
+    "{index-parameters |    | FAISS search parameters, e.g. efSearch=64 (ViewDatabase::setIndexParameters) }";
 
 const char* kDefinitions =
     "Every method gives each test image its best detection (label, view, score; higher = more\n"
@@ -494,7 +496,7 @@ bool parseMethods(const std::string& list, std::vector<std::string>& out)
 //! The command line, checked.
 struct Options
 {
-    std::string dataset, outDir, distractors;
+    std::string dataset, outDir, distractors, index, indexParameters;
     int threads = -1, limit = 0, folds = 5, peerMinInliers = 10, resamples = 1000;
     double costRatio = 1, acceptFraction = -1, ambiguityRatio = -1, distinctiveness = -1;
     std::vector<double> costRatios;  // with costRatio among them
@@ -520,6 +522,8 @@ int parseOptions(int argc, char** argv, Options& o)
     o.threads = parser.get<int>("threads");
     o.limit = parser.get<int>("limit");
     o.distractors = parser.get<std::string>("distractors");
+    o.index = parser.get<std::string>("index");
+    o.indexParameters = parser.get<std::string>("index-parameters");
     o.folds = parser.get<int>("folds");
     o.costRatio = parser.get<double>("cost-ratio");
     o.resamples = parser.get<int>("resamples");
@@ -1146,7 +1150,8 @@ void writeOutputs(const Options& o, const TestSet& t, const Folds& folds, const 
     js << "{\n  \"dataset\": " << jsonString(o.dataset) << ",\n  \"n_train\": " << t.train.size()
        << ",\n  \"n_test\": " << t.nTest << ",\n  \"n_positive\": " << t.nPos << ",\n  \"n_negative\": " << t.nNeg
        << ",\n  \"threads\": " << cv::getNumThreads() << ",\n  \"resamples\": " << o.resamples
-       << ",\n  \"n_distractors\": " << t.distractors.size() << ",\n  \"folds\": " << folds.k
+       << ",\n  \"n_distractors\": " << t.distractors.size() << ",\n  \"index\": " << jsonString(o.index)
+       << ",\n  \"index_parameters\": " << jsonString(o.indexParameters) << ",\n  \"folds\": " << folds.k
        << ",\n  \"timing\": {\"extract_ms_per_image\": " << jsonNumber(extractSum / p.extractMs.size())
        << ", \"extract_ms_per_query\": " << jsonNumber(queryExtractSum / t.nTest)
        << ", \"match_ms_per_query\": " << jsonNumber(matchSum / t.nTest) << ", \"train_ms\": " << jsonNumber(p.trainMs)
@@ -1267,6 +1272,8 @@ int main(int argc, char** argv)
             rec->setAmbiguityRatio(o.ambiguityRatio);
         if (o.distinctiveness >= 0)
             rec->getDatabase()->setDistinctiveness(o.distinctiveness);
+        rec->getDatabase()->setIndex(o.index);
+        rec->getDatabase()->setIndexParameters(o.indexParameters);
         rec->getTwoPlane()->setSecondPlaneSearch(o.secondPlane);
         const Prepared p = prepare(o, t, rec);
         const Folds folds = makeFolds(t.truth, o.folds);
