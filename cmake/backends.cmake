@@ -33,7 +33,8 @@ function(recog3d_add_backends target)
     endif()
     if(faiss_FOUND)
       # Debian ships FAISS as a static, position-independent archive: it ends up inside the module.
-      target_link_libraries(${target} PRIVATE faiss)
+      # OpenMP here too: the module limits FAISS's OpenMP threads per search (src/faiss_index.cpp).
+      target_link_libraries(${target} PRIVATE faiss OpenMP::OpenMP_CXX)
       target_compile_definitions(${target} PRIVATE HAVE_FAISS)
       list(APPEND backends "FAISS ${faiss_VERSION}")
     endif()

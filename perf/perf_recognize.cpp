@@ -182,6 +182,102 @@ void Train(benchmark::State& state, double distinctiveness)
     state.counters["model_bytes_per_view"] = (double)fs.releaseAndGetString().size() / views;
 }
 
+enum IndexOp { INDEX_TRAIN, INDEX_MATCH, INDEX_ADD_VIEW, INDEX_SAVE, INDEX_LOAD };
+
+//! The views of setup(views), in a new database on `engine` ("": the kd-tree).
+Ptr<ViewDatabase> copyOnEngine(int views, const String& engine)
+{
+    const Ptr<ViewDatabase> src = setup(views).rec->getDatabase();
+    Ptr<ViewDatabase> db = ViewDatabase::create();
+    db->setIndex(engine);
+    for (int v = 0; v < views; v++)
+        db->addViewFeatures(src->getViewKeypoints(v), src->getViewDescriptors(v), src->getLabel(v),
+                            src->getViewSize(v));
+    return db;
+}
+
+String savedDatabase(const ViewDatabase& db)
+{
+    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
+    fs << "db" << "{";
+    db.write(fs);
+    fs << "}";
+    return fs.releaseAndGetString();
+}
+
+/** Index/<op>/<engine>/<views>: the views and query of Recognize/ behind each index engine of
+ViewDatabase (kdtree: the default; the others FAISS factory strings, FAISS's default search
+parameters). Timed: train() (train), match() of the query (match), adding one view to the
+trained database until it is searchable again (add_view, 10 views: the kd-tree is rebuilt each
+time, FAISS grows in place), write() to an in-memory YAML model (save) and read() of it until
+the database is trained (load). Counters: the heap the trained database holds per view, the
+saved model's bytes per view, and the matches of the query (which recall changes). One trained
+database per engine serves every op but add_view, which works on a copy read from its model. */
+struct Indexed
+{
+    Ptr<ViewDatabase> db;
+    String model;
+    double heapBytesPerView = -1;
+};
+
+const Indexed& indexed(int views, const String& engine)
+{
+    static std::map<std::pair<int, String>, std::unique_ptr<Indexed> > cache;
+    std::unique_ptr<Indexed>& e = cache[std::make_pair(views, engine)];
+    if (e)
+        return *e;
+    setup(views);
+    e.reset(new Indexed);
+    const double heapBefore = heapInUse();
+    e->db = copyOnEngine(views, engine);
+    e->db->train();
+    if (heapBefore >= 0)
+        e->heapBytesPerView = (heapInUse() - heapBefore) / views;
+    e->model = savedDatabase(*e->db);
+    return *e;
+}
+
+Ptr<ViewDatabase> readDatabase(const String& model)
+{
+    FileStorage fs(model, FileStorage::READ | FileStorage::MEMORY);
+    Ptr<ViewDatabase> db = ViewDatabase::create();
+    db->read(fs["db"]);
+    if (!db->isTrained())
+        db->train();
+    return db;
+}
+
+void Index(benchmark::State& state, const String& engine, IndexOp op)
+{
+    const int views = (int)state.range(0);
+    const Setup& s = setup(views);
+    const Indexed& e = indexed(views, engine);
+    const Ptr<ViewDatabase> src = s.rec->getDatabase();
+    Ptr<ViewDatabase> db = op == INDEX_ADD_VIEW ? readDatabase(e.model) : e.db;
+    std::vector<DMatch> matches;
+    for (auto _ : state)
+    {
+        switch (op)
+        {
+        case INDEX_TRAIN: db->train(); break;
+        case INDEX_MATCH: db->match(s.desc, matches); break;
+        case INDEX_ADD_VIEW:
+            db->addViewFeatures(src->getViewKeypoints(1), src->getViewDescriptors(1), "added", src->getViewSize(1));
+            if (!db->isTrained())
+                db->train();
+            break;
+        case INDEX_SAVE: benchmark::DoNotOptimize(savedDatabase(*db)); break;
+        case INDEX_LOAD: benchmark::DoNotOptimize(readDatabase(e.model)); break;
+        }
+        benchmark::ClobberMemory();
+    }
+    if (e.heapBytesPerView >= 0)
+        state.counters["heap_bytes_per_view"] = e.heapBytesPerView;
+    state.counters["model_bytes_per_view"] = (double)e.model.size() / views;
+    e.db->match(s.desc, matches);
+    state.counters["matches"] = (double)matches.size();
+}
+
 void registerAll()
 {
     struct Entry
@@ -208,6 +304,33 @@ void registerAll()
                                          [stage, method](benchmark::State& st) { Recognize(st, stage, method); })
                 ->Arg(views)
                 ->Unit(benchmark::kMillisecond);
+        }
+    struct IndexEntry
+    {
+        const char* name;
+        IndexOp op;
+    };
+    const IndexEntry ops[] = { { "train", INDEX_TRAIN }, { "match", INDEX_MATCH }, { "add_view", INDEX_ADD_VIEW },
+                               { "save", INDEX_SAVE }, { "load", INDEX_LOAD } };
+    std::vector<String> engines = { "" };
+    try
+    {
+        ViewDatabase::create()->setIndex("Flat");
+        engines.insert(engines.end(), { "Flat", "HNSW32" });
+    }
+    catch (const cv::Exception&)  // a build without FAISS: the kd-tree alone
+    {
+    }
+    for (const IndexEntry& e : ops)
+        for (const String& engine : engines)
+        {
+            const IndexOp op = e.op;
+            const String name = String("Index/") + e.name + "/" + (engine.empty() ? String("kdtree") : engine);
+            benchmark::internal::Benchmark* b = benchmark::RegisterBenchmark(
+                name.c_str(), [engine, op](benchmark::State& st) { Index(st, engine, op); });
+            b->Arg(1000)->Unit(benchmark::kMillisecond);
+            if (op == INDEX_ADD_VIEW)
+                b->Iterations(10);
         }
     for (int views : { 10, 100 })
         for (double distinctiveness : { 0., 0.8 })

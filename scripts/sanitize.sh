@@ -43,7 +43,10 @@ tsan_filter='*concurrent*'
 tsan_expected="$("$root/build-tsan/bin/opencv_test_recog3d" --gtest_filter="$tsan_filter" --gtest_list_tests | grep -c '^  ')"
 [ "$tsan_expected" -ge 3 ] || { echo "sanitize.sh: the filter $tsan_filter selects $tsan_expected tests" >&2; exit 1; }
 tsan_log="$root/build-tsan/tsan-test.log"
-RECOG3D_TEST_OPENCV_THREADS=0 \
+# FAISS (Debian's static build, not instrumented) searches on OpenMP threads, whose libgomp
+# barriers ThreadSanitizer cannot see: one OpenMP thread, so that only recog3d's own threads
+# (the test's, calling into FAISS at once) are checked.
+RECOG3D_TEST_OPENCV_THREADS=0 OMP_NUM_THREADS=1 \
 TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$root/scripts/tsan.supp" \
   "$root/build-tsan/bin/opencv_test_recog3d" --gtest_filter="$tsan_filter" 2>&1 | tee "$tsan_log"
 grep -q "^\[  PASSED  \] $tsan_expected tests\?\.$" "$tsan_log" ||

@@ -3,6 +3,12 @@
 # (seeded 200-400 px crops of COCO photos and of other sets' images, never of the measured
 # set: scripts/make_distractors.py), one example_recog3d_evaluate run each, under
 # /usr/bin/time for the peak memory. Writes doc/scale.md; outputs go to out/scale/.
+# Each run is repeated for every index engine in RECOG3D_SCALE_INDEXES (space-separated FAISS
+# factory strings, "kdtree" for the default kd-tree, ENGINE@PARAMETERS for FAISS search
+# parameters, e.g. HNSW32@efSearch=64; default: "kdtree HNSW32"). A run whose summary.json
+# exists is kept (delete out/scale/<run> to redo it), and doc/scale.md lists every run in
+# out/scale, so that runs of several invocations share one table.
+#   RECOG3D_SCALE_INDEXES="Flat HNSW32@efSearch=64" bash scripts/scale.sh 0
 #   bash scripts/scale.sh              # 1000 and 10000 distractors
 #   bash scripts/scale.sh 1000         # the sizes given
 set -euo pipefail
@@ -10,12 +16,12 @@ root="$(cd "$(dirname "$0")/.." && pwd)"
 data="${RECOG3D_DATA:-$root/../shared/data}"
 sizes=("$@")
 [ ${#sizes[@]} -gt 0 ] || sizes=(1000 10000)
+read -r -a indexes <<<"${RECOG3D_SCALE_INDEXES:-kdtree HNSW32}"
 bash "$root/scripts/build.sh" >/dev/null
 out="$root/out/scale"
 mkdir -p "$out"
 for set in grocery-dev scenes3d-dev; do
   for n in 0 "${sizes[@]}"; do
-    echo "== $set + $n distractors" >&2
     extra=()
     if [ "$n" -gt 0 ]; then
       views="$root/out/distractors/$set-$n"
@@ -23,8 +29,17 @@ for set in grocery-dev scenes3d-dev; do
         --count="$n" --out="$views" 2>/dev/null
       extra=(--distractors="$views/views.csv")
     fi
-    /usr/bin/time -v "$root/build/bin/example_recog3d_evaluate" --dataset="$data/recognition/$set" \
-      --out="$out/$set-$n" "${extra[@]}" >"$out/$set-$n.log" 2>"$out/$set-$n.err"
+    for index in "${indexes[@]}"; do
+      run="$set-$n-${index//,/_}"
+      [ ! -f "$out/$run/summary.json" ] || continue
+      echo "== $set + $n distractors, index $index" >&2
+      engine="${index%%@*}" parameters=""
+      [ "$engine" = "$index" ] || parameters="${index#*@}"
+      [ "$engine" != kdtree ] || engine=""
+      /usr/bin/time -v "$root/build/bin/example_recog3d_evaluate" --dataset="$data/recognition/$set" \
+        --out="$out/$run" --index="$engine" --index-parameters="$parameters" "${extra[@]}" >"$out/$run.log" \
+        2>"$out/$run.err"
+    done
   done
 done
 /usr/bin/python3 "$root/scripts/scale_table.py" "$out" "$root/doc/scale.md" "${sizes[@]}"

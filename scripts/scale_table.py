@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Writes doc/scale.md from the runs of scripts/scale.sh (out/scale/<set>-<distractors>/)."""
+"""Writes doc/scale.md from the runs of scripts/scale.sh (out/scale/<set>-<distractors>-<index>/)."""
 import json
 import os
 import re
@@ -22,28 +22,37 @@ def main(folder, out, sizes):
              "one `example_recog3d_evaluate` run on one machine: the set's own training views plus N distractor "
              "views (`--distractors`), seeded 200-400 px crops of COCO photos (`distractors/coco256`) and of other "
              "sets' images (for grocery-dev the geometry sets and scenes3d-dev, for scenes3d-dev grocery-dev; "
-             "`scripts/make_distractors.py`), never of the measured set. The database is the default: SIFT and "
-             "the module's FLANN kd-tree (64 checks). Accuracy is product accuracy at the method's default "
+             "`scripts/make_distractors.py`), never of the measured set. Features are SIFT; the index is the "
+             "ViewDatabase engine (`--index`): kdtree, the default, is the module's FLANN kd-tree (64 checks); "
+             "the others are FAISS factory strings with FAISS's default search parameters (HNSW: efSearch 16). "
+             "Accuracy is product accuracy at the method's default "
              "acceptance; TPR is held TPR at FPR <= 0.01 (calibrated on other folds). Times per query: SIFT "
              "extraction of the query, matching against every view, and vote + verification. Peak memory is the "
              "whole run's (every test image's features are held for the methods).", "",
-             "| set | distractors | views | combined accuracy | combined TPR | lowe accuracy | opencv_magsac "
-             "accuracy | extract ms | match ms | combined vote+verify ms | train s | peak GB |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| set | distractors | views | index | combined accuracy | combined TPR | lowe accuracy | "
+             "opencv_magsac accuracy | extract ms | match ms | combined vote+verify ms | train s | peak GB |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    runs = [d for d in os.listdir(folder) if os.path.isdir(os.path.join(folder, d))]
     for name in SETS:
-        for n in [0] + [int(s) for s in sizes]:
-            path = os.path.join(folder, f"{name}-{n}", "summary.json")
-            if not os.path.exists(path):
-                continue
-            s = json.load(open(path))
-            m, t = s["methods"], s["timing"]
-            lines.append(
-                f"| {name} | {n} | {s['n_train'] + s.get('n_distractors', 0)} | "
-                f"{m['combined']['product_accuracy']:.3f} | {m['combined']['held']['tpr_at_fpr_0.01']:.3f} | "
-                f"{m['lowe']['product_accuracy']:.3f} | {m['opencv_magsac']['product_accuracy']:.3f} | "
-                f"{t['extract_ms_per_query']:.1f} | {t['match_ms_per_query']:.1f} | "
-                f"{m['combined']['verify_ms_per_query']:.2f} | {t['train_ms'] / 1000:.1f} | "
-                f"{peak_gb(os.path.join(folder, f'{name}-{n}.err')):.2f} |")
+        found = {int(m.group(1)) for d in runs for m in [re.match(re.escape(name) + r"-(\d+)-", d)] if m}
+        for n in sorted(found | {int(s) for s in sizes}):
+            prefix = f"{name}-{n}-"
+            runs = sorted((d[len(prefix):] for d in os.listdir(folder) if d.startswith(prefix)
+                           and os.path.isdir(os.path.join(folder, d))), key=lambda e: (e != "kdtree", e))
+            for engine in runs:
+                run, index = prefix + engine, engine.replace("_", ",").replace("@", " ")
+                path = os.path.join(folder, run, "summary.json")
+                if not os.path.exists(path):
+                    continue
+                s = json.load(open(path))
+                m, t = s["methods"], s["timing"]
+                lines.append(
+                    f"| {name} | {n} | {s['n_train'] + s.get('n_distractors', 0)} | {index} | "
+                    f"{m['combined']['product_accuracy']:.3f} | {m['combined']['held']['tpr_at_fpr_0.01']:.3f} | "
+                    f"{m['lowe']['product_accuracy']:.3f} | {m['opencv_magsac']['product_accuracy']:.3f} | "
+                    f"{t['extract_ms_per_query']:.1f} | {t['match_ms_per_query']:.1f} | "
+                    f"{m['combined']['verify_ms_per_query']:.2f} | {t['train_ms'] / 1000:.1f} | "
+                    f"{peak_gb(os.path.join(folder, run + '.err')):.2f} |")
     lines.append("")
     with open(out, "w") as f:
         f.write("\n".join(lines))

@@ -33,6 +33,17 @@ public:
     virtual std::vector<uchar> serialize() const = 0;
 };
 
+/** Calls `search(begin, end)` on blocks of 32 of the rows [0, rows) under cv::parallel_for_
+(cv::setNumThreads() applies). Each engine searches a row on its own, so the neighbours do not
+depend on the thread count. */
+template <typename F> void forRowBlocks(int rows, const F& search)
+{
+    const int blockRows = 32;
+    parallel_for_(Range(0, (rows + blockRows - 1) / blockRows), [&](const Range& range) {
+        search(range.start * blockRows, std::min(rows, range.end * blockRows));
+    });
+}
+
 /** The default engine for float descriptors: 4 randomised kd-trees over `data` (CV_32F, kept
 by reference, not copied), searched with 64 checks, as FlannBasedMatcher(KDTreeIndexParams(4),
 SearchParams(64)) would, built with a fixed seed. It cannot grow: the database rebuilds it. */

@@ -17,6 +17,9 @@
 #include <faiss/impl/io.h>
 #include <faiss/index_factory.h>
 #include <faiss/index_io.h>
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 #endif
 
 #include <sstream>
@@ -99,31 +102,18 @@ public:
         });
     }
 
+    /** In blocks of rows (forRowBlocks()), each block by FAISS on one OpenMP thread:
+    cv::setNumThreads() applies as for the kd-tree, and several callers (the database is searched
+    from several threads at once) do not each start a team of FAISS's OpenMP threads. */
     void search(const Mat& queryIn, int k, Mat& indices, Mat& distances) const CV_OVERRIDE
     {
         const Mat query = queryIn.isContinuous() ? queryIn : queryIn.clone();
-        std::vector<faiss::Index::idx_t> labels((size_t)query.rows * k);
         distances.create(query.rows, k, CV_32F);
         indices.create(query.rows, k, CV_32S);
-        if (floats_)
-        {
-            callFaiss("search", [&] {
-                floats_->search(query.rows, query.ptr<float>(), k, distances.ptr<float>(), labels.data());
-            });
-            for (float* d = distances.ptr<float>(), *end = d + distances.total(); d != end; ++d)
-                *d = std::sqrt(std::max(*d, 0.f));  // squared L2; FAISS's BLAS path can go just below 0
-        }
-        else
-        {
-            Mat hamming(query.rows, k, CV_32S);
-            callFaiss("search", [&] {
-                binary_->search(query.rows, query.ptr<uchar>(), k, hamming.ptr<int32_t>(), labels.data());
-            });
-            hamming.convertTo(distances, CV_32F);
-        }
-        int* out = indices.ptr<int>();
-        for (size_t i = 0; i < labels.size(); i++)
-            out[i] = (int)labels[i];
+        forRowBlocks(query.rows, [&](int begin, int end) {
+            OneOpenMPThread one;
+            searchRows(query.rowRange(begin, end), k, indices.rowRange(begin, end), distances.rowRange(begin, end));
+        });
     }
 
     int rows() const CV_OVERRIDE { return (int)(floats_ ? floats_->ntotal : binary_->ntotal); }
@@ -155,6 +145,41 @@ public:
     }
 
 private:
+    //! Limits the OpenMP regions this thread starts to one thread, while it lives.
+    struct OneOpenMPThread
+    {
+#ifdef _OPENMP
+        const int saved = omp_get_max_threads();
+        OneOpenMPThread() { omp_set_num_threads(1); }
+        ~OneOpenMPThread() { omp_set_num_threads(saved); }
+#endif
+    };
+
+    void searchRows(const Mat& query, int k, Mat indices, Mat distances) const
+    {
+        std::vector<faiss::Index::idx_t> labels((size_t)query.rows * k);
+        if (floats_)
+        {
+            callFaiss("search", [&] {
+                floats_->search(query.rows, query.ptr<float>(), k, distances.ptr<float>(), labels.data());
+            });
+            for (int i = 0; i < distances.rows; i++)
+                for (float* d = distances.ptr<float>(i), *end = d + k; d != end; ++d)
+                    *d = std::sqrt(std::max(*d, 0.f));  // squared L2; FAISS's BLAS path can go just below 0
+        }
+        else
+        {
+            Mat hamming(query.rows, k, CV_32S);
+            callFaiss("search", [&] {
+                binary_->search(query.rows, query.ptr<uchar>(), k, hamming.ptr<int32_t>(), labels.data());
+            });
+            hamming.convertTo(distances, CV_32F);
+        }
+        for (int i = 0; i < indices.rows; i++)
+            for (int j = 0; j < k; j++)
+                indices.at<int>(i, j) = (int)labels[(size_t)i * k + j];
+    }
+
     std::unique_ptr<faiss::Index> floats_;
     std::unique_ptr<faiss::IndexBinary> binary_;
     int cols_;

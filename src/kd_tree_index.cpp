@@ -42,17 +42,14 @@ public:
     bool canAdd() const CV_OVERRIDE { return false; }
     void add(const Mat&) CV_OVERRIDE { CV_Error(Error::StsNotImplemented, "the kd-tree cannot grow; rebuild it"); }
 
-    /** 64 checks. The rows are searched in blocks under cv::parallel_for_ (cvflann searches one
-    row at a time, with its own result set: the same neighbours for any thread count). */
+    /** 64 checks, in blocks of rows (forRowBlocks(); cvflann searches one row at a time, with
+    its own result set). */
     void search(const Mat& queryIn, int k, Mat& indices, Mat& distances) const CV_OVERRIDE
     {
         const Mat query = queryIn.isContinuous() ? queryIn : queryIn.clone();
         indices.create(query.rows, k, CV_32S);
         distances.create(query.rows, k, CV_32F);
-        const int blockRows = 32;
-        const int blocks = (query.rows + blockRows - 1) / blockRows;
-        parallel_for_(Range(0, blocks), [&](const Range& range) {
-            const int begin = range.start * blockRows, end = std::min(query.rows, range.end * blockRows);
+        forRowBlocks(query.rows, [&](int begin, int end) {
             const size_t n = (size_t)(end - begin);
             const cvflann::Matrix<float> q((float*)query.ptr<float>(begin), n, (size_t)query.cols);
             cvflann::Matrix<int> idx(indices.ptr<int>(begin), n, (size_t)k);

@@ -149,8 +149,8 @@ TEST(Recog3D_HoughRecognizer, concurrent_recognize_with_intrinsics_matches_the_s
 }
 
 // The thread-safety promise holds for every matcher path: the binary default (ORB), a
-// user's FlannBasedMatcher and BFMatcher, and a matcher class of the user's own, which is
-// called under a lock.
+// user's FlannBasedMatcher and BFMatcher, a matcher class of the user's own, which is
+// called under a lock, and FAISS indexes (float and binary) in a build with FAISS.
 TEST(Recog3D_HoughRecognizer, concurrent_queries_with_every_matcher_kind)
 {
     const TestThreads threadsForTheTest;
@@ -164,15 +164,28 @@ TEST(Recog3D_HoughRecognizer, concurrent_queries_with_every_matcher_kind)
         const char* what;
         Ptr<Feature2D> features;
         Ptr<DescriptorMatcher> matcher;
+        const char* index;
     } kinds[] = {
-        { "ORB, default binary matcher", ORB::create(1500), Ptr<DescriptorMatcher>() },
-        { "SIFT, FlannBasedMatcher", SIFT::create(), FlannBasedMatcher::create() },
-        { "SIFT, BFMatcher", SIFT::create(), BFMatcher::create(NORM_L2) },
-        { "SIFT, a matcher class of the user's", SIFT::create(), makePtr<OverlapCountingMatcher>(active, overlaps) },
+        { "ORB, default binary matcher", ORB::create(1500), Ptr<DescriptorMatcher>(), "" },
+        { "SIFT, FlannBasedMatcher", SIFT::create(), FlannBasedMatcher::create(), "" },
+        { "SIFT, BFMatcher", SIFT::create(), BFMatcher::create(NORM_L2), "" },
+        { "SIFT, a matcher class of the user's", SIFT::create(), makePtr<OverlapCountingMatcher>(active, overlaps),
+          "" },
+        { "SIFT, FAISS HNSW32", SIFT::create(), Ptr<DescriptorMatcher>(), "HNSW32" },
+        { "ORB, FAISS BFlat", ORB::create(1500), Ptr<DescriptorMatcher>(), "BFlat" },
     };
     for (const auto& kind : kinds)
     {
         Ptr<HoughRecognizer> rec = HoughRecognizer::create(kind.features, kind.matcher);
+        try
+        {
+            rec->getDatabase()->setIndex(kind.index);
+        }
+        catch (const cv::Exception& e)  // a build without FAISS
+        {
+            EXPECT_EQ(Error::StsNotImplemented, e.code) << kind.what;
+            continue;
+        }
         rec->addView(box, "box");
         rec->train();
         std::vector<Detection> dets;
