@@ -448,6 +448,14 @@ void bindRecognizer(py::module_& m)
         .def("getTwoPlane",
              [](const HoughRecognizer& r) { return std::shared_ptr<TwoPlaneEpipolarConsistency>(r.getTwoPlane()); })
         .def("getNumViews", [](const HoughRecognizer& r) { return r.getDatabase()->getNumViews(); })
+        .def("getIndex", [](const HoughRecognizer& r) { return std::string(r.getDatabase()->getIndex()); })
+        .def(
+            "setIndex", [](HoughRecognizer& r, const std::string& engine) { r.getDatabase()->setIndex(engine); },
+            py::arg("engine"), "ViewDatabase::setIndex(): a FAISS factory string ('' for the kd-tree); train() after")
+        .def(
+            "removeLabel",
+            [](HoughRecognizer& r, const std::string& label) { return r.getDatabase()->removeLabel(label); },
+            py::arg("label"), "ViewDatabase::removeLabel(): its views stop matching at once; returns how many")
         .def("empty", &HoughRecognizer::empty)
         .def("save", [](const HoughRecognizer& r, const std::string& path) { r.save(path); }, py::arg("path"));
 }

@@ -165,6 +165,29 @@ class ModuleTest(unittest.TestCase):
         # The recognizer still works after every refusal.
         self.assertEqual("box", rec.recognize(grey("box.png"))[0].label)
 
+    def test_faiss_index_grows_and_forgets(self):
+        needs("box.png", "box_in_scene.png", "graf1.png")
+        rec = recog3d.HoughRecognizer.create()
+        try:
+            rec.setIndex("HNSW32")
+        except recog3d.error as e:  # a build without FAISS refuses every engine but the default
+            self.assertIn("FAISS", str(e))
+            self.assertEqual("", rec.getIndex())
+            return
+        self.assertEqual("HNSW32", rec.getIndex())
+        rec.addView(grey("graf1.png"), "graf")
+        rec.train()
+        self.assertEqual([], [d.label for d in rec.recognize(grey("box_in_scene.png"))])
+        rec.addView(grey("box.png"), "box")  # no train(): the index grows
+        self.assertEqual("box", rec.recognize(grey("box_in_scene.png"))[0].label)
+        path = os.path.join(tempfile.mkdtemp(), "m.yml.gz")
+        rec.save(path)
+        back = recog3d.HoughRecognizer.load(path)
+        self.assertEqual("HNSW32", back.getIndex())
+        self.assertEqual("box", back.recognize(grey("box_in_scene.png"))[0].label)
+        self.assertEqual(1, back.removeLabel("box"))
+        self.assertEqual([], [d.label for d in back.recognize(grey("box_in_scene.png"))])
+
     def test_four_threads_give_the_serial_detections(self):
         needs("box.png", "box_in_scene.png", "graf1.png")
         rec = box_recognizer()
