@@ -159,7 +159,8 @@ public:
     still holds its descriptors and skips them, searching further where they were nearest, so
     the matches are those of a database without the view (for an exact index; an approximate
     one may differ a little), at some cost in time while many removed views remain; train()
-    leaves them out. Removal persists (save(), read()). Throws for an index out of range;
+    leaves them out. With distinctiveness on, the training-side distances still count the
+    removed views until train(). Removal persists (save(), read()). Throws for an index out of range;
     removing a removed view does nothing. */
     CV_WRAP virtual void removeView(int view) = 0;
     //! Removes every view of a label (see removeView()); returns how many were removed (0: none had it).
