@@ -113,9 +113,10 @@ int main(int argc, char** argv)
             viewImages.resize(views.size());
         }
         else
+        {
             rec = cv::HoughRecognizer::create();
-        if (modelPath.empty())
             rec->setMethod(methodFromName(parser.get<std::string>("method")));
+        }
         if (parser.has("index"))
             rec->getDatabase()->setIndex(index);
         std::vector<View> added;

@@ -64,8 +64,8 @@ std::unique_ptr<DescriptorIndex> createFaissIndex(const String& description, con
 
 //! An index written by DescriptorIndex::serialize(); throws when the bytes are not a FAISS
 //! index of `type` and `cols`.
-std::unique_ptr<DescriptorIndex> readFaissIndex(const std::vector<uchar>& bytes, const String& searchParameters,
-                                                int type, int cols);
+std::unique_ptr<DescriptorIndex> readFaissIndex(std::vector<uchar> bytes, const String& searchParameters, int type,
+                                                int cols);
 
 } // namespace recog3d
 } // namespace cv

@@ -141,7 +141,7 @@ public:
             else
                 faiss::write_index_binary(binary_.get(), &writer);
         });
-        return std::vector<uchar>(writer.data.begin(), writer.data.end());
+        return std::move(writer.data);
     }
 
 private:
@@ -217,12 +217,12 @@ std::unique_ptr<DescriptorIndex> createFaissIndex(const String& description, con
     return std::unique_ptr<DescriptorIndex>(new FaissIndex(0, index.release(), searchParameters, cols));
 }
 
-std::unique_ptr<DescriptorIndex> readFaissIndex(const std::vector<uchar>& bytes, const String& searchParameters,
-                                                int type, int cols)
+std::unique_ptr<DescriptorIndex> readFaissIndex(std::vector<uchar> bytes, const String& searchParameters, int type,
+                                                int cols)
 {
     checkType(type);
     faiss::VectorIOReader reader;
-    reader.data.assign(bytes.begin(), bytes.end());
+    reader.data.swap(bytes);
     if (type == CV_32F)
     {
         std::unique_ptr<faiss::Index> index(callFaiss("read", [&] { return faiss::read_index(&reader); }));
@@ -250,7 +250,7 @@ std::unique_ptr<DescriptorIndex> createFaissIndex(const String&, const String&, 
     CV_Error(Error::StsNotImplemented, "ViewDatabase: this build has no FAISS (libfaiss-dev, RECOG3D_WITH_FAISS)");
 }
 
-std::unique_ptr<DescriptorIndex> readFaissIndex(const std::vector<uchar>&, const String&, int, int)
+std::unique_ptr<DescriptorIndex> readFaissIndex(std::vector<uchar>, const String&, int, int)
 {
     CV_Error(Error::StsNotImplemented, "ViewDatabase: the model holds a FAISS index and this build has no FAISS "
                                        "(libfaiss-dev, RECOG3D_WITH_FAISS)");

@@ -109,6 +109,7 @@ public:
             used.push_back(d);
             usedViews.push_back((int)v);
         }
+        trained_ = false;  // until the new index is built: a throw below leaves the database untrained
         resetIndex();
         for (size_t v = 0; v < labels_.size(); v++)
             labelIds_.push_back(labelId(labels_[v]));
@@ -499,7 +500,7 @@ private:
                 !descriptors_[v].empty() || (!removed_[v] && starts[k + 1] - starts[k] != (int)keypoints_[v].size()))
                 CV_Error_(Error::StsParseError, ("ViewDatabase::read: the index does not hold view %d's keypoints", v));
         }
-        std::unique_ptr<DescriptorIndex> index = readFaissIndex(bytes, indexParameters_, type, cols);
+        std::unique_ptr<DescriptorIndex> index = readFaissIndex(std::move(bytes), indexParameters_, type, cols);
         if (index->rows() != starts.back())
             CV_Error_(Error::StsParseError, ("ViewDatabase::read: the index holds %d descriptors, its views %d",
                                              index->rows(), starts.back()));
