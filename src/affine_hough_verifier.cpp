@@ -111,21 +111,11 @@ public:
                         Size querySize, double databaseShare) const CV_OVERRIDE
     {
         Verification res;
-        std::vector<PoolEntry> pool(matches.size());
-        for (size_t i = 0; i < matches.size(); i++)
-        {
-            checkMatch(matches[i], i, queryKeypoints.size(), trainKeypoints.size());
-            const KeyPoint& q = queryKeypoints[matches[i].queryIdx];
-            const KeyPoint& t = trainKeypoints[matches[i].trainIdx];
-            PoolEntry& e = pool[i];
-            e.usable = isUsable(q) && isUsable(t);
-            if (!e.usable)
-                continue;
-            e.p1 = Point2d(t.pt);
-            e.p2 = Point2d(q.pt);
-            e.logScale = std::log2((double)q.size / t.size);
-            e.angle = keypointAngle(q) - keypointAngle(t);
-        }
+        const std::vector<PoolEntry> pool = matchPool<PoolEntry>(
+            queryKeypoints, trainKeypoints, matches, [](PoolEntry& e, const KeyPoint& q, const KeyPoint& t) {
+                e.logScale = std::log2((double)q.size / t.size);
+                e.angle = keypointAngle(q) - keypointAngle(t);
+            });
         std::vector<int> set = usableSeed(seed, pool);
 
         const double maxDim = hasArea(trainSize) ? std::max(trainSize.width, trainSize.height) : 1.;
@@ -177,32 +167,17 @@ public:
         return res;
     }
 
-    int getMinInliers() const CV_OVERRIDE { return minInliers_; }
-    void setMinInliers(int n) CV_OVERRIDE
-    {
-        minInliers_ = checkedValue(n, n >= 3, "an affinity needs at least 3 matches");
-    }
-    double getMinProbability() const CV_OVERRIDE { return minProbability_; }
-    void setMinProbability(double p) CV_OVERRIDE
-    {
-        minProbability_ = checkedValue(p, p >= 0 && p <= 1, "minProbability must be in [0, 1]");
-    }
-    double getPriorProbability() const CV_OVERRIDE { return prior_; }
-    void setPriorProbability(double p) CV_OVERRIDE
-    {
-        prior_ = checkedValue(p, p > 0 && p < 1, "priorProbability must be in (0, 1)");
-    }
+    RECOG3D_PARAMETER(int, MinInliers, minInliers_, value >= 3, "an affinity needs at least 3 matches")
+    RECOG3D_PARAMETER(double, MinProbability, minProbability_, value >= 0 && value <= 1,
+                      "minProbability must be in [0, 1]")
+    RECOG3D_PARAMETER(double, PriorProbability, prior_, value > 0 && value < 1, "priorProbability must be in (0, 1)")
     Ptr<SimilarityHough> getHough() const CV_OVERRIDE { return hough_; }
     void setHough(const Ptr<SimilarityHough>& hough) CV_OVERRIDE
     {
         CV_Assert(!hough.empty());
         hough_ = hough;
     }
-    int getMaxIterations() const CV_OVERRIDE { return maxIterations_; }
-    void setMaxIterations(int n) CV_OVERRIDE
-    {
-        maxIterations_ = checkedValue(n, n >= 1, "maxIterations must be at least 1");
-    }
+    RECOG3D_PARAMETER(int, MaxIterations, maxIterations_, value >= 1, "maxIterations must be at least 1")
 
     void write(FileStorage& fs) const CV_OVERRIDE
     {

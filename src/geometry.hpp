@@ -215,6 +215,30 @@ inline void checkMatch(const DMatch& m, size_t index, size_t nQuery, size_t nTra
                                          (int)index, m.queryIdx, m.trainIdx, (int)nQuery, (int)nTrain));
 }
 
+/** One entry per match: its training point p1 and query point p2 in pixels, and `usable` false
+where either keypoint is not (isUsable()); fill(entry, queryKeypoint, trainKeypoint) sets the
+rest of a usable entry. Throws as checkMatch() does. */
+template <typename Entry, typename Fill>
+std::vector<Entry> matchPool(const std::vector<KeyPoint>& queryKeypoints, const std::vector<KeyPoint>& trainKeypoints,
+                             const std::vector<DMatch>& matches, Fill fill)
+{
+    std::vector<Entry> pool(matches.size());
+    for (size_t i = 0; i < matches.size(); i++)
+    {
+        checkMatch(matches[i], i, queryKeypoints.size(), trainKeypoints.size());
+        const KeyPoint& q = queryKeypoints[matches[i].queryIdx];
+        const KeyPoint& t = trainKeypoints[matches[i].trainIdx];
+        Entry& e = pool[i];
+        e.usable = isUsable(q) && isUsable(t);
+        if (!e.usable)
+            continue;
+        e.p1 = Point2d(t.pt);
+        e.p2 = Point2d(q.pt);
+        fill(e, q, t);
+    }
+    return pool;
+}
+
 /** Keeps one entry per query keypoint in `idx` (indices into `matches`): the lowest index,
 so that the result does not depend on anything but the input order; `idx` ends ascending.
 Sorts the entries themselves, so the cost follows them, not the query's keypoint count. */

@@ -86,27 +86,15 @@ public:
                         Size trainSize, Size querySize) const CV_OVERRIDE
     {
         Verification res;
-        std::vector<PoolEntry> pool(matches.size());
         std::vector<Point2d> all1, all2;
-        all1.reserve(matches.size());
-        all2.reserve(matches.size());
-        for (size_t i = 0; i < matches.size(); i++)
-        {
-            checkMatch(matches[i], i, queryKeypoints.size(), trainKeypoints.size());
-            const KeyPoint& q = queryKeypoints[matches[i].queryIdx];
-            const KeyPoint& t = trainKeypoints[matches[i].trainIdx];
-            PoolEntry& e = pool[i];
-            e.usable = isUsable(q) && isUsable(t);
-            if (!e.usable)
-                continue;
-            e.p1 = Point2d(t.pt);
-            e.p2 = Point2d(q.pt);
-            e.scaleRatio = (double)q.size / t.size;
-            e.trainAngle = keypointAngle(t);
-            e.queryAngle = keypointAngle(q);
-            all1.push_back(e.p1);
-            all2.push_back(e.p2);
-        }
+        const std::vector<PoolEntry> pool = matchPool<PoolEntry>(
+            queryKeypoints, trainKeypoints, matches, [&](PoolEntry& e, const KeyPoint& q, const KeyPoint& t) {
+                e.scaleRatio = (double)q.size / t.size;
+                e.trainAngle = keypointAngle(t);
+                e.queryAngle = keypointAngle(q);
+                all1.push_back(e.p1);
+                all2.push_back(e.p2);
+            });
         std::vector<int> set = usableSeed(seed, pool);
         // Fewer usable matches than minInliers can only be rejected, and are, without a fit.
         if (set.empty() || !isFinite(seedTransform) || (int)all1.size() < minInliers_)
@@ -183,59 +171,21 @@ public:
         return res;
     }
 
-    double getSigma() const CV_OVERRIDE { return sigma_; }
-    void setSigma(double px) CV_OVERRIDE { sigma_ = checkedValue(px, px > 0, "sigma must be positive"); }
-    double getInlierThreshold() const CV_OVERRIDE { return threshold_; }
-    void setInlierThreshold(double px) CV_OVERRIDE
-    {
-        threshold_ = checkedValue(px, px > 0, "inlierThreshold must be positive");
-    }
-    double getScaleTolerance() const CV_OVERRIDE { return scaleTol_; }
-    void setScaleTolerance(double octaves) CV_OVERRIDE
-    {
-        scaleTol_ = checkedValue(octaves, octaves > 0, "scaleTolerance must be positive");
-    }
-    double getOrientationTolerance() const CV_OVERRIDE { return orientTol_; }
-    void setOrientationTolerance(double degrees) CV_OVERRIDE
-    {
-        orientTol_ = checkedValue(degrees, degrees >= 0, "orientationTolerance must be >= 0 (0 disables the check)");
-    }
-    int getMinInliers() const CV_OVERRIDE { return minInliers_; }
-    void setMinInliers(int n) CV_OVERRIDE
-    {
-        minInliers_ = checkedValue(n, n >= 4, "a homography needs at least 4 inliers");
-    }
-    double getAcceptFraction() const CV_OVERRIDE { return acceptFraction_; }
-    void setAcceptFraction(double f) CV_OVERRIDE
-    {
-        acceptFraction_ = checkedValue(f, f >= 0 && f <= 1, "acceptFraction must be in [0, 1]");
-    }
-    int getMaxIterations() const CV_OVERRIDE { return maxIterations_; }
-    void setMaxIterations(int n) CV_OVERRIDE
-    {
-        maxIterations_ = checkedValue(n, n >= 1, "maxIterations must be at least 1");
-    }
-    int getMaxFitIterations() const CV_OVERRIDE { return maxFitIterations_; }
-    void setMaxFitIterations(int n) CV_OVERRIDE
-    {
-        maxFitIterations_ = checkedValue(n, n >= 1, "maxFitIterations must be at least 1");
-    }
-    double getMaxScaleChange() const CV_OVERRIDE { return maxScaleChange_; }
-    void setMaxScaleChange(double f) CV_OVERRIDE
-    {
-        maxScaleChange_ = checkedValue(f, f >= 1, "maxScaleChange must be >= 1");
-    }
+    RECOG3D_PARAMETER(double, Sigma, sigma_, value > 0, "sigma must be positive")
+    RECOG3D_PARAMETER(double, InlierThreshold, threshold_, value > 0, "inlierThreshold must be positive")
+    RECOG3D_PARAMETER(double, ScaleTolerance, scaleTol_, value > 0, "scaleTolerance must be positive")
+    RECOG3D_PARAMETER(double, OrientationTolerance, orientTol_, value >= 0,
+                      "orientationTolerance must be >= 0 (0 disables the check)")
+    RECOG3D_PARAMETER(int, MinInliers, minInliers_, value >= 4, "a homography needs at least 4 inliers")
+    RECOG3D_PARAMETER(double, AcceptFraction, acceptFraction_, value >= 0 && value <= 1,
+                      "acceptFraction must be in [0, 1]")
+    RECOG3D_PARAMETER(int, MaxIterations, maxIterations_, value >= 1, "maxIterations must be at least 1")
+    RECOG3D_PARAMETER(int, MaxFitIterations, maxFitIterations_, value >= 1, "maxFitIterations must be at least 1")
+    RECOG3D_PARAMETER(double, MaxScaleChange, maxScaleChange_, value >= 1, "maxScaleChange must be >= 1")
 
-    int getMinVisible() const CV_OVERRIDE { return minVisible_; }
-    void setMinVisible(int keypoints) CV_OVERRIDE
-    {
-        minVisible_ = checkedValue(keypoints, keypoints >= 0, "minVisible must be >= 0");
-    }
-    int getRestartSupport() const CV_OVERRIDE { return restartSupport_; }
-    void setRestartSupport(int n) CV_OVERRIDE
-    {
-        restartSupport_ = checkedValue(n, n >= 0, "restartSupport must be >= 0 (0 disables the restarts)");
-    }
+    RECOG3D_PARAMETER(int, MinVisible, minVisible_, value >= 0, "minVisible must be >= 0")
+    RECOG3D_PARAMETER(int, RestartSupport, restartSupport_, value >= 0,
+                      "restartSupport must be >= 0 (0 disables the restarts)")
 
     void write(FileStorage& fs) const CV_OVERRIDE
     {

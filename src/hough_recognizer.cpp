@@ -326,13 +326,8 @@ public:
         recognizeWith(method_, operating_, keypoints, matches, imageSize, detections);
     }
 
-    int getMethod() const CV_OVERRIDE { return method_; }
-    void setMethod(int method) CV_OVERRIDE
-    {
-        CV_Check(method, method >= RECOG3D_LOWE && method <= RECOG3D_COMBINED,
-                 "method must be RECOG3D_LOWE, RECOG3D_HOMOGRAPHY, RECOG3D_HOMOGRAPHY_3D or RECOG3D_COMBINED");
-        method_ = method;
-    }
+    RECOG3D_PARAMETER(int, Method, method_, value >= RECOG3D_LOWE && value <= RECOG3D_COMBINED,
+                      "method must be RECOG3D_LOWE, RECOG3D_HOMOGRAPHY, RECOG3D_HOMOGRAPHY_3D or RECOG3D_COMBINED")
     int getOperatingClassifier() const CV_OVERRIDE { return operating_.classifier; }
     void setOperatingClassifier(int classifier) CV_OVERRIDE
     {
@@ -398,14 +393,9 @@ public:
         });
         return calibrateCandidates(candidates, labels, costRatio);
     }
-    double getAmbiguityRatio() const CV_OVERRIDE { return ambiguityRatio_; }
-    void setAmbiguityRatio(double ratio) CV_OVERRIDE
-    {
-        CV_Check(ratio, ratio >= 0 && ratio <= 1, "ambiguityRatio must be 0 (off) or in (0, 1]");
-        ambiguityRatio_ = ratio;
-    }
-    int getMaxClusters() const CV_OVERRIDE { return maxClusters_; }
-    void setMaxClusters(int n) CV_OVERRIDE { maxClusters_ = checkedValue(n, n >= 1, "maxClusters must be at least 1"); }
+    RECOG3D_PARAMETER(double, AmbiguityRatio, ambiguityRatio_, value >= 0 && value <= 1,
+                      "ambiguityRatio must be 0 (off) or in (0, 1]")
+    RECOG3D_PARAMETER(int, MaxClusters, maxClusters_, value >= 1, "maxClusters must be at least 1")
     void setIntrinsics(const Matx33d& K) CV_OVERRIDE
     {
         checkIntrinsics(K);

@@ -134,6 +134,13 @@ template <typename T> inline T checkedValue(T value, bool valid, const char* rul
     return value;
 }
 
+/** A parameter's getter getName() and its setter setName(value), which stores `value` when
+`valid` (an expression in `value`) holds and otherwise throws as checkedValue() does: the
+check has one home, and read() reaches it by calling the setter. */
+#define RECOG3D_PARAMETER(Type, Name, member, valid, rule)                                                  \
+    Type get##Name() const CV_OVERRIDE { return member; }                                                   \
+    void set##Name(Type value) CV_OVERRIDE { member = checkedValue(value, valid, rule); }
+
 /** Algorithm::read() with the strong guarantee: `impl.readParameters(fn)` runs on a copy,
 which replaces `impl` only when it returns; a throw leaves `impl` as it was. */
 template <typename Impl> inline void readAtomically(Impl& impl, const FileNode& fn)

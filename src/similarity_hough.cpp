@@ -96,35 +96,14 @@ public:
         }
     }
 
-    double getOrientationBin() const CV_OVERRIDE { return orientationBin_; }
-    void setOrientationBin(double degrees) CV_OVERRIDE
-    {
-        CV_Check(degrees, degrees > 0 && degrees <= 180 && std::abs(360. / degrees - cvRound(360. / degrees)) < 1e-9,
-                 "orientationBin must divide 360 degrees");
-        orientationBin_ = degrees;
-    }
-    double getScaleBin() const CV_OVERRIDE { return scaleBin_; }
-    void setScaleBin(double factor) CV_OVERRIDE
-    {
-        CV_Check(factor, factor > 1, "scaleBin must be > 1");
-        scaleBin_ = factor;
-    }
-    double getLocationBin() const CV_OVERRIDE { return locationBin_; }
-    void setLocationBin(double fraction) CV_OVERRIDE
-    {
-        locationBin_ = checkedValue(fraction, fraction > 0, "locationBin must be positive");
-    }
-    int getMinVotes() const CV_OVERRIDE { return minVotes_; }
-    void setMinVotes(int votes) CV_OVERRIDE
-    {
-        minVotes_ = checkedValue(votes, votes >= 1, "minVotes must be at least 1");
-    }
+    RECOG3D_PARAMETER(double, OrientationBin, orientationBin_,
+                      value > 0 && value <= 180 && std::abs(360. / value - cvRound(360. / value)) < 1e-9,
+                      "orientationBin must divide 360 degrees")
+    RECOG3D_PARAMETER(double, ScaleBin, scaleBin_, value > 1, "scaleBin must be > 1")
+    RECOG3D_PARAMETER(double, LocationBin, locationBin_, value > 0, "locationBin must be positive")
+    RECOG3D_PARAMETER(int, MinVotes, minVotes_, value >= 1, "minVotes must be at least 1")
 
-    int getMaxBinsPerView() const CV_OVERRIDE { return maxBinsPerView_; }
-    void setMaxBinsPerView(int n) CV_OVERRIDE
-    {
-        maxBinsPerView_ = checkedValue(n, n >= 1, "maxBinsPerView must be at least 1");
-    }
+    RECOG3D_PARAMETER(int, MaxBinsPerView, maxBinsPerView_, value >= 1, "maxBinsPerView must be at least 1")
 
     void write(FileStorage& fs) const CV_OVERRIDE
     {

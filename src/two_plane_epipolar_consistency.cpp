@@ -118,30 +118,15 @@ public:
         poseRefinement_ = method;
     }
 
-    double getMaxError() const CV_OVERRIDE { return maxError_; }
-    void setMaxError(double e) CV_OVERRIDE
-    {
-        CV_Check(e, e > 0, "maxError must be positive");
-        maxError_ = e;
-    }
+    RECOG3D_PARAMETER(double, MaxError, maxError_, value > 0, "maxError must be positive")
     bool getSecondPlaneSearch() const CV_OVERRIDE { return secondPlaneSearch_; }
     void setSecondPlaneSearch(bool on) CV_OVERRIDE { secondPlaneSearch_ = on; }
     bool getRobustSecondSeed() const CV_OVERRIDE { return robustSecondSeed_; }
     void setRobustSecondSeed(bool on) CV_OVERRIDE { robustSecondSeed_ = on; }
-    double getMaxRelativeError() const CV_OVERRIDE { return maxRelativeError_; }
-    void setMaxRelativeError(double e) CV_OVERRIDE
-    {
-        maxRelativeError_ = checkedValue(e, e > 0, "maxRelativeError must be positive");
-    }
-    double getMinEigenGap() const CV_OVERRIDE { return minEigenGap_; }
-    void setMinEigenGap(double g) CV_OVERRIDE { minEigenGap_ = checkedValue(g, g >= 0, "minEigenGap must be >= 0"); }
-    int getMaxSecondClusters() const CV_OVERRIDE { return maxSecondClusters_; }
-    void setMaxSecondClusters(int n) CV_OVERRIDE
-    {
-        maxSecondClusters_ = checkedValue(n, n >= 0, "maxSecondClusters must be >= 0");
-    }
-    double getMaskRadius() const CV_OVERRIDE { return maskRadius_; }
-    void setMaskRadius(double px) CV_OVERRIDE { maskRadius_ = checkedValue(px, px >= 0, "maskRadius must be >= 0"); }
+    RECOG3D_PARAMETER(double, MaxRelativeError, maxRelativeError_, value > 0, "maxRelativeError must be positive")
+    RECOG3D_PARAMETER(double, MinEigenGap, minEigenGap_, value >= 0, "minEigenGap must be >= 0")
+    RECOG3D_PARAMETER(int, MaxSecondClusters, maxSecondClusters_, value >= 0, "maxSecondClusters must be >= 0")
+    RECOG3D_PARAMETER(double, MaskRadius, maskRadius_, value >= 0, "maskRadius must be >= 0")
 
     void write(FileStorage& fs) const CV_OVERRIDE
     {

@@ -234,11 +234,7 @@ public:
         }
     }
 
-    int getMaxKeypoints() const CV_OVERRIDE { return maxKeypoints_; }
-    void setMaxKeypoints(int n) CV_OVERRIDE
-    {
-        maxKeypoints_ = checkedValue(n, n >= 0, "maxKeypoints must be >= 0 (0: no cap)");
-    }
+    RECOG3D_PARAMETER(int, MaxKeypoints, maxKeypoints_, value >= 0, "maxKeypoints must be >= 0 (0: no cap)")
 
     void match(InputArray queryDescriptors, std::vector<DMatch>& matches) const CV_OVERRIDE
     {
@@ -294,11 +290,7 @@ public:
     const std::vector<std::vector<KeyPoint> >& viewKeypoints() const CV_OVERRIDE { return keypoints_; }
     const std::vector<Size>& viewSizes() const CV_OVERRIDE { return sizes_; }
 
-    double getRatio() const CV_OVERRIDE { return ratio_; }
-    void setRatio(double ratio) CV_OVERRIDE
-    {
-        ratio_ = checkedValue(ratio, ratio > 0 && ratio <= 1, "ratio must be in (0, 1]");
-    }
+    RECOG3D_PARAMETER(double, Ratio, ratio_, value > 0 && value <= 1, "ratio must be in (0, 1]")
     double getDistinctiveness() const CV_OVERRIDE { return distinctiveness_; }
     void setDistinctiveness(double ratio) CV_OVERRIDE
     {
