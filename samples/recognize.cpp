@@ -76,12 +76,11 @@ std::string detectionJson(const cv::Detection& d, const std::vector<View>& views
 
 int main(int argc, char** argv)
 {
-    ArgvWithValues args;
-    if (!args.parse(argc, argv, kKeys))
-        return 1;
-    cv::CommandLineParser parser(args.argc(), args.argv(), kKeys);
-    parser.about("Recognize trained objects in query images (Lowe's Hough recognition with 3D constraints).");
-    const std::vector<std::string> positional = args.positional();
+    CommandLine cl(argc, argv, kKeys, "Recognize trained objects in query images (Hough recognition with 3D checks).");
+    if (cl.exitCode >= 0)
+        return cl.exitCode;
+    const cv::CommandLineParser& parser = cl.parser;
+    const std::vector<std::string> positional = cl.positional();
     const std::string modelPath = parser.get<std::string>("model"), outDir = parser.get<std::string>("out");
     const std::string addPath = parser.get<std::string>("add"), index = parser.get<std::string>("index");
     // A training set and queries; or a model and queries; or a model, views to add and --save.
@@ -91,10 +90,10 @@ int main(int argc, char** argv)
         std::cerr << "error: --add adds views to the model given by --model" << std::endl;
         return 1;
     }
-    if (parser.has("help") || positional.size() < needed)
+    if (positional.size() < needed)
     {
         printUsage(parser);
-        return parser.has("help") ? 0 : 1;
+        return 1;
     }
     // With --model every positional argument is a query; without, the first one is the training set.
     const std::vector<std::string> queries(positional.begin() + (modelPath.empty() ? 1 : 0), positional.end());

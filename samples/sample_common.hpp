@@ -38,6 +38,7 @@ public:
         if (rewrite(argc, argv, keys, error))
             return true;
         std::cerr << error << " (see --help)" << std::endl;
+        rewrite(argc > 0 ? 1 : 0, argv, keys, error);  // argv[0] alone, for a parser built anyway
         return false;
     }
     int argc() const { return (int)args_.size(); }
@@ -128,6 +129,29 @@ inline int helpExitCode(const cv::CommandLineParser& parser, std::initializer_li
     printUsage(parser);
     return parser.has("help") ? 0 : 1;
 }
+
+/** A program's command line: ArgvWithValues, then the CommandLineParser over its result.
+exitCode is what to leave with before doing anything: 1 after a bad option, as
+helpExitCode() for --help or a missing `required` key, -1 to go on. */
+class CommandLine
+{
+    ArgvWithValues args_;
+    const bool parsed_;
+
+public:
+    cv::CommandLineParser parser;
+    int exitCode;
+
+    CommandLine(int argc, char** argv, const char* keys, const std::string& about,
+                std::initializer_list<const char*> required = {})
+        : parsed_(args_.parse(argc, argv, keys)), parser(args_.argc(), args_.argv(), keys)
+    {
+        parser.about(about);
+        exitCode = parsed_ ? helpExitCode(parser, required) : 1;
+    }
+    //! The arguments that are not options, in their order.
+    const std::vector<std::string>& positional() const { return args_.positional(); }
+};
 
 inline std::vector<std::string> splitCsvLine(const std::string& line)
 {

@@ -42,14 +42,11 @@ void printMatrix(const char* name, const cv::Matx33d& M)
 
 int main(int argc, char** argv)
 {
-    ArgvWithValues args;
-    if (!args.parse(argc, argv, kKeys))
-        return 1;
-    cv::CommandLineParser parser(args.argc(), args.argv(), kKeys);
-    parser.about("Two-view geometry of the paper for one image pair: H1, H2, F, epipoles, pose.");
-    const int code = helpExitCode(parser, { "@image1", "@image2" });
-    if (code >= 0)
-        return code;
+    CommandLine cl(argc, argv, kKeys, "Two-view geometry of the paper for one image pair: H1, H2, F, epipoles, pose.",
+                   { "@image1", "@image2" });
+    if (cl.exitCode >= 0)
+        return cl.exitCode;
+    const cv::CommandLineParser& parser = cl.parser;
     try
     {
         const std::string path1 = parser.get<std::string>("@image1"), path2 = parser.get<std::string>("@image2");

@@ -65,16 +65,10 @@ void convertFrame(const cv::Mat& frame, cv::Mat& bgr, cv::Mat& gray)
 
 int main(int argc, char** argv)
 {
-    ArgvWithValues args;
-    if (!args.parse(argc, argv, kKeys))
-        return 1;
-    cv::CommandLineParser parser(args.argc(), args.argv(), kKeys);
-    parser.about("Recognize trained objects frame by frame in a video file or camera stream.");
-    if (parser.has("help"))
-    {
-        printUsage(parser);
-        return 0;
-    }
+    CommandLine cl(argc, argv, kKeys, "Recognize trained objects frame by frame in a video file or camera stream.");
+    if (cl.exitCode >= 0)
+        return cl.exitCode;
+    const cv::CommandLineParser& parser = cl.parser;
     try
     {
         const std::string source = parser.get<std::string>("video");

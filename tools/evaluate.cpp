@@ -508,15 +508,13 @@ struct Options
 //! Reads the options; -1 to go on, else the exit code (help, or bad arguments).
 int parseOptions(int argc, char** argv, Options& o)
 {
-    ArgvWithValues args;
-    if (!args.parse(argc, argv, kKeys))
-        return 1;
-    cv::CommandLineParser parser(args.argc(), args.argv(), kKeys);
-    parser.about("Evaluate recognition methods on a dataset (train.csv, test.csv) in one run.\n\n" +
-                 std::string(kDefinitions));
-    const int helpRc = helpExitCode(parser, { "dataset", "out" });
-    if (helpRc >= 0)
-        return helpRc;
+    CommandLine cl(argc, argv, kKeys,
+                   "Evaluate recognition methods on a dataset (train.csv, test.csv) in one run.\n\n" +
+                       std::string(kDefinitions),
+                   { "dataset", "out" });
+    if (cl.exitCode >= 0)
+        return cl.exitCode;
+    const cv::CommandLineParser& parser = cl.parser;
     o.dataset = parser.get<std::string>("dataset");
     o.outDir = parser.get<std::string>("out");
     o.threads = parser.get<int>("threads");
