@@ -17,6 +17,7 @@
 
 #include "../test/test_synthetic.hpp"
 
+#include <fstream>
 #include <map>
 #include <memory>
 #if defined(__GLIBC__) && (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 33))
@@ -182,18 +183,26 @@ void Train(benchmark::State& state, double distinctiveness)
     state.counters["model_bytes_per_view"] = (double)fs.releaseAndGetString().size() / views;
 }
 
-enum IndexOp { INDEX_TRAIN, INDEX_MATCH, INDEX_ADD_VIEW, INDEX_SAVE, INDEX_LOAD };
+enum IndexOp { INDEX_TRAIN, INDEX_MATCH, INDEX_ADD_VIEW, INDEX_SAVE, INDEX_LOAD, INDEX_SAVE_FILE, INDEX_LOAD_FILE };
 
-//! The views of setup(views), in a new database on `engine` ("": the kd-tree).
-Ptr<ViewDatabase> copyOnEngine(int views, const String& engine)
+//! The views of setup(views), in a new recognizer whose database is on `engine` ("": the kd-tree).
+Ptr<HoughRecognizer> copyOnEngine(int views, const String& engine)
 {
     const Ptr<ViewDatabase> src = setup(views).rec->getDatabase();
-    Ptr<ViewDatabase> db = ViewDatabase::create();
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    const Ptr<ViewDatabase> db = rec->getDatabase();
     db->setIndex(engine);
     for (int v = 0; v < views; v++)
         db->addViewFeatures(src->getViewKeypoints(v), src->getViewDescriptors(v), src->getLabel(v),
                             src->getViewSize(v));
-    return db;
+    return rec;
+}
+
+//! Bytes of the file at `path` (0: none).
+double fileBytes(const String& path)
+{
+    std::ifstream f(path, std::ios::binary | std::ios::ate);
+    return f ? (double)f.tellg() : 0.;
 }
 
 String savedDatabase(const ViewDatabase& db)
@@ -210,14 +219,28 @@ ViewDatabase (kdtree: the default; the others FAISS factory strings, FAISS's def
 parameters). Timed: train() (train), match() of the query (match), adding one view to the
 trained database until it is searchable again (add_view, 10 views: the kd-tree is rebuilt each
 time, FAISS grows in place), write() to an in-memory YAML model (save) and read() of it until
-the database is trained (load). Counters: the heap the trained database holds per view, the
-saved model's bytes per view, and the matches of the query (which recall changes). One trained
-database per engine serves every op but add_view, which works on a copy read from its model. */
+the database is trained (load), and the recognizer's HoughRecognizer::save() to a YAML file,
+which puts a FAISS index in a file beside it (save_file), and HoughRecognizer::load() of that
+(load_file). Counters: the heap the trained database holds per view, the in-memory model's
+bytes per view (model_bytes_per_view; the files': file_bytes_per_view), and the matches of
+the query (which recall changes). One trained database per engine serves every op but
+add_view, which works on a copy read from its model. */
 struct Indexed
 {
+    Ptr<HoughRecognizer> rec;
     Ptr<ViewDatabase> db;
-    String model;
+    String model, modelPath;
     double heapBytesPerView = -1;
+    ~Indexed()
+    {
+        if (modelPath.empty())
+            return;
+        std::vector<String> files;
+        glob(modelPath + ".*.faiss", files, false);
+        files.push_back(modelPath);
+        for (const String& f : files)
+            std::remove(f.c_str());
+    }
 };
 
 const Indexed& indexed(int views, const String& engine)
@@ -229,11 +252,14 @@ const Indexed& indexed(int views, const String& engine)
     setup(views);
     e.reset(new Indexed);
     const double heapBefore = heapInUse();
-    e->db = copyOnEngine(views, engine);
+    e->rec = copyOnEngine(views, engine);
+    e->db = e->rec->getDatabase();
     e->db->train();
     if (heapBefore >= 0)
         e->heapBytesPerView = (heapInUse() - heapBefore) / views;
     e->model = savedDatabase(*e->db);
+    e->modelPath = tempfile(".yml");
+    e->rec->save(e->modelPath);
     return *e;
 }
 
@@ -268,12 +294,18 @@ void Index(benchmark::State& state, const String& engine, IndexOp op)
             break;
         case INDEX_SAVE: benchmark::DoNotOptimize(savedDatabase(*db)); break;
         case INDEX_LOAD: benchmark::DoNotOptimize(readDatabase(e.model)); break;
+        case INDEX_SAVE_FILE: e.rec->save(e.modelPath); break;
+        case INDEX_LOAD_FILE: benchmark::DoNotOptimize(HoughRecognizer::load(e.modelPath)); break;
         }
         benchmark::ClobberMemory();
     }
     if (e.heapBytesPerView >= 0)
         state.counters["heap_bytes_per_view"] = e.heapBytesPerView;
     state.counters["model_bytes_per_view"] = (double)e.model.size() / views;
+    std::vector<String> indexFile;
+    glob(e.modelPath + ".*.faiss", indexFile, false);
+    state.counters["file_bytes_per_view"] =
+        (fileBytes(e.modelPath) + (indexFile.empty() ? 0. : fileBytes(indexFile[0]))) / views;
     e.db->match(s.desc, matches);
     state.counters["matches"] = (double)matches.size();
 }
@@ -311,7 +343,8 @@ void registerAll()
         IndexOp op;
     };
     const IndexEntry ops[] = { { "train", INDEX_TRAIN }, { "match", INDEX_MATCH }, { "add_view", INDEX_ADD_VIEW },
-                               { "save", INDEX_SAVE }, { "load", INDEX_LOAD } };
+                               { "save", INDEX_SAVE }, { "load", INDEX_LOAD }, { "save_file", INDEX_SAVE_FILE },
+                               { "load_file", INDEX_LOAD_FILE } };
     std::vector<String> engines = { "" };
     try
     {

@@ -164,20 +164,26 @@ def main(path, out):
                   "kdtree is the default (the module's FLANN kd-tree); the others are FAISS factory strings with "
                   "FAISS's default search parameters (`ViewDatabase::setIndex`). Milliseconds: train(), match() "
                   "of the query, adding one view to the trained database until it is searchable (the kd-tree is "
-                  "rebuilt, FAISS grows in place), write() and read() of the model (in-memory YAML); the heap the "
-                  "trained database holds and the model's size, per view; the query's matches (recall).", "",
-                  "| views | index | train ms | match ms | add view ms | save ms | load ms | database KB per view | "
-                  "model KB per view | matches |", "|---|---|---|---|---|---|---|---|---|---|"]
+                  "rebuilt, FAISS grows in place), write() and read() of the model (in-memory YAML, a FAISS index "
+                  "inside it), and HoughRecognizer::save() and load() of it as YAML files (a FAISS index in "
+                  "its own file beside the model); the heap the trained database holds, the in-memory model's "
+                  "size and the files' size, per view; the query's matches (recall).", "",
+                  "| views | index | train ms | match ms | add view ms | save ms | load ms | save file ms | "
+                  "load file ms | database KB per view | model KB per view | files KB per view | matches |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for views in sorted({v for (_, _, v) in index}):
             for engine in sorted({e for (_, e, v) in index if v == views}, key=lambda e: (e != "kdtree", e)):
-                row = {op: index.get((op, engine, views)) for op in ("train", "match", "add_view", "save", "load")}
+                row = {op: index.get((op, engine, views))
+                       for op in ("train", "match", "add_view", "save", "load", "save_file", "load_file")}
                 if not all(row.values()):
                     continue
                 b = row["train"]
                 heap = f"{b['heap_bytes_per_view'] / 1024:.0f}" if "heap_bytes_per_view" in b else "-"
                 lines.append(f"| {views} | {engine} | {ms(row['train']):.0f} | {ms(row['match']):.1f} | "
-                             f"{ms(row['add_view']):.1f} | {ms(row['save']):.0f} | {ms(row['load']):.0f} | {heap} | "
-                             f"{b['model_bytes_per_view'] / 1024:.0f} | {row['match']['matches']:.0f} |")
+                             f"{ms(row['add_view']):.1f} | {ms(row['save']):.0f} | {ms(row['load']):.0f} | "
+                             f"{ms(row['save_file']):.0f} | {ms(row['load_file']):.0f} | {heap} | "
+                             f"{b['model_bytes_per_view'] / 1024:.0f} | {b['file_bytes_per_view'] / 1024:.0f} | "
+                             f"{row['match']['matches']:.0f} |")
         lines.append("")
     with open(out, "w") as f:
         f.write("\n".join(lines))

@@ -67,6 +67,14 @@ std::unique_ptr<DescriptorIndex> createFaissIndex(const String& description, con
 std::unique_ptr<DescriptorIndex> readFaissIndex(std::vector<uchar> bytes, const String& searchParameters, int type,
                                                 int cols);
 
+/** ViewDatabase::write(), with a FAISS index (when the database has one) in the file
+`indexPath` instead of inside `fs`; the model names that file `indexName`. */
+void writeDatabase(const ViewDatabase& db, FileStorage& fs, const String& indexPath, const String& indexName);
+
+/** ViewDatabase::read(), with the name of an index file resolved against `modelDir` ("" or a
+folder ending in a separator). */
+void readDatabase(ViewDatabase& db, const FileNode& fn, const String& modelDir);
+
 } // namespace recog3d
 } // namespace cv
 

@@ -9,6 +9,7 @@
 #include "precomp.hpp"
 #include "geometry.hpp"
 #include "persistence.hpp"
+#include "descriptor_index.hpp"
 
 #include <opencv2/core/utils/logger.hpp>
 
@@ -415,7 +416,10 @@ public:
     Ptr<HomographyHoughVerifier> getHomographyVerifier() const CV_OVERRIDE { return homography_; }
     Ptr<TwoPlaneEpipolarConsistency> getTwoPlane() const CV_OVERRIDE { return twoPlane_; }
 
-    void write(FileStorage& fs) const CV_OVERRIDE
+    void write(FileStorage& fs) const CV_OVERRIDE { writeModel(fs, String(), String()); }
+
+    //! write(), with a FAISS index in the file `indexPath` (named `indexName` in the model); see save().
+    void writeModel(FileStorage& fs, const String& indexPath, const String& indexName) const
     {
         writeFormatHeader(fs, getDefaultName(), kRecognizerFormatVersion);
         fs << "method" << method_ << "maxClusters" << maxClusters_ << "operatingThreshold" << operating_.threshold
@@ -435,12 +439,17 @@ public:
         writeChild(fs, "affine", affine_);
         writeChild(fs, "homography", homography_);
         writeChild(fs, "twoPlane", twoPlane_);
-        writeChild(fs, "database", db_);
+        fs << "database" << "{";
+        writeDatabase(*db_, fs, indexPath, indexName);
+        fs << "}";
     }
 
     //! Validates the whole node (the children on fresh instances) before anything changes: on a
     //! throw the recognizer is as it was, unless training the read database fails.
-    void read(const FileNode& fn) CV_OVERRIDE
+    void read(const FileNode& fn) CV_OVERRIDE { readModel(fn, String()); }
+
+    //! read(), with the database's index file resolved against `modelDir`; see load().
+    void readModel(const FileNode& fn, const String& modelDir)
     {
         checkFormatHeader(fn, getDefaultName(), kRecognizerFormatVersion);
         const OperatingPoint operating = readOperatingPoint(fn);
@@ -460,7 +469,7 @@ public:
         readChild(fn, "affine", check.affine_);
         readChild(fn, "homography", check.homography_);
         readChild(fn, "twoPlane", check.twoPlane_);
-        db_->read(dbNode);
+        readDatabase(*db_, dbNode, modelDir);
         if (!db_->isTrained())  // a stored FAISS index is read trained
             db_->train();
         // Validated above: these cannot throw.
@@ -989,10 +998,18 @@ private:
 
 namespace {
 
-Ptr<HoughRecognizer> readModel(const String& source, int flags, const Ptr<Feature2D>& features,
-                               const Ptr<DescriptorMatcher>& matcher, const String& nodeName, const String& what)
+//! The folder of `path`, ending in a separator ("" for a bare file name).
+String folderOf(const String& path)
 {
-    Ptr<HoughRecognizer> rec = HoughRecognizer::create(features, matcher);
+    const size_t slash = path.find_last_of("/\\");
+    return slash == String::npos ? String() : path.substr(0, slash + 1);
+}
+
+Ptr<HoughRecognizer> readModel(const String& source, int flags, const Ptr<Feature2D>& features,
+                               const Ptr<DescriptorMatcher>& matcher, const String& nodeName, const String& what,
+                               const String& modelDir)
+{
+    Ptr<HoughRecognizerImpl> rec = makePtr<HoughRecognizerImpl>(features, matcher);
     try
     {
         FileStorage fs(source, flags);
@@ -1001,7 +1018,7 @@ Ptr<HoughRecognizer> readModel(const String& source, int flags, const Ptr<Featur
         const FileNode fn = nodeName.empty() ? fs.getFirstTopLevelNode() : fs[nodeName];
         if (fn.empty())
             CV_Error(Error::StsParseError, what + ": no model node" + (nodeName.empty() ? String() : " '" + nodeName + "'"));
-        rec->read(fn);
+        rec->readModel(fn, modelDir);
     }
     catch (const cv::Exception&)
     {
@@ -1076,18 +1093,22 @@ RecognitionRates recognitionRates(const std::vector<String>& reported, const std
 Ptr<HoughRecognizer> HoughRecognizer::load(const String& filepath, const Ptr<Feature2D>& features,
                                            const Ptr<DescriptorMatcher>& matcher, const String& nodeName)
 {
-    return readModel(filepath, FileStorage::READ, features, matcher, nodeName, "HoughRecognizer::load(" + filepath + ")");
+    return readModel(filepath, FileStorage::READ, features, matcher, nodeName, "HoughRecognizer::load(" + filepath + ")",
+                     folderOf(filepath));
 }
 
 void HoughRecognizer::save(const String& filename) const
 {
-    const size_t slash = filename.find_last_of("/\\");
-    const String dir = slash == String::npos ? String() : filename.substr(0, slash + 1);
+    const String dir = folderOf(filename);
     const String name = filename.substr(dir.size());
     if (name.empty())
         CV_Error_(Error::StsBadArg, ("HoughRecognizer::save(%s): no file name", filename.c_str()));
     // Beside the target (a rename within one file system is atomic), ending as it does (the format).
-    const String partial = dir + format("partial-%llx-", (unsigned long long)getTickCount()) + name;
+    // A FAISS index goes to a file of its own, named for this save, so the previous model keeps its own.
+    const String token = format("%llx", (unsigned long long)getTickCount());
+    const String partial = dir + "partial-" + token + "-" + name;
+    const String indexName = name + "." + token + ".faiss";
+    const HoughRecognizerImpl* impl = dynamic_cast<const HoughRecognizerImpl*>(this);
     try
     {
         FileStorage fs(partial, FileStorage::WRITE);
@@ -1095,7 +1116,10 @@ void HoughRecognizer::save(const String& filename) const
             CV_Error_(Error::StsError, ("HoughRecognizer::save(%s): cannot write %s", filename.c_str(),
                                         partial.c_str()));
         fs << getDefaultName() << "{";
-        write(fs);
+        if (impl)
+            impl->writeModel(fs, dir + indexName, indexName);
+        else
+            write(fs);
         fs << "}";
         fs.release();
         // FileStorage reports no short write (a full disk): the file must parse back to the model's node.
@@ -1115,14 +1139,26 @@ void HoughRecognizer::save(const String& filename) const
     catch (...)
     {
         std::remove(partial.c_str());
+        std::remove((dir + indexName).c_str());
         throw;
     }
     if (std::rename(partial.c_str(), filename.c_str()) != 0)
     {
         const int error = errno;
         std::remove(partial.c_str());
+        std::remove((dir + indexName).c_str());
         CV_Error_(Error::StsError, ("HoughRecognizer::save(%s): cannot replace it: %s", filename.c_str(),
                                     std::strerror(error)));
+    }
+    // The index files of the models this one replaced: <name>.<hex digits>.faiss.
+    std::vector<String> indexFiles;
+    glob((dir.empty() ? String("./") : dir) + name + ".*.faiss", indexFiles, false);
+    for (const String& f : indexFiles)
+    {
+        const String base = f.substr(folderOf(f).size());
+        const String middle = base.substr(name.size() + 1, base.size() - name.size() - 7);
+        if (base != indexName && !middle.empty() && middle.find_first_not_of("0123456789abcdef") == String::npos)
+            std::remove(f.c_str());
     }
 }
 
@@ -1130,7 +1166,7 @@ Ptr<HoughRecognizer> HoughRecognizer::loadFromString(const String& model, const 
                                                      const Ptr<DescriptorMatcher>& matcher, const String& nodeName)
 {
     return readModel(model, FileStorage::READ | FileStorage::MEMORY, features, matcher, nodeName,
-                     "HoughRecognizer::loadFromString");
+                     "HoughRecognizer::loadFromString", String());
 }
 
 Ptr<HoughRecognizer> HoughRecognizer::create(const Ptr<Feature2D>& features, const Ptr<DescriptorMatcher>& matcher)

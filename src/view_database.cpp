@@ -21,6 +21,10 @@
 
 #include <opencv2/core/utils/logger.hpp>
 
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -34,7 +38,11 @@ using namespace recog3d;
 // 2: the detector's parameters, when Feature2D::write() stores any (featureParameters).
 // 3: distinctiveness, the training-side ratio test.
 // 4: the index engine, its FAISS index (indexData) and removed views.
-const int kDatabaseFormatVersion = 4;
+// 5: the FAISS index may be in a file beside the model (indexData.file).
+const int kDatabaseFormatVersion = 5;
+
+// The first bytes of a model's index file; the bytes of DescriptorIndex::serialize() follow.
+const char kIndexFileMagic[] = "recog3d FAISS index 1\n";
 
 Ptr<Feature2D> featuresByName(const String& name)
 {
@@ -318,7 +326,11 @@ public:
         trained_ = false;
     }
 
-    void write(FileStorage& fs) const CV_OVERRIDE
+    void write(FileStorage& fs) const CV_OVERRIDE { writeModel(fs, String(), String()); }
+
+    /** write(), with a FAISS index in the file `indexPath` instead of inside `fs` when that is
+    not empty; the model names the file `indexName`. */
+    void writeModel(FileStorage& fs, const String& indexPath, const String& indexName) const
     {
         writeFormatHeader(fs, getDefaultName(), kDatabaseFormatVersion);
         fs << "ratio" << ratio_ << "knn" << knn_ << "maxKeypoints" << maxKeypoints_ << "distinctiveness"
@@ -344,15 +356,27 @@ public:
             return;
         fs << "indexData" << "{" << "trained" << (int)trained_ << "type" << descType_ << "cols" << descCols_;
         fs << "views" << matcherView_ << "starts" << viewStart_ << "checksum" << checksum(bytes);
-        fs << "bytes" << "[:";
-        fs.writeRaw("u", bytes.data(), bytes.size());
-        fs << "]" << "}";
+        if (indexPath.empty())
+        {
+            fs << "bytes" << "[:";
+            fs.writeRaw("u", bytes.data(), bytes.size());
+            fs << "]";
+        }
+        else
+        {
+            writeIndexFile(indexPath, bytes);
+            fs << "file" << indexName;
+        }
+        fs << "}";
     }
 
     /** Validates everything into a new database first and takes its contents only then, so a
     throw leaves this one as it was. The detector is the caller's when one was given (create(),
     setFeature2D()), and a model of another detector is refused; else it is the model's. */
-    void read(const FileNode& fn) CV_OVERRIDE
+    void read(const FileNode& fn) CV_OVERRIDE { readModel(fn, String()); }
+
+    //! read(), with an index file's name resolved against `modelDir` ("" or ending in a separator).
+    void readModel(const FileNode& fn, const String& modelDir)
     {
         checkFormatHeader(fn, getDefaultName(), kDatabaseFormatVersion);
         ViewDatabaseImpl next(readFeatures(fn), userMatcher_, ratio_, knn_);
@@ -395,7 +419,7 @@ public:
             if (readOr(vn, "removed", 0))
                 next.removeView(next.getNumViews() - 1);
         }
-        next.readIndex(fn["indexData"]);
+        next.readIndex(fn["indexData"], modelDir);
         for (int v = 0; v < next.getNumViews(); v++)
             if (!next.keypoints_[v].empty() && next.descriptors_[v].empty() && next.firstRow_[v] < 0)
                 CV_Error_(Error::StsParseError, ("ViewDatabase::read: view %d has keypoints but no descriptors", v));
@@ -457,9 +481,10 @@ private:
         desc = selectRows(desc, keep);
     }
 
-    /** The FAISS index of a model (its "indexData" node), checked against the views read
-    before it: the checksum, the engine's type and width, and each indexed view's row count. */
-    void readIndex(const FileNode& node)
+    /** The FAISS index of a model (its "indexData" node, or the file it names), checked against
+    the views read before it: the checksum, the engine's type and width, and each indexed view's
+    row count. */
+    void readIndex(const FileNode& node, const String& modelDir)
     {
         if (node.empty())
             return;
@@ -473,11 +498,18 @@ private:
         readRequired(node, "views", views);
         readRequired(node, "starts", starts);
         readRequired(node, "checksum", sum);
+        const String file = readOr(node, "file", String());
         const FileNode raw = node["bytes"];
-        if (!raw.isSeq())
-            CV_Error(Error::StsParseError, "ViewDatabase::read: 'indexData' has no 'bytes'");
-        std::vector<uchar> bytes(raw.size());
-        raw.readRaw("u", bytes.data(), bytes.size());
+        if (file.empty() && !raw.isSeq())
+            CV_Error(Error::StsParseError, "ViewDatabase::read: 'indexData' has neither 'bytes' nor 'file'");
+        std::vector<uchar> bytes;
+        if (file.empty())
+        {
+            bytes.resize(raw.size());
+            raw.readRaw("u", bytes.data(), bytes.size());
+        }
+        else
+            bytes = readIndexFile(modelDir + file);
         if (checksum(bytes) != sum)
             CV_Error(Error::StsParseError, "ViewDatabase::read: the stored index does not match its checksum "
                                            "(a damaged or foreign index)");
@@ -508,6 +540,42 @@ private:
             findOtherLabelDistances();
             trained_ = true;
         }
+    }
+
+    //! Writes kIndexFileMagic and `bytes` to `path`; a failed or short write throws and removes the file.
+    static void writeIndexFile(const String& path, const std::vector<uchar>& bytes)
+    {
+        FILE* f = std::fopen(path.c_str(), "wb");
+        if (!f)
+            CV_Error_(Error::StsError, ("ViewDatabase: cannot write the index file %s: %s", path.c_str(),
+                                        std::strerror(errno)));
+        const size_t magic = sizeof(kIndexFileMagic) - 1;
+        bool written = std::fwrite(kIndexFileMagic, 1, magic, f) == magic;
+        written = written && std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+        const int error = errno;
+        if (std::fclose(f) != 0 || !written)
+        {
+            std::remove(path.c_str());
+            CV_Error_(Error::StsError, ("ViewDatabase: writing the index file %s failed: %s", path.c_str(),
+                                        std::strerror(written ? errno : error)));
+        }
+    }
+
+    //! The bytes that writeIndexFile() wrote to `path`.
+    static std::vector<uchar> readIndexFile(const String& path)
+    {
+        std::ifstream in(path, std::ios::binary | std::ios::ate);
+        if (!in)
+            CV_Error_(Error::StsParseError, ("ViewDatabase::read: cannot open the model's index file %s",
+                                             path.c_str()));
+        const size_t magic = sizeof(kIndexFileMagic) - 1, size = (size_t)in.tellg();
+        std::vector<uchar> bytes(size);
+        in.seekg(0);
+        if (size < magic || !in.read((char*)bytes.data(), size) ||
+            std::memcmp(bytes.data(), kIndexFileMagic, magic) != 0)
+            CV_Error_(Error::StsParseError, ("ViewDatabase::read: %s is not a recog3d index file", path.c_str()));
+        bytes.erase(bytes.begin(), bytes.begin() + magic);
+        return bytes;
     }
 
     //! FNV-1a over the bytes: a stored index that was damaged, or swapped for another, is refused.
@@ -757,6 +825,28 @@ private:
 };
 
 } // namespace
+
+namespace recog3d {
+
+void writeDatabase(const ViewDatabase& db, FileStorage& fs, const String& indexPath, const String& indexName)
+{
+    const ViewDatabaseImpl* impl = dynamic_cast<const ViewDatabaseImpl*>(&db);
+    if (impl)
+        impl->writeModel(fs, indexPath, indexName);
+    else
+        db.write(fs);
+}
+
+void readDatabase(ViewDatabase& db, const FileNode& fn, const String& modelDir)
+{
+    ViewDatabaseImpl* impl = dynamic_cast<ViewDatabaseImpl*>(&db);
+    if (impl)
+        impl->readModel(fn, modelDir);
+    else
+        db.read(fn);
+}
+
+} // namespace recog3d
 
 Ptr<ViewDatabase> ViewDatabase::create(const Ptr<Feature2D>& features, const Ptr<DescriptorMatcher>& matcher,
                                        double ratio, int knn)

@@ -7,6 +7,8 @@
 #include "test_precomp.hpp"
 #include "test_recognizer_scenes.hpp"
 
+#include <opencv2/core/utils/filesystem.hpp>
+
 namespace opencv_test { namespace {
 
 using namespace recog3d_test;
@@ -88,29 +90,96 @@ TEST(Recog3D_HoughRecognizer, faiss_index_gives_the_detections_of_exact_search)
     EXPECT_EQ((std::vector<String>{ "first" }), labelsOf(grown));
 }
 
-// A model keeps its FAISS index in every format: load() gives the same detections and
-// rebuilds nothing (the database is read trained).
-TEST(Recog3D_HoughRecognizer, model_keeps_its_faiss_index)
+//! The index files beside the model `path` (<name>.<token>.faiss).
+std::vector<String> indexFilesOf(const std::string& path)
+{
+    std::vector<String> found;
+    glob(path + ".*.faiss", found, false);
+    return found;
+}
+
+// save() puts a FAISS index in a file of its own beside the model, in every format; load()
+// reads it back and rebuilds nothing (the database is read trained), with the same
+// detections. Saving again replaces that file; a damaged or missing one is refused.
+TEST(Recog3D_HoughRecognizer, model_keeps_its_faiss_index_beside_it)
 {
     if (!faissRefusedUnlessBuilt())
         return;
     const TwoObjects scene;
     Ptr<HoughRecognizer> rec = twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "HNSW16", true);
-    std::vector<Detection> expected;
+    std::vector<Detection> expected, got;
     rec->recognize(scene.query, expected);
     ASSERT_EQ(2u, expected.size());
     for (const char* ext : { ".yml", ".xml.gz", ".json" })
     {
         const std::string path = cv::tempfile(ext);
         rec->save(path);
+        const std::vector<String> first = indexFilesOf(path);
+        ASSERT_EQ(1u, first.size()) << ext;
         Ptr<HoughRecognizer> back = HoughRecognizer::load(path);
-        std::remove(path.c_str());
         EXPECT_EQ("HNSW16", back->getDatabase()->getIndex()) << ext;
         EXPECT_TRUE(back->getDatabase()->isTrained()) << ext;
-        std::vector<Detection> got;
         back->recognize(scene.query, got);
         expectSameDetections(expected, got, ext);
+        // Saved again: one index file, the new one.
+        back->save(path);
+        const std::vector<String> second = indexFilesOf(path);
+        ASSERT_EQ(1u, second.size()) << ext;
+        EXPECT_NE(first[0], second[0]) << ext;
+        HoughRecognizer::load(path)->recognize(scene.query, got);
+        expectSameDetections(expected, got, ext);
+        // One byte changed in the middle of the index file, then the file gone.
+        {
+            std::fstream f(second[0], std::ios::in | std::ios::out | std::ios::binary);
+            f.seekg(0, std::ios::end);
+            const std::streamoff middle = f.tellg() / 2;
+            f.seekg(middle);
+            const char c = (char)f.get();
+            f.seekp(middle);
+            f.put((char)(c ^ 0x5a));
+        }
+        EXPECT_THROW(HoughRecognizer::load(path), cv::Exception) << ext;
+        std::remove(second[0].c_str());
+        try
+        {
+            HoughRecognizer::load(path);
+            ADD_FAILURE() << ext << ": a model without its index file loaded";
+        }
+        catch (const cv::Exception& e)
+        {
+            EXPECT_NE(std::string::npos, e.err.find(second[0].substr(second[0].find_last_of('/') + 1))) << e.err;
+        }
+        std::remove(path.c_str());
     }
+    // Written into one FileStorage (Algorithm::write()), the model holds the index itself.
+    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
+    fs << rec->getDefaultName() << "{";
+    rec->write(fs);
+    fs << "}";
+    HoughRecognizer::loadFromString(fs.releaseAndGetString())->recognize(scene.query, got);
+    expectSameDetections(expected, got, "in memory");
+}
+
+// A save that fails after writing the index file (its target is a folder, which the written
+// model cannot replace) removes that file and leaves the other models' index files alone.
+TEST(Recog3D_HoughRecognizer, failed_save_removes_its_index_file)
+{
+    if (!faissRefusedUnlessBuilt())
+        return;
+    const TwoObjects scene;
+    Ptr<HoughRecognizer> rec = twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "Flat");
+    const std::string path = cv::tempfile(".yml"), folder = cv::tempfile();
+    rec->save(path);
+    const std::vector<String> before = indexFilesOf(path);
+    ASSERT_EQ(1u, before.size());
+    ASSERT_TRUE(utils::fs::createDirectory(folder));
+    EXPECT_THROW(rec->save(folder), cv::Exception);
+    EXPECT_TRUE(indexFilesOf(folder).empty());
+    EXPECT_EQ(before, indexFilesOf(path));
+    EXPECT_EQ(3, HoughRecognizer::load(path)->getDatabase()->getNumViews());
+    utils::fs::remove_all(folder);
+    std::remove(before[0].c_str());
+    std::remove(path.c_str());
 }
 
 }} // namespace

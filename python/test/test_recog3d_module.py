@@ -3,6 +3,7 @@
 The images are opencv-doc's (RECOG3D_TEST_DATA overrides the folder); where they, or cv2,
 are missing the tests skip, unless RECOG3D_REQUIRE_TEST_DATA is set (the setup installs both),
 and then they fail."""
+import glob
 import json
 import os
 import re
@@ -182,6 +183,7 @@ class ModuleTest(unittest.TestCase):
         self.assertEqual("box", rec.recognize(grey("box_in_scene.png"))[0].label)
         path = os.path.join(tempfile.mkdtemp(), "m.yml.gz")
         rec.save(path)
+        self.assertEqual(1, len(glob.glob(path + ".*.faiss")))  # the index, in FAISS's format
         back = recog3d.HoughRecognizer.load(path)
         self.assertEqual("HNSW32", back.getIndex())
         self.assertEqual("box", back.recognize(grey("box_in_scene.png"))[0].label)

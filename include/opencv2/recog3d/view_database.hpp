@@ -55,7 +55,8 @@ Persistence (Algorithm::save(), read()): the views (removed ones marked), the ra
 parameters (the distinctiveness too; a format-2 model loads with it off), the keypoint cap,
 the index engine and its parameters (a format-3 model loads with the default), a FAISS index
 itself with its checksum (read() then needs no train(), and refuses an index that does not
-match its checksum or its views), the detector's
+match its checksum or its views; HoughRecognizer::save() puts it in a file of its own beside
+the model, and the model names that file), the detector's
 name and, when its Feature2D::write() stores any (AKAZE in OpenCV 4.6; SIFT, ORB and BRISK
 store none), its parameters. read() keeps a detector that the caller
 gave (create() or setFeature2D()) and throws when the model names another one; without one
@@ -175,11 +176,12 @@ public:
     ones, 1/4 of the memory), "IVF1024,SQ8"; binary descriptors take FAISS's binary indexes,
     "BFlat" (exact Hamming) or "BHNSW32" (FAISS has no NORM_HAMMING2: ORB with WTA_K 3 or 4 needs
     the default). A FAISS index holds the descriptors itself (the views' copies are released),
-    grows in place when addView() follows train() (no rebuild), and is stored inside the model by
-    save() in FAISS's own format, so read() rebuilds nothing.
-    FAISS searches with its OpenMP threads (OMP_NUM_THREADS) rather than cv::setNumThreads(); an
-    exact index gives the same neighbours for any number of threads, while HNSW graphs built with
-    more than one thread differ from run to run (their searches on a given graph do not).
+    grows in place when addView() follows train() (no rebuild), and is stored with the model in
+    FAISS's own format (inside it by write(), beside it by HoughRecognizer::save()), so read()
+    rebuilds nothing. match() searches it as it does the kd-tree (blocks of query rows under
+    cv::parallel_for_, one FAISS thread each). FAISS builds with its OpenMP threads
+    (OMP_NUM_THREADS): HNSW graphs built with more than one thread differ from run to run (their
+    searches on a given graph do not); an exact index gives the same neighbours for any count.
     Indexes that need training (IVF, PQ, SQ) are trained at train() on the views' descriptors. */
     CV_WRAP virtual String getIndex() const = 0;
     /** Sets the index engine (see getIndex()); train() builds it, and a factory string FAISS
