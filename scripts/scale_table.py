@@ -39,9 +39,9 @@ def main(folder, out, sizes):
         found = {int(m.group(1)) for d in runs for m in [re.match(re.escape(name) + r"-(\d+)-", d)] if m}
         for n in sorted(found | {int(s) for s in sizes}):
             prefix = f"{name}-{n}-"
-            runs = sorted((d[len(prefix):] for d in os.listdir(folder) if d.startswith(prefix)
-                           and os.path.isdir(os.path.join(folder, d))), key=lambda e: (e != "kdtree", e))
-            for engine in runs:
+            engines = sorted((d[len(prefix):] for d in runs if d.startswith(prefix)),
+                             key=lambda e: (e != "kdtree", e))
+            for engine in engines:
                 run, index = prefix + engine, engine.replace("_", ",").replace("@", " ")
                 path = os.path.join(folder, run, "summary.json")
                 if not os.path.exists(path):
