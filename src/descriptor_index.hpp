@@ -10,6 +10,8 @@
 #include "precomp.hpp"
 
 #include <memory>
+#include <mutex>
+#include <shared_mutex>
 
 namespace cv {
 namespace recog3d {
@@ -70,6 +72,41 @@ std::unique_ptr<DescriptorIndex> readFaissIndex(std::vector<uchar> bytes, const 
 /** ViewDatabase::write(), with a FAISS index (when the database has one) in the file
 `indexPath` instead of inside `fs`; the model names that file `indexName`. */
 void writeDatabase(const ViewDatabase& db, FileStorage& fs, const String& indexPath, const String& indexName);
+
+/** A readers-writer lock that lets a waiting writer in. std::shared_mutex (glibc's rwlock)
+lets readers in while a writer waits, so queries that follow each other without a pause kept
+an addView() waiting for as long as they went on. Here a reader passes a turnstile that a
+writer holds while it waits: the readers already in finish, the next ones wait for the writer.
+Not recursive: a thread that holds it must not take it again. */
+class ViewsMutex
+{
+public:
+    void lock()
+    {
+        std::lock_guard<std::mutex> gate(turnstile_);
+        shared_.lock();
+    }
+    void unlock() { shared_.unlock(); }
+    void lock_shared()
+    {
+        {
+            std::lock_guard<std::mutex> gate(turnstile_);
+        }
+        shared_.lock_shared();
+    }
+    void unlock_shared() { shared_.unlock_shared(); }
+
+private:
+    std::mutex turnstile_;
+    std::shared_mutex shared_;
+};
+
+/** A shared lock of the database for one query of HoughRecognizer (an empty lock for a
+database of another class): adding, removing or training views, clear() and read() wait
+until it is released, and under it the views and the index stay as they are. Call
+matchLocked() under it, not match(), which would lock again. */
+std::shared_lock<ViewsMutex> lockForQuery(const ViewDatabase& db);
+void matchLocked(const ViewDatabase& db, InputArray queryDescriptors, std::vector<DMatch>& matches);
 
 /** ViewDatabase::read(), with the name of an index file resolved against `modelDir` ("" or a
 folder ending in a separator). */

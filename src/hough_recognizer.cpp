@@ -304,25 +304,32 @@ public:
 
     void recognize(InputArray image, std::vector<Detection>& detections) const CV_OVERRIDE
     {
-        checkTrained();
+        {
+            const std::shared_lock<ViewsMutex> lock = lockForQuery(*db_);
+            checkTrained();  // before the extraction
+        }
         std::vector<KeyPoint> kps;
         Mat desc;
         db_->detectAndCompute(image, kps, desc);
         recognizeFeatures(kps, desc, image.size(), detections);
     }
 
+    // A query holds lockForQuery() from its matching to its last detection: views added,
+    // removed or trained meanwhile wait, so it sees the database before or after them.
     void recognizeFeatures(const std::vector<KeyPoint>& keypoints, InputArray descriptors, Size imageSize,
                            std::vector<Detection>& detections) const CV_OVERRIDE
     {
+        const std::shared_lock<ViewsMutex> lock = lockForQuery(*db_);
         checkTrained();
         std::vector<DMatch> matches;
         matchQuery(keypoints, descriptors, matches);
-        recognizeMatches(keypoints, matches, imageSize, detections);
+        recognizeWith(method_, operating_, keypoints, matches, imageSize, detections);
     }
 
     void recognizeMatches(const std::vector<KeyPoint>& keypoints, const std::vector<DMatch>& matches, Size imageSize,
                           std::vector<Detection>& detections) const CV_OVERRIDE
     {
+        const std::shared_lock<ViewsMutex> lock = lockForQuery(*db_);
         checkTrained();
         recognizeWith(method_, operating_, keypoints, matches, imageSize, detections);
     }
@@ -388,6 +395,7 @@ public:
                 Mat desc;
                 std::vector<DMatch> matches;
                 db_->detectAndCompute(imgs[i], kps, desc);
+                const std::shared_lock<ViewsMutex> lock = lockForQuery(*db_);
                 matchQuery(kps, desc, matches);
                 recognizeWith(RECOG3D_COMBINED, everyCandidate, kps, matches, imgs[i].size(), candidates[i]);
             }
@@ -653,7 +661,8 @@ private:
         return true;
     }
 
-    //! Matches query descriptors against the database (the strongest keypoints only, past getMaxKeypoints()).
+    //! Matches query descriptors against the database (the strongest keypoints only, past getMaxKeypoints()),
+    //! under the caller's lockForQuery().
     void matchQuery(const std::vector<KeyPoint>& keypoints, InputArray descriptors, std::vector<DMatch>& matches) const
     {
         Mat desc = descriptors.getMat();
@@ -665,12 +674,12 @@ private:
             const std::vector<int> keep = strongestKeypoints(keypoints, cap);
             CV_LOG_WARNING(NULL, "recog3d: recognizeFeatures: " << keypoints.size() << " query keypoints, matching the "
                                  << keep.size() << " strongest (ViewDatabase::setMaxKeypoints)");
-            db_->match(selectRows(desc, keep), matches);
+            matchLocked(*db_, selectRows(desc, keep), matches);
             for (DMatch& m : matches)
                 m.queryIdx = keep[m.queryIdx];
         }
         else
-            db_->match(desc, matches);
+            matchLocked(*db_, desc, matches);
     }
 
     /** Verifies cluster c against its view's live pool (`seed` indexes that pool): the method's

@@ -28,6 +28,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <shared_mutex>
 #include <typeinfo>
 
 namespace cv {
@@ -85,7 +86,9 @@ public:
         std::vector<KeyPoint> keypoints = keypointsIn;
         capFeatures(keypoints, desc, "addViewFeatures");
         checkViewFeatures(keypoints, desc, imageSize);
-        const int view = appendView(keypoints, desc.clone(), label, imageSize);
+        desc = desc.clone();
+        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        const int view = appendView(keypoints, desc, label, imageSize);
         if (desc.empty() || !trained_)
             return view;
         // Grows a trained index in place; an engine that cannot grow, a matcher, or the
@@ -105,6 +108,7 @@ public:
     descriptors live only in a FAISS index is read back from it first. */
     void train() CV_OVERRIDE
     {
+        std::unique_lock<ViewsMutex> lock(*stateMutex_);
         std::vector<Mat> used;
         std::vector<int> usedViews;
         for (size_t v = 0; v < labels_.size(); v++)
@@ -161,6 +165,7 @@ public:
 
     void clear() CV_OVERRIDE
     {
+        std::unique_lock<ViewsMutex> lock(*stateMutex_);
         keypoints_.clear();
         descriptors_.clear();
         labels_.clear();
@@ -177,20 +182,18 @@ public:
 
     void removeView(int view) CV_OVERRIDE
     {
-        checkView(view);
-        removed_[view] = 1;
-        keypoints_[view].clear();
-        if (firstRow_[view] < 0)
-            descriptors_[view].release();
+        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        markRemoved(checkView(view));
     }
 
     int removeLabel(const String& label) CV_OVERRIDE
     {
+        std::unique_lock<ViewsMutex> lock(*stateMutex_);
         int removed = 0;
         for (size_t v = 0; v < labels_.size(); v++)
             if (labels_[v] == label && !removed_[v])
             {
-                removeView((int)v);
+                markRemoved((int)v);
                 removed++;
             }
         return removed;
@@ -245,6 +248,18 @@ public:
     RECOG3D_PARAMETER(int, MaxKeypoints, maxKeypoints_, value >= 0, "maxKeypoints must be >= 0 (0: no cap)")
 
     void match(InputArray queryDescriptors, std::vector<DMatch>& matches) const CV_OVERRIDE
+    {
+        std::shared_lock<ViewsMutex> lock(*stateMutex_);
+        matchLocked(queryDescriptors, matches);
+    }
+
+    std::shared_lock<ViewsMutex> lockForQuery() const
+    {
+        return std::shared_lock<ViewsMutex>(*stateMutex_);
+    }
+
+    //! match() by a caller that holds lockForQuery().
+    void matchLocked(InputArray queryDescriptors, std::vector<DMatch>& matches) const
     {
         matches.clear();
         if (!trained_)
@@ -332,6 +347,7 @@ public:
     not empty; the model names the file `indexName`. */
     void writeModel(FileStorage& fs, const String& indexPath, const String& indexName) const
     {
+        std::shared_lock<ViewsMutex> lock(*stateMutex_);
         writeFormatHeader(fs, getDefaultName(), kDatabaseFormatVersion);
         fs << "ratio" << ratio_ << "knn" << knn_ << "maxKeypoints" << maxKeypoints_ << "distinctiveness"
            << distinctiveness_ << "indexDescription" << indexDescription_ << "indexParameters" << indexParameters_;
@@ -417,12 +433,14 @@ public:
             else
                 next.addViewFeatures(kps, desc, label, size);
             if (readOr(vn, "removed", 0))
-                next.removeView(next.getNumViews() - 1);
+                next.markRemoved(next.getNumViews() - 1);
         }
         next.readIndex(fn["indexData"], modelDir);
         for (int v = 0; v < next.getNumViews(); v++)
             if (!next.keypoints_[v].empty() && next.descriptors_[v].empty() && next.firstRow_[v] < 0)
                 CV_Error_(Error::StsParseError, ("ViewDatabase::read: view %d has keypoints but no descriptors", v));
+        next.stateMutex_ = stateMutex_;  // a query waiting on this database's lock keeps it
+        std::unique_lock<ViewsMutex> lock(*stateMutex_);
         *this = std::move(next);
     }
 
@@ -785,6 +803,15 @@ private:
         otherLabelDistance_.swap(distance);
     }
 
+    //! removeView() under the caller's lock.
+    void markRemoved(int view)
+    {
+        removed_[view] = 1;
+        keypoints_[view].clear();
+        if (firstRow_[view] < 0)
+            descriptors_[view].release();
+    }
+
     int checkView(int view) const
     {
         CV_CheckGE(view, 0, "view index out of range");
@@ -798,6 +825,9 @@ private:
     Ptr<DescriptorMatcher> activeMatcher_;
     bool lockMatcher_ = false;        // activeMatcher_ is neither BFMatcher nor FlannBasedMatcher
     std::shared_ptr<std::mutex> matcherMutex_ = std::make_shared<std::mutex>();
+    // Queries (match(), lockForQuery()) share it; adding, removing, training, clear() and read()
+    // take it alone, so a query sees the database before or after each of those, never between.
+    std::shared_ptr<ViewsMutex> stateMutex_ = std::make_shared<ViewsMutex>();
     std::unique_ptr<DescriptorIndex> index_;  // no matcher: the kd-tree, or FAISS
     String indexDescription_;         // empty: the kd-tree (float) or brute force (binary)
     String indexParameters_;
@@ -835,6 +865,21 @@ void writeDatabase(const ViewDatabase& db, FileStorage& fs, const String& indexP
         impl->writeModel(fs, indexPath, indexName);
     else
         db.write(fs);
+}
+
+std::shared_lock<ViewsMutex> lockForQuery(const ViewDatabase& db)
+{
+    const ViewDatabaseImpl* impl = dynamic_cast<const ViewDatabaseImpl*>(&db);
+    return impl ? impl->lockForQuery() : std::shared_lock<ViewsMutex>();
+}
+
+void matchLocked(const ViewDatabase& db, InputArray queryDescriptors, std::vector<DMatch>& matches)
+{
+    const ViewDatabaseImpl* impl = dynamic_cast<const ViewDatabaseImpl*>(&db);
+    if (impl)
+        impl->matchLocked(queryDescriptors, matches);
+    else
+        db.match(queryDescriptors, matches);
 }
 
 void readDatabase(ViewDatabase& db, const FileNode& fn, const String& modelDir)

@@ -198,4 +198,87 @@ TEST(Recog3D_HoughRecognizer, concurrent_queries_with_every_matcher_kind)
     EXPECT_EQ(0, active->load());
 }
 
+// With a FAISS index, views are added and removed while other threads query: each query
+// sees the database before or after each change, never in between, so every query finds the
+// object trained first, and only the objects that exist. The query threads run on until the
+// writer's rounds are over; after each change the writer waits for one more query (10 s at
+// most), so that the changes and the queries interleave.
+TEST(Recog3D_HoughRecognizer, concurrent_adds_and_removals_while_querying)
+{
+    const TestThreads threadsForTheTest;
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    try
+    {
+        rec->getDatabase()->setIndex("Flat");
+    }
+    catch (const cv::Exception& e)  // a build without FAISS: the kd-tree is rebuilt by train()
+    {
+        EXPECT_EQ(Error::StsNotImplemented, e.code);
+        return;
+    }
+    const Mat first = noiseImage(Size(240, 180), 71), second = noiseImage(Size(200, 200), 72);
+    Mat query = texturedImage(Size(800, 600), 73);
+    pasteWarped(query, first, Matx33d(0.9, 0.1, 40, -0.05, 0.95, 100, 3e-4, 1e-4, 1));
+    pasteWarped(query, second, Matx33d(1.0, -0.1, 450, 0.1, 0.9, 250, -2e-4, 3e-4, 1));
+    rec->addView(first, "first");
+    rec->train();
+    std::vector<KeyPoint> secondKps, queryKps;
+    Mat secondDesc, queryDesc;
+    rec->getDatabase()->detectAndCompute(second, secondKps, secondDesc);
+    rec->getDatabase()->detectAndCompute(query, queryKps, queryDesc);
+
+    std::atomic<bool> done(false);
+    std::atomic<int> queries(0), withoutFirst(0), unknownLabel(0), withSecond(0), failed(0);
+    std::vector<std::thread> readers;
+    for (int t = 0; t < 3; t++)
+        readers.emplace_back([&] {
+            while (!done)
+            {
+                try
+                {
+                    std::vector<Detection> dets;
+                    rec->recognizeFeatures(queryKps, queryDesc, query.size(), dets);
+                    bool hasFirst = false;
+                    for (const Detection& d : dets)
+                    {
+                        hasFirst = hasFirst || d.label == "first";
+                        withSecond += d.label == "second";
+                        unknownLabel += d.label != "first" && d.label != "second";
+                    }
+                    withoutFirst += !hasFirst;
+                }
+                catch (const cv::Exception&)
+                {
+                    failed++;
+                }
+                queries++;
+            }
+        });
+    const auto oneMoreQuery = [&] {
+        const int before = queries;
+        const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+        while (queries <= before && std::chrono::steady_clock::now() < until)
+            std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    };
+    for (int round = 0; round < 4; round++)
+    {
+        rec->addViewFeatures(secondKps, secondDesc, "second", second.size());
+        oneMoreQuery();
+        EXPECT_EQ(1, rec->getDatabase()->removeLabel("second"));
+        oneMoreQuery();
+    }
+    done = true;
+    for (std::thread& t : readers)
+        t.join();
+    EXPECT_TRUE(rec->getDatabase()->isTrained());
+    EXPECT_EQ(0, failed.load());
+    EXPECT_EQ(0, withoutFirst.load());
+    EXPECT_EQ(0, unknownLabel.load());
+    EXPECT_GT(withSecond.load(), 0) << queries.load() << " queries";
+    std::vector<Detection> dets;
+    rec->recognizeFeatures(queryKps, queryDesc, query.size(), dets);
+    ASSERT_EQ(1u, dets.size());
+    EXPECT_EQ("first", dets[0].label);
+}
+
 }} // namespace

@@ -182,4 +182,44 @@ TEST(Recog3D_HoughRecognizer, failed_save_removes_its_index_file)
     std::remove(path.c_str());
 }
 
+// A model whose database names a FAISS engine but holds no index (its views keep their
+// descriptors): a build with FAISS builds that engine at load; a build without FAISS refuses
+// the model with StsNotImplemented.
+TEST(Recog3D_HoughRecognizer, model_naming_a_faiss_engine)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
+    rec->train();
+    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
+    fs << rec->getDefaultName() << "{";
+    rec->write(fs);
+    fs << "}";
+    std::string text = fs.releaseAndGetString();
+    const std::string kdTree = "indexDescription: \"\"";
+    const size_t at = text.find(kdTree);
+    ASSERT_NE(std::string::npos, at) << text.substr(0, 2000);
+    text.replace(at, kdTree.size(), "indexDescription: Flat");
+    if (faissRefusedUnlessBuilt())
+    {
+        Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(text);
+        EXPECT_EQ("Flat", back->getDatabase()->getIndex());
+        std::vector<Detection> dets;
+        back->recognize(imread(scenePath, IMREAD_GRAYSCALE), dets);
+        ASSERT_FALSE(dets.empty());
+        EXPECT_EQ("box", dets[0].label);
+        return;
+    }
+    try
+    {
+        HoughRecognizer::loadFromString(text);
+        ADD_FAILURE() << "a build without FAISS loaded a model of a FAISS engine";
+    }
+    catch (const cv::Exception& e)
+    {
+        EXPECT_EQ(Error::StsNotImplemented, e.code) << e.err;
+    }
+}
+
 }} // namespace

@@ -146,7 +146,12 @@ cluster, in vote order:
 Clusters whose matches are mostly explained by an earlier detection of the same
 view are skipped, and a detection's inliers leave the pool, so several instances
 of one object can be found. At most `maxClusters` clusters are verified per query.
-recognize() is const and thread-safe once trained (for matchers, see ViewDatabase).
+recognize() is const and thread-safe once trained (for matchers, see ViewDatabase). addView(),
+train() and the database's removeView() and removeLabel() may run while other threads
+recognize: each query sees the database before or after such a change, never in between
+(the change waits for the queries under way). With a FAISS index an added view is searched at
+once; with the default kd-tree the database is untrained until train(), and queries meanwhile
+throw. The other setters are not synchronised with queries: set them before querying.
 read() (and so load()) has the strong guarantee: a model that fails to validate leaves the
 recognizer as it was.
 */

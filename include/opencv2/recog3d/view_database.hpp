@@ -50,6 +50,10 @@ match() is const and may be called from several threads at once once trained. Th
 BFMatcher and FlannBasedMatcher are searched concurrently (after train() they only read
 their state); a matcher of any other class is called under a lock, one query at a time,
 because DescriptorMatcher::knnMatch() is not const and such a class promises nothing.
+addView(), addViewFeatures(), removeView(), removeLabel(), train(), clear(), read() and write()
+may run beside match(), each as one step that a query sees before or after, never in between.
+The other setters and the getters, viewKeypoints() and viewSizes() above all (references into
+the views), are not synchronised with those changes.
 
 Persistence (Algorithm::save(), read()): the views (removed ones marked), the ratio-test
 parameters (the distinctiveness too; a format-2 model loads with it off), the keypoint cap,
