@@ -8,7 +8,6 @@
 #include "sample_common.hpp"
 
 #include <iostream>
-#include <sstream>
 
 namespace {
 
@@ -56,20 +55,13 @@ std::string confidenceInWords(const cv::Detection& d)
                       d.score);
 }
 
-std::string detectionJson(const cv::Detection& d, const std::vector<View>& views)
+//! One detection as a JSON object; view_image is "" for a view of a loaded model, probability -1 uncalibrated.
+void writeDetection(cv::FileStorage& json, const cv::Detection& d, const std::string& viewImage)
 {
-    std::ostringstream j;
-    j << "{\"label\": \"" << jsonEscape(d.label) << "\", \"view\": " << d.view << ", \"view_image\": "
-      << (d.view < (int)views.size() && !views[d.view].path.empty() ? "\"" + jsonEscape(views[d.view].path) + "\""
-                                                                    : "null")
-      << ", \"score\": " << d.score
-      << ", \"probability\": " << (d.probability >= 0 ? std::to_string(d.probability) : "null")
-      << ", \"inliers\": " << d.numInliers << ", \"transform\": [";
-    for (int i = 0; i < 9; i++)
-        j << (i ? ", " : "") << d.transform.val[i];
-    j << "], \"method\": \"" << methodName(d.method) << "\", \"verified_3d\": "
-      << (d.has3D && d.geometry.decision == cv::TWO_PLANE_CONSISTENT ? "true" : "false") << "}";
-    return j.str();
+    json << "{" << "label" << d.label << "view" << d.view << "view_image" << viewImage << "score" << d.score
+         << "probability" << d.probability << "inliers" << d.numInliers << "transform" << std::vector<double>(
+                d.transform.val, d.transform.val + 9) << "method" << methodName(d.method) << "verified_3d"
+         << (int)(d.has3D && d.geometry.decision == cv::TWO_PLANE_CONSISTENT) << "}";
 }
 
 } // namespace
@@ -137,8 +129,8 @@ int main(int argc, char** argv)
             rec->save(parser.get<std::string>("save"));
             std::cout << "saved the model to " << parser.get<std::string>("save") << std::endl;
         }
-        std::ostringstream json;
-        json << "{\"queries\": [";
+        cv::FileStorage json(".json", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
+        json << "queries" << "[";
         for (size_t qi = 0; qi < queries.size(); qi++)
         {
             const cv::Mat query = cv::imread(queries[qi], cv::IMREAD_GRAYSCALE);
@@ -150,7 +142,7 @@ int main(int argc, char** argv)
             std::vector<cv::Detection> dets;
             rec->recognizeFeatures(kps, desc, query.size(), dets);
             std::cout << queries[qi] << ": " << dets.size() << " detection(s)" << std::endl;
-            json << (qi ? ", " : "") << "{\"image\": \"" << jsonEscape(queries[qi]) << "\", \"detections\": [";
+            json << "{" << "image" << queries[qi] << "detections" << "[";
             for (size_t k = 0; k < dets.size(); k++)
             {
                 const cv::Detection& d = dets[k];
@@ -158,7 +150,7 @@ int main(int argc, char** argv)
                           << (d.has3D && d.geometry.decision == cv::TWO_PLANE_CONSISTENT ? "  3D-verified" : "")
                           << "\n  " << confidenceInWords(d) << "\n  transform "
                           << cv::Mat(d.transform).reshape(1, 1) << std::endl;
-                json << (k ? ", " : "") << detectionJson(d, views);
+                writeDetection(json, d, d.view < (int)views.size() ? views[d.view].path : std::string());
                 if (outDir.empty())
                     continue;
                 const std::string path = outDir + "/" + stem(queries[qi]) + "_" + std::to_string(k) + ".png";
@@ -166,12 +158,13 @@ int main(int argc, char** argv)
                                           rec->getDatabase(), kps, d));
                 std::cout << "  wrote " << path << std::endl;
             }
-            json << "]}";
+            json << "]" << "}";
         }
-        json << "]}";
+        json << "]";
+        const std::string text = json.releaseAndGetString();
         if (!parser.get<std::string>("json").empty())
         {
-            writeTextFile(parser.get<std::string>("json"), json.str() + "\n");
+            writeTextFile(parser.get<std::string>("json"), text);
             std::cout << "wrote " << parser.get<std::string>("json") << std::endl;
         }
     }
