@@ -349,7 +349,7 @@ void registerAll()
     try
     {
         ViewDatabase::create()->setIndex("Flat");
-        engines.insert(engines.end(), { "Flat", "HNSW32" });
+        engines.insert(engines.end(), { "Flat", "HNSW32", "HNSW32,SQ8" });
     }
     catch (const cv::Exception&)  // a build without FAISS: the kd-tree alone
     {
