@@ -39,9 +39,10 @@ function(recog3d_add_backends target)
       list(APPEND backends "FAISS ${faiss_VERSION}")
     endif()
   endif()
+  # C++17 whatever is found: the view database's lock (std::shared_mutex) needs it, and so do
+  # Ceres 2.1's headers (C++14); an OpenCV 4.6 source build would otherwise compile C++11.
+  set_target_properties(${target} PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
   if(backends)
-    # Ceres 2.1's headers need C++14; C++17 covers every backend.
-    set_target_properties(${target} PROPERTIES CXX_STANDARD 17 CXX_STANDARD_REQUIRED ON)
     string(REPLACE ";" ", " backends "${backends}")
     message(STATUS "recog3d: optional backends: ${backends}")
   else()
