@@ -587,12 +587,13 @@ private:
             CV_Error_(Error::StsParseError, ("ViewDatabase::read: cannot open the model's index file %s",
                                              path.c_str()));
         const size_t magic = sizeof(kIndexFileMagic) - 1, size = (size_t)in.tellg();
-        std::vector<uchar> bytes(size);
+        char header[sizeof(kIndexFileMagic)] = { 0 };
         in.seekg(0);
-        if (size < magic || !in.read((char*)bytes.data(), size) ||
-            std::memcmp(bytes.data(), kIndexFileMagic, magic) != 0)
+        if (size < magic || !in.read(header, magic) || std::memcmp(header, kIndexFileMagic, magic) != 0)
             CV_Error_(Error::StsParseError, ("ViewDatabase::read: %s is not a recog3d index file", path.c_str()));
-        bytes.erase(bytes.begin(), bytes.begin() + magic);
+        std::vector<uchar> bytes(size - magic);
+        if (!in.read((char*)bytes.data(), bytes.size()))
+            CV_Error_(Error::StsParseError, ("ViewDatabase::read: cannot read the index file %s", path.c_str()));
         return bytes;
     }
 
