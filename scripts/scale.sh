@@ -7,8 +7,10 @@
 # factory strings, "kdtree" for the default kd-tree, ENGINE@PARAMETERS for FAISS search
 # parameters, e.g. HNSW32@efSearch=64; default: "kdtree HNSW32"). A run whose summary.json
 # exists is kept (delete out/scale/<run> to redo it), and doc/scale.md lists every run in
-# out/scale, so that runs of several invocations share one table.
+# out/scale, so that runs of several invocations share one table. RECOG3D_SCALE_LABELS (default 1)
+# is the matches kept per query keypoint (ViewDatabase::setLabelsPerKeypoint).
 #   RECOG3D_SCALE_INDEXES="Flat HNSW32@efSearch=64" bash scripts/scale.sh 0
+#   RECOG3D_SCALE_LABELS=2 bash scripts/scale.sh
 #   bash scripts/scale.sh              # 1000 and 10000 distractors
 #   bash scripts/scale.sh 1000         # the sizes given
 set -euo pipefail
@@ -17,6 +19,8 @@ data="${RECOG3D_DATA:-$root/../shared/data}"
 sizes=("$@")
 [ ${#sizes[@]} -gt 0 ] || sizes=(1000 10000)
 read -r -a indexes <<<"${RECOG3D_SCALE_INDEXES:-kdtree HNSW32}"
+labels="${RECOG3D_SCALE_LABELS:-1}" suffix=""
+[ "$labels" = 1 ] || suffix="-labels$labels"
 bash "$root/scripts/build.sh" >/dev/null
 out="$root/out/scale"
 mkdir -p "$out"
@@ -30,14 +34,15 @@ for set in grocery-dev scenes3d-dev; do
       extra=(--distractors="$views/views.csv")
     fi
     for index in "${indexes[@]}"; do
-      run="$set-$n-${index//,/_}"
+      run="$set-$n-${index//,/_}$suffix"
       [ ! -f "$out/$run/summary.json" ] || continue
       echo "== $set + $n distractors, index $index" >&2
       engine="${index%%@*}" parameters=""
       [ "$engine" = "$index" ] || parameters="${index#*@}"
       [ "$engine" != kdtree ] || engine=""
       /usr/bin/time -v "$root/build/bin/example_recog3d_evaluate" --dataset="$data/recognition/$set" \
-        --out="$out/$run" --index="$engine" --index-parameters="$parameters" "${extra[@]}" >"$out/$run.log" \
+        --out="$out/$run" --index="$engine" --index-parameters="$parameters" \
+        --labels-per-keypoint="$labels" "${extra[@]}" >"$out/$run.log" \
         2>"$out/$run.err"
     done
   done

@@ -25,24 +25,27 @@ def main(folder, out, sizes):
              "`scripts/make_distractors.py`), never of the measured set. Features are SIFT; the index is the "
              "ViewDatabase engine (`--index`): kdtree, the default, is the module's FLANN kd-tree (64 checks); "
              "the others are FAISS factory strings, with the search parameters shown, else FAISS's defaults "
-             "(HNSW: efSearch 16). The rows may come from several invocations of scale.sh (each keeps the runs "
+             "(HNSW: efSearch 16). Labels is the matches kept per query keypoint (`--labels-per-keypoint`, "
+             "ViewDatabase::setLabelsPerKeypoint; 1, the default, is Lowe's ratio test). The rows may come "
+             "from several invocations of scale.sh (each keeps the runs "
              "already in out/scale); run them all on one machine. "
              "Accuracy is product accuracy at the method's default "
              "acceptance; TPR is held TPR at FPR <= 0.01 (calibrated on other folds). Times per query: SIFT "
              "extraction of the query, matching against every view, and vote + verification. Peak memory is the "
              "whole run's (every test image's features are held for the methods).", "",
-             "| set | distractors | views | index | combined accuracy | combined TPR | lowe accuracy | "
+             "| set | distractors | views | index | labels | combined accuracy | combined TPR | lowe accuracy | "
              "opencv_magsac accuracy | extract ms | match ms | combined vote+verify ms | train s | peak GB |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     runs = [d for d in os.listdir(folder) if os.path.isdir(os.path.join(folder, d))]
     for name in SETS:
         found = {int(m.group(1)) for d in runs for m in [re.match(re.escape(name) + r"-(\d+)-", d)] if m}
         for n in sorted(found | {int(s) for s in sizes}):
             prefix = f"{name}-{n}-"
             engines = sorted((d[len(prefix):] for d in runs if d.startswith(prefix)),
-                             key=lambda e: (e != "kdtree", e))
+                             key=lambda e: (not e.startswith("kdtree"), e))
             for engine in engines:
-                run, index = prefix + engine, engine.replace("_", ",").replace("@", " ")
+                run = prefix + engine
+                index = re.sub(r"-labels\d+$", "", engine).replace("_", ",").replace("@", " ")
                 path = os.path.join(folder, run, "summary.json")
                 if not os.path.exists(path):
                     continue
@@ -50,6 +53,7 @@ def main(folder, out, sizes):
                 m, t = s["methods"], s["timing"]
                 lines.append(
                     f"| {name} | {n} | {s['n_train'] + s.get('n_distractors', 0)} | {index} | "
+                    f"{s.get('labels_per_keypoint', 1)} | "
                     f"{m['combined']['product_accuracy']:.3f} | {m['combined']['held']['tpr_at_fpr_0.01']:.3f} | "
                     f"{m['lowe']['product_accuracy']:.3f} | {m['opencv_magsac']['product_accuracy']:.3f} | "
                     f"{t['extract_ms_per_query']:.1f} | {t['match_ms_per_query']:.1f} | "

@@ -516,7 +516,11 @@ private:
                 continue;
             const int v = clusters[c].view;
             st.buildPool(v);
-            const double share = totalFeatures ? (double)viewKps[v].size() / totalFeatures : 1.;
+            // A query keypoint matches up to labelsPerKeypoint views: a false match lands in this
+            // view that many times as often.
+            const double share =
+                totalFeatures ? std::min(1., db_->getLabelsPerKeypoint() * (double)viewKps[v].size() / totalFeatures)
+                              : 1.;
             const ClusterOutcome out = verifyCluster(method, clusters, c, st, keypoints, st.toLive(clusters[c].matches),
                                                      imageSize, share);
             st.explain(v, out.ver.inliers);

@@ -274,26 +274,35 @@ public:
         if (q.type() == CV_32F && !checkRange(q))
             CV_Error(Error::StsBadArg, "ViewDatabase::match: query descriptors contain NaN or Inf");
         std::vector<std::vector<DMatch> > knn;
-        searchKnn(q, knn);
+        searchKnn(q, std::max(knn_, 3 * labelsPerKeypoint_), knn);
         matches.reserve(knn.size());
+        std::vector<size_t> firsts;
         for (const std::vector<DMatch>& nn : knn)
         {
-            if (nn.empty())
+            // The nearest neighbour of each of the first labelsPerKeypoint_ labels, each tested
+            // against the nearest of the next label (without one among the k, the neighbour after
+            // the last kept label's nearest).
+            firsts.clear();
+            for (size_t j = 0; j < nn.size() && (int)firsts.size() <= labelsPerKeypoint_; j++)
+                if (std::none_of(firsts.begin(), firsts.end(),
+                                 [&](size_t f) { return labelIds_[nn[f].imgIdx] == labelIds_[nn[j].imgIdx]; }))
+                    firsts.push_back(j);
+            if (firsts.empty())
                 continue;
-            DMatch best = nn[0];
-            const int label = labelIds_[best.imgIdx];
-            const DMatch* reference = 0;
-            for (size_t j = 1; j < nn.size() && !reference; j++)
-                if (labelIds_[nn[j].imgIdx] != label)
-                    reference = &nn[j];
-            if (!reference && nn.size() > 1)
-                reference = &nn[1];
-            if (reference && !(best.distance < ratio_ * reference->distance))
-                continue;
-            if (!otherLabelDistance_.empty() &&
-                !(best.distance < distinctiveness_ * otherLabelDistance_[best.imgIdx][best.trainIdx]))
-                continue;
-            matches.push_back(best);
+            const bool nextLabel = (int)firsts.size() > labelsPerKeypoint_;
+            const size_t kept = nextLabel ? firsts.size() - 1 : firsts.size();
+            const size_t after = firsts[kept - 1] + 1;
+            const DMatch* reference = nextLabel ? &nn[firsts.back()] : after < nn.size() ? &nn[after] : 0;
+            for (size_t f = 0; f < kept; f++)
+            {
+                const DMatch& m = nn[firsts[f]];
+                if (reference && !(m.distance < ratio_ * reference->distance))
+                    break;
+                if (!otherLabelDistance_.empty() &&
+                    !(m.distance < distinctiveness_ * otherLabelDistance_[m.imgIdx][m.trainIdx]))
+                    continue;
+                matches.push_back(m);
+            }
         }
     }
 
@@ -321,6 +330,7 @@ public:
         distinctiveness_ = ratio;
         trained_ = false;
     }
+    RECOG3D_PARAMETER(int, LabelsPerKeypoint, labelsPerKeypoint_, value >= 1, "labelsPerKeypoint must be at least 1")
     int getKnn() const CV_OVERRIDE { return knn_; }
     void setKnn(int knn) CV_OVERRIDE
     {
@@ -349,8 +359,9 @@ public:
     {
         std::shared_lock<ViewsMutex> lock(*stateMutex_);
         writeFormatHeader(fs, getDefaultName(), kDatabaseFormatVersion);
-        fs << "ratio" << ratio_ << "knn" << knn_ << "maxKeypoints" << maxKeypoints_ << "distinctiveness"
-           << distinctiveness_ << "indexDescription" << indexDescription_ << "indexParameters" << indexParameters_;
+        fs << "ratio" << ratio_ << "knn" << knn_ << "labelsPerKeypoint" << labelsPerKeypoint_ << "maxKeypoints"
+           << maxKeypoints_ << "distinctiveness" << distinctiveness_ << "indexDescription" << indexDescription_
+           << "indexParameters" << indexParameters_;
         fs << "features" << String(features_->getDefaultName());
         fs << "featureParameters" << "{";
         features_->write(fs);
@@ -400,6 +411,7 @@ public:
         next.setDistinctiveness(readOr(fn, "distinctiveness", 0.));  // format 2 and older: off
         next.setRatio(readOr(fn, "ratio", ratio_));
         next.setKnn(readOr(fn, "knn", knn_));
+        next.setLabelsPerKeypoint(readOr(fn, "labelsPerKeypoint", 1));
         next.setMaxKeypoints(readOr(fn, "maxKeypoints", maxKeypoints_));
         next.setIndex(readOr(fn, "indexDescription", String()));  // format 3 and older: the kd-tree
         next.setIndexParameters(readOr(fn, "indexParameters", String()));
@@ -698,15 +710,15 @@ private:
         lockMatcher_ = type != typeid(BFMatcher) && type != typeid(FlannBasedMatcher);
     }
 
-    /** The k (knn_, at most the database's size) nearest training descriptors of each row of q,
+    /** The k (wantedK, at most the database's size) nearest training descriptors of each row of q,
     as DMatch with imgIdx the view. Neighbours in removed views are left out, and a row left
     with fewer than k is searched again with 4x as many, so that the ratio test sees what an
     index without those views would give. */
-    void searchKnn(const Mat& q, std::vector<std::vector<DMatch> >& knn) const
+    void searchKnn(const Mat& q, int wantedK, std::vector<std::vector<DMatch> >& knn) const
     {
         // FLANN refuses k above the index size (a database of one or two keypoints).
         const int total = viewStart_.empty() ? 0 : viewStart_.back();
-        const int k = std::min(knn_, total);
+        const int k = std::min(wantedK, total);
         knn.assign(q.rows, std::vector<DMatch>());
         if (k <= 0)
             return;
@@ -792,7 +804,7 @@ private:
             const Mat d = getViewDescriptors(v);
             distance[v].assign(d.rows, std::numeric_limits<float>::infinity());
             std::vector<std::vector<DMatch> > knn;
-            searchKnn(d, knn);
+            searchKnn(d, knn_, knn);
             for (size_t i = 0; i < knn.size(); i++)
                 for (const DMatch& n : knn[i])
                     if (labelIds_[n.imgIdx] != labelIds_[v])
@@ -834,6 +846,7 @@ private:
     String indexParameters_;
     double ratio_;
     int knn_;
+    int labelsPerKeypoint_ = 1;
     double distinctiveness_ = 0.;     // the training-side ratio, 0: off
     // With distinctiveness on, by view: each keypoint's distance to the nearest other label.
     std::vector<std::vector<float> > otherLabelDistance_;

@@ -96,6 +96,35 @@ TEST(Recog3D_HoughRecognizer, box_in_scene)
     }
 }
 
+// Lowe's probability model counts a false match as n times as likely when the database keeps
+// n matches per query keypoint: the same matches give the same detection at a lower score.
+TEST(Recog3D_HoughRecognizer, labels_per_keypoint_lowers_the_lenient_score)
+{
+    RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");
+    RECOG3D_REQUIRE_IMAGE(scenePath, "box_in_scene.png");
+    RECOG3D_REQUIRE_IMAGE(grafPath, "graf1.png");
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
+    rec->addView(imread(grafPath, IMREAD_GRAYSCALE), "graf");
+    rec->train();
+    rec->setMethod(RECOG3D_LOWE);
+    const Mat scene = imread(scenePath, IMREAD_GRAYSCALE);
+    std::vector<KeyPoint> kps;
+    Mat desc;
+    rec->getDatabase()->detectAndCompute(scene, kps, desc);
+    std::vector<DMatch> matches;
+    rec->getDatabase()->match(desc, matches);
+    std::vector<Detection> one, four;
+    rec->recognizeMatches(kps, matches, scene.size(), one);
+    rec->getDatabase()->setLabelsPerKeypoint(4);
+    rec->recognizeMatches(kps, matches, scene.size(), four);
+    ASSERT_EQ(1u, one.size());
+    ASSERT_EQ(1u, four.size());
+    EXPECT_EQ("box", four[0].label);
+    EXPECT_EQ(one[0].numInliers, four[0].numInliers);
+    EXPECT_LT(four[0].score, one[0].score - 1.) << "log10 odds";
+}
+
 // box.png warped by a known transform into clutter: every method finds it once, and its
 // transform puts the box's corners within 2 px of the truth (Lowe's affinity on an affine
 // warp, which it can follow; the homography methods on a perspective one).

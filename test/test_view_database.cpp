@@ -67,6 +67,48 @@ TEST(Recog3D_ViewDatabase, ratio_test_uses_nearest_other_label)
     }
 }
 
+// Two look-alike objects, A and C, hold nearly the same descriptor, B a distant one. One match
+// per keypoint (the default) drops the query's: C is as near as A. With two labels per
+// keypoint, A's and C's nearest are both kept, each tested against B (the third label); with
+// three, B's too, tested against the neighbour after it (a distant filler).
+TEST(Recog3D_ViewDatabase, labels_per_keypoint_keeps_the_nearest_of_each_label)
+{
+    for (int brute = 0; brute < 2; brute++)
+    {
+        Ptr<ViewDatabase> db =
+            threeViews(brute ? Ptr<DescriptorMatcher>(BFMatcher::create(NORM_L2)) : Ptr<DescriptorMatcher>(), "C");
+        EXPECT_EQ(1, db->getLabelsPerKeypoint());
+        std::vector<DMatch> matches;
+        const Mat query = row(9.9f, 0.04f);
+        for (int n = 1; n <= 3; n++)
+        {
+            db->setLabelsPerKeypoint(n);
+            db->match(query, matches);
+            ASSERT_EQ((size_t)(n == 1 ? 0 : n), matches.size()) << "brute " << brute << ", n " << n;
+            for (size_t k = 0; k < matches.size(); k++)
+            {
+                EXPECT_EQ((int)(k == 0 ? 0 : k == 1 ? 1 : 2), matches[k].imgIdx) << "nearest first, one per label";
+                EXPECT_EQ(0, matches[k].trainIdx);
+                EXPECT_EQ(0, matches[k].queryIdx);
+            }
+        }
+        // Halfway between the look-alikes and B, nothing passes at n 2: label 3 (B) is as near.
+        db->setLabelsPerKeypoint(2);
+        db->match(row(5.f, 5.f), matches);
+        EXPECT_TRUE(matches.empty()) << "brute " << brute;
+    }
+    Ptr<ViewDatabase> db = ViewDatabase::create();
+    EXPECT_THROW(db->setLabelsPerKeypoint(0), cv::Exception);
+    db->setLabelsPerKeypoint(2);
+    const std::string text = yamlOf(db);
+    EXPECT_EQ(2, readYaml(text, ViewDatabase::create())->getLabelsPerKeypoint());
+    EXPECT_EQ(1, readYaml(olderFormat(text, 5, "labelsPerKeypoint"), ViewDatabase::create())->getLabelsPerKeypoint());
+    EXPECT_THROW(readYaml(text.substr(0, text.find("labelsPerKeypoint")) + "labelsPerKeypoint: 0" +
+                              text.substr(text.find('\n', text.find("labelsPerKeypoint"))),
+                          ViewDatabase::create()),
+                 cv::Exception);
+}
+
 // The training-side ratio test. A's keypoint has B's at distance 1; a query 0.9 from A (and
 // 1.9 from B) passes the query's ratio test (0.9 < 0.8 x 1.9) but, with distinctiveness 0.8,
 // not the keypoint's own (0.9 >= 0.8 x 1): A's keypoint is about as close to another product

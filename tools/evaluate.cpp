@@ -40,7 +40,9 @@ const char* kKeys =
     "{limit          | 0    | use N test images, a seeded sample with the set's share of positives (0: all) }"
     "{distractors    |      | more training views for scale runs: a CSV of image,label (paths relative to it) }"
     "{index          |      | ViewDatabase index engine: a FAISS factory string (Flat, HNSW32; empty: the kd-tree) }"
-    "{index-parameters |    | FAISS search parameters, e.g. efSearch=64 (ViewDatabase::setIndexParameters) }";
+    "{index-parameters |    | FAISS search parameters, e.g. efSearch=64 (ViewDatabase::setIndexParameters) }"
+    "{labels-per-keypoint | 0 | matches kept per query keypoint (ViewDatabase::setLabelsPerKeypoint; 0: default) }"
+    "{knn            | 0    | neighbours fetched per query keypoint (ViewDatabase::setKnn; 0: default) }";
 
 const char* kDefinitions =
     "Every method gives each test image its best detection (label, view, score; higher = more\n"
@@ -497,7 +499,7 @@ bool parseMethods(const std::string& list, std::vector<std::string>& out)
 struct Options
 {
     std::string dataset, outDir, distractors, index, indexParameters;
-    int threads = -1, limit = 0, folds = 5, peerMinInliers = 10, resamples = 1000;
+    int threads = -1, labelsPerKeypoint = 0, knn = 0, limit = 0, folds = 5, peerMinInliers = 10, resamples = 1000;
     double costRatio = 1, acceptFraction = -1, ambiguityRatio = -1, distinctiveness = -1;
     std::vector<double> costRatios;  // with costRatio among them
     bool secondPlane = true;
@@ -522,6 +524,8 @@ int parseOptions(int argc, char** argv, Options& o)
     o.distractors = parser.get<std::string>("distractors");
     o.index = parser.get<std::string>("index");
     o.indexParameters = parser.get<std::string>("index-parameters");
+    o.labelsPerKeypoint = parser.get<int>("labels-per-keypoint");
+    o.knn = parser.get<int>("knn");
     o.folds = parser.get<int>("folds");
     o.costRatio = parser.get<double>("cost-ratio");
     o.resamples = parser.get<int>("resamples");
@@ -1149,7 +1153,9 @@ void writeOutputs(const Options& o, const TestSet& t, const Folds& folds, const 
        << ",\n  \"n_test\": " << t.nTest << ",\n  \"n_positive\": " << t.nPos << ",\n  \"n_negative\": " << t.nNeg
        << ",\n  \"threads\": " << cv::getNumThreads() << ",\n  \"resamples\": " << o.resamples
        << ",\n  \"n_distractors\": " << t.distractors.size() << ",\n  \"index\": " << jsonString(o.index)
-       << ",\n  \"index_parameters\": " << jsonString(o.indexParameters) << ",\n  \"folds\": " << folds.k
+       << ",\n  \"index_parameters\": " << jsonString(o.indexParameters)
+       << ",\n  \"labels_per_keypoint\": " << o.labelsPerKeypoint << ",\n  \"knn\": " << o.knn
+       << ",\n  \"folds\": " << folds.k
        << ",\n  \"timing\": {\"extract_ms_per_image\": " << jsonNumber(extractSum / p.extractMs.size())
        << ", \"extract_ms_per_query\": " << jsonNumber(queryExtractSum / t.nTest)
        << ", \"match_ms_per_query\": " << jsonNumber(matchSum / t.nTest) << ", \"train_ms\": " << jsonNumber(p.trainMs)
@@ -1272,6 +1278,12 @@ int main(int argc, char** argv)
             rec->getDatabase()->setDistinctiveness(o.distinctiveness);
         rec->getDatabase()->setIndex(o.index);
         rec->getDatabase()->setIndexParameters(o.indexParameters);
+        if (o.labelsPerKeypoint > 0)
+            rec->getDatabase()->setLabelsPerKeypoint(o.labelsPerKeypoint);
+        if (o.knn > 0)
+            rec->getDatabase()->setKnn(o.knn);
+        o.labelsPerKeypoint = rec->getDatabase()->getLabelsPerKeypoint();
+        o.knn = rec->getDatabase()->getKnn();
         rec->getTwoPlane()->setSecondPlaneSearch(o.secondPlane);
         const Prepared p = prepare(o, t, rec);
         const Folds folds = makeFolds(t.truth, o.folds);

@@ -128,6 +128,19 @@ public:
     CV_WRAP virtual int getKnn() const = 0;
     //! Sets the neighbours fetched per query descriptor (>= 2).
     CV_WRAP virtual void setKnn(int knn) = 0;
+    /** Matches kept per query keypoint, each to a different label (default 1: Lowe's ratio test
+    against the nearest neighbour of another label). With n > 1 the nearest neighbour of each of
+    the first n labels among the k nearest is kept while its distance is below ratio x the
+    distance of the nearest neighbour of label n + 1 (with no label n + 1 among the k: of the
+    neighbour after the last kept label's nearest; with none, kept), nearest first; match()
+    fetches k = max(getKnn(), 3n) neighbours. A true match whose nearest neighbour belongs to a
+    look-alike object, or to one of the many views of a large database, then still reaches the
+    Hough vote, which decides among them; HoughRecognizer counts a false match as n times as
+    likely in Lowe's probability model. doc/scale.md measures n = 8 among 10^3 and 10^4
+    distractor views. Stored with the model (a model without it: 1). */
+    CV_WRAP virtual int getLabelsPerKeypoint() const = 0;
+    //! Sets the matches kept per query keypoint (>= 1, else StsOutOfRange); see getLabelsPerKeypoint().
+    CV_WRAP virtual void setLabelsPerKeypoint(int n) = 0;
     /** Cap on the keypoints of one image (training view or query), default 100000 (0: none;
     the largest image of the evaluation data, 2592 x 1944 px, gives 76008 SIFT keypoints, and
     a 50000 cap changed its results).
