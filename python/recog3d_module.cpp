@@ -452,6 +452,10 @@ void bindRecognizer(py::module_& m)
         .def(
             "setIndex", [](HoughRecognizer& r, const std::string& engine) { r.getDatabase()->setIndex(engine); },
             py::arg("engine"), "ViewDatabase::setIndex(): a FAISS factory string ('' for the kd-tree); train() after")
+        .def("getLabelsPerKeypoint", [](const HoughRecognizer& r) { return r.getDatabase()->getLabelsPerKeypoint(); })
+        .def(
+            "setLabelsPerKeypoint", [](HoughRecognizer& r, int n) { r.getDatabase()->setLabelsPerKeypoint(n); },
+            py::arg("n"), "ViewDatabase::setLabelsPerKeypoint(): matches kept per query keypoint, one per label")
         .def(
             "removeLabel",
             [](HoughRecognizer& r, const std::string& label) { return r.getDatabase()->removeLabel(label); },

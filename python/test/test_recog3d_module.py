@@ -190,6 +190,18 @@ class ModuleTest(unittest.TestCase):
         self.assertEqual(1, back.removeLabel("box"))
         self.assertEqual([], [d.label for d in back.recognize(grey("box_in_scene.png"))])
 
+    def test_labels_per_keypoint(self):
+        needs("box.png", "box_in_scene.png")
+        rec = box_recognizer()
+        self.assertEqual(1, rec.getLabelsPerKeypoint())
+        with self.assertRaises(recog3d.error):
+            rec.setLabelsPerKeypoint(0)
+        rec.setLabelsPerKeypoint(8)
+        self.assertEqual("box", rec.recognize(grey("box_in_scene.png"))[0].label)
+        path = os.path.join(tempfile.mkdtemp(), "m.yml")
+        rec.save(path)
+        self.assertEqual(8, recog3d.HoughRecognizer.load(path).getLabelsPerKeypoint())
+
     def test_four_threads_give_the_serial_detections(self):
         needs("box.png", "box_in_scene.png", "graf1.png")
         rec = box_recognizer()
