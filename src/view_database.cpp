@@ -41,6 +41,8 @@ using namespace recog3d;
 // 4: the index engine, its FAISS index (indexData) and removed views.
 // 5: the FAISS index may be in a file beside the model (indexData.file).
 const int kDatabaseFormatVersion = 5;
+// Beyond this many labels per query keypoint (k = 3 x as many neighbours) the ratio test no longer tests.
+const int kMaxLabelsPerKeypoint = 100;
 
 // The first bytes of a model's index file; the bytes of DescriptorIndex::serialize() follow.
 const char kIndexFileMagic[] = "recog3d FAISS index 1\n";
@@ -330,7 +332,8 @@ public:
         distinctiveness_ = ratio;
         trained_ = false;
     }
-    RECOG3D_PARAMETER(int, LabelsPerKeypoint, labelsPerKeypoint_, value >= 1, "labelsPerKeypoint must be at least 1")
+    RECOG3D_PARAMETER(int, LabelsPerKeypoint, labelsPerKeypoint_, value >= 1 && value <= kMaxLabelsPerKeypoint,
+                      "labelsPerKeypoint must be in [1, 100]")
     int getKnn() const CV_OVERRIDE { return knn_; }
     void setKnn(int knn) CV_OVERRIDE
     {

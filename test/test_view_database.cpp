@@ -99,6 +99,8 @@ TEST(Recog3D_ViewDatabase, labels_per_keypoint_keeps_the_nearest_of_each_label)
     }
     Ptr<ViewDatabase> db = ViewDatabase::create();
     EXPECT_THROW(db->setLabelsPerKeypoint(0), cv::Exception);
+    EXPECT_THROW(db->setLabelsPerKeypoint(101), cv::Exception);  // k = 3n would grow without bound
+    EXPECT_THROW(db->setLabelsPerKeypoint(std::numeric_limits<int>::max()), cv::Exception);
     db->setLabelsPerKeypoint(2);
     const std::string text = yamlOf(db);
     EXPECT_EQ(2, readYaml(text, ViewDatabase::create())->getLabelsPerKeypoint());

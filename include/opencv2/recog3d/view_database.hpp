@@ -139,7 +139,7 @@ public:
     likely in Lowe's probability model. doc/scale.md measures n = 8 among 10^3 and 10^4
     distractor views. Stored with the model (a model without it: 1). */
     CV_WRAP virtual int getLabelsPerKeypoint() const = 0;
-    //! Sets the matches kept per query keypoint (>= 1, else StsOutOfRange); see getLabelsPerKeypoint().
+    //! Sets the matches kept per query keypoint (1 to 100, else StsOutOfRange); see getLabelsPerKeypoint().
     CV_WRAP virtual void setLabelsPerKeypoint(int n) = 0;
     /** Cap on the keypoints of one image (training view or query), default 100000 (0: none;
     the largest image of the evaluation data, 2592 x 1944 px, gives 76008 SIFT keypoints, and
