@@ -509,6 +509,9 @@ private:
         size_t totalFeatures = 0;
         for (const std::vector<KeyPoint>& k : viewKps)
             totalFeatures += k.size();
+        // A query keypoint matches up to this many views: a false match lands in a view that many
+        // times as often.
+        const double labels = db_->getLabelsPerKeypoint();
         const int nClusters = std::min((int)clusters.size(), maxClusters_);
         for (int c = 0; c < nClusters; c++)
         {
@@ -516,11 +519,7 @@ private:
                 continue;
             const int v = clusters[c].view;
             st.buildPool(v);
-            // A query keypoint matches up to labelsPerKeypoint views: a false match lands in this
-            // view that many times as often.
-            const double share =
-                totalFeatures ? std::min(1., db_->getLabelsPerKeypoint() * (double)viewKps[v].size() / totalFeatures)
-                              : 1.;
+            const double share = totalFeatures ? std::min(1., labels * (double)viewKps[v].size() / totalFeatures) : 1.;
             const ClusterOutcome out = verifyCluster(method, clusters, c, st, keypoints, st.toLive(clusters[c].matches),
                                                      imageSize, share);
             st.explain(v, out.ver.inliers);
