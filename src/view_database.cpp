@@ -43,6 +43,9 @@ using namespace recog3d;
 const int kDatabaseFormatVersion = 5;
 // Beyond this many labels per query keypoint (k = 3 x as many neighbours) the ratio test no longer tests.
 const int kMaxLabelsPerKeypoint = 100;
+// The most neighbours one query descriptor fetches, knn or 3 x labels per keypoint: each query row
+// holds k of them, so an unbounded k (a corrupt model's) would fetch every training descriptor.
+const int kMaxKnn = 3 * kMaxLabelsPerKeypoint;
 
 // The first bytes of a model's index file; the bytes of DescriptorIndex::serialize() follow.
 const char kIndexFileMagic[] = "recog3d FAISS index 1\n";
@@ -334,12 +337,7 @@ public:
     }
     RECOG3D_PARAMETER(int, LabelsPerKeypoint, labelsPerKeypoint_, value >= 1 && value <= kMaxLabelsPerKeypoint,
                       "labelsPerKeypoint must be in [1, 100]")
-    int getKnn() const CV_OVERRIDE { return knn_; }
-    void setKnn(int knn) CV_OVERRIDE
-    {
-        CV_CheckGE(knn, 2, "knn must be at least 2");
-        knn_ = knn;
-    }
+    RECOG3D_PARAMETER(int, Knn, knn_, value >= 2 && value <= kMaxKnn, "knn must be in [2, 300]")
     Ptr<Feature2D> getFeature2D() const CV_OVERRIDE { return features_; }
     void setFeature2D(const Ptr<Feature2D>& features) CV_OVERRIDE
     {

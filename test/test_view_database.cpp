@@ -111,6 +111,26 @@ TEST(Recog3D_ViewDatabase, labels_per_keypoint_keeps_the_nearest_of_each_label)
                  cv::Exception);
 }
 
+// Each query row fetches k neighbours, so a corrupt model's knn of millions would fetch every
+// training descriptor per query keypoint: the setter, create() and read() refuse it.
+TEST(Recog3D_ViewDatabase, knn_is_bounded_at_set_create_and_read)
+{
+    Ptr<ViewDatabase> db = ViewDatabase::create();
+    EXPECT_THROW(db->setKnn(1), cv::Exception);
+    EXPECT_THROW(db->setKnn(301), cv::Exception);
+    EXPECT_THROW(db->setKnn(std::numeric_limits<int>::max()), cv::Exception);
+    EXPECT_THROW(ViewDatabase::create(Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), 0.8, 1000000), cv::Exception);
+    db->setKnn(300);
+    const std::string text = yamlOf(db);
+    EXPECT_EQ(300, readYaml(text, ViewDatabase::create())->getKnn());
+    const size_t at = text.find("knn:");
+    ASSERT_NE(std::string::npos, at);
+    const std::string corrupt = text.substr(0, at) + "knn: 2000000000" + text.substr(text.find('\n', at));
+    Ptr<ViewDatabase> back = ViewDatabase::create();
+    EXPECT_THROW(readYaml(corrupt, back), cv::Exception);
+    EXPECT_EQ(6, back->getKnn());  // a refused read leaves the database as it was
+}
+
 // The training-side ratio test. A's keypoint has B's at distance 1; a query 0.9 from A (and
 // 1.9 from B) passes the query's ratio test (0.9 < 0.8 x 1.9) but, with distinctiveness 0.8,
 // not the keypoint's own (0.9 >= 0.8 x 1): A's keypoint is about as close to another product

@@ -74,7 +74,7 @@ public:
     /** @param features detector and extractor for images (default SIFT::create()).
     @param matcher descriptor matcher (default: chosen at train() from the descriptor type).
     @param ratio ratio-test threshold (Lowe: 0.8).
-    @param knn neighbours retrieved to find one of another label. */
+    @param knn neighbours retrieved to find one of another label (2 to 300, else StsOutOfRange). */
     CV_WRAP static Ptr<ViewDatabase> create(const Ptr<Feature2D>& features = Ptr<Feature2D>(),
                                             const Ptr<DescriptorMatcher>& matcher = Ptr<DescriptorMatcher>(),
                                             double ratio = 0.8, int knn = 6);
@@ -126,7 +126,7 @@ public:
     CV_WRAP virtual void setRatio(double ratio) = 0;
     //! Neighbours fetched per query descriptor (to find one with another label; default: create()).
     CV_WRAP virtual int getKnn() const = 0;
-    //! Sets the neighbours fetched per query descriptor (>= 2).
+    //! Sets the neighbours fetched per query descriptor (2 to 300, else StsOutOfRange).
     CV_WRAP virtual void setKnn(int knn) = 0;
     /** Matches kept per query keypoint, each to a different label (default 1: Lowe's ratio test
     against the nearest neighbour of another label). With n > 1 the nearest neighbour of each of
