@@ -2,7 +2,6 @@
 // query images, print the detections, write annotated images and (optionally) JSON.
 #include <opencv2/recog3d.hpp>
 #include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <opencv2/core/utils/filesystem.hpp>
 
 #include "sample_common.hpp"
@@ -25,20 +24,6 @@ const char* kKeys =
     "empty: the default kd-tree; with --model the index is rebuilt }"
     "{@train         |      | train.csv (image,label) or one image (label = file stem) }"
     "{@queries       |      | query images (one or more) }";
-
-//! The query with the detection's inliers and outline; beside the view when its image is known.
-cv::Mat annotate(const cv::Mat& query, const cv::Mat& view, const cv::Ptr<cv::ViewDatabase>& db,
-                 const std::vector<cv::KeyPoint>& queryKps, const cv::Detection& d)
-{
-    cv::Mat canvas;
-    if (view.empty())  // a saved model holds no images
-        cv::cvtColor(query, canvas, cv::COLOR_GRAY2BGR);
-    else  // drawMatches draws image 1 left (the query) and image 2 right (the view)
-        cv::drawMatches(query, queryKps, view, db->viewKeypoints()[d.view], d.inliers, canvas, cv::Scalar(0, 255, 0),
-                        cv::Scalar::all(-1), std::vector<char>(), cv::DrawMatchesFlags::NOT_DRAW_SINGLE_POINTS);
-    drawOutline(canvas, db->viewSizes()[d.view], d, cv::Scalar(0, 0, 255));
-    return canvas;
-}
 
 //! What a detection's score says, in words.
 std::string confidenceInWords(const cv::Detection& d)
@@ -74,16 +59,13 @@ int main(int argc, char** argv)
     const cv::CommandLineParser& parser = cl.parser;
     const std::vector<std::string> positional = cl.positional();
     const std::string modelPath = parser.get<std::string>("model"), outDir = parser.get<std::string>("out");
-    const std::string addPath = parser.get<std::string>("add"), index = parser.get<std::string>("index");
+    const std::string addPath = parser.get<std::string>("add"), savePath = parser.get<std::string>("save");
+    const std::string jsonPath = parser.get<std::string>("json");
     // A training set and queries; or a model and queries; or a model, views to add and --save.
-    const size_t needed = modelPath.empty() ? 2 : !addPath.empty() && parser.has("save") ? 0 : 1;
-    if (!addPath.empty() && modelPath.empty())
+    const size_t needed = modelPath.empty() ? 2 : !addPath.empty() && !savePath.empty() ? 0 : 1;
+    if (positional.size() < needed || (!addPath.empty() && modelPath.empty()))
     {
-        std::cerr << "error: --add adds views to the model given by --model" << std::endl;
-        return 1;
-    }
-    if (positional.size() < needed)
-    {
+        std::cerr << "error: give train.csv and queries, or --model and queries (--add goes with --model)" << std::endl;
         printUsage(parser);
         return 1;
     }
@@ -93,26 +75,18 @@ int main(int argc, char** argv)
     {
         if (!outDir.empty() && !cv::utils::fs::createDirectories(outDir))
             CV_Error(cv::Error::StsError, "cannot create the folder " + outDir);
-        cv::Ptr<cv::HoughRecognizer> rec;
-        std::vector<View> views;
-        std::vector<cv::Mat> viewImages;
-        if (!modelPath.empty())
-        {
-            rec = cv::HoughRecognizer::load(modelPath);
-            // The model's own views have no image here: their entries stay empty.
-            views.resize(rec->getDatabase()->getNumViews());
-            viewImages.resize(views.size());
-        }
-        else
-        {
-            rec = cv::HoughRecognizer::create();
+        cv::Ptr<cv::HoughRecognizer> rec =
+            modelPath.empty() ? cv::HoughRecognizer::create() : cv::HoughRecognizer::load(modelPath);
+        if (modelPath.empty())
             rec->setMethod(methodFromName(parser.get<std::string>("method")));
-        }
         if (parser.has("index"))
-            rec->getDatabase()->setIndex(index);
-        std::vector<View> added;
-        if (modelPath.empty() || !addPath.empty())
-            added = readTrain(modelPath.empty() ? positional[0] : addPath);
+            rec->getDatabase()->setIndex(parser.get<std::string>("index"));
+        // A loaded model's own views have no image here: their entries stay empty.
+        std::vector<View> views(rec->getDatabase()->getNumViews());
+        std::vector<cv::Mat> viewImages(views.size());
+        const std::vector<View> added = modelPath.empty() || !addPath.empty()
+                                            ? readTrain(modelPath.empty() ? positional[0] : addPath)
+                                            : std::vector<View>();
         const double addStart = nowMs();
         const std::vector<cv::Mat> addedImages = addViews(*rec, added);
         views.insert(views.end(), added.begin(), added.end());
@@ -124,10 +98,10 @@ int main(int argc, char** argv)
         if (!addPath.empty())
             std::cout << "added " << added.size() << " view(s) in " << cv::format("%.0f", nowMs() - addStart)
                       << " ms, extraction included" << (rebuilt ? "; index rebuilt" : "; index grown") << std::endl;
-        if (!parser.get<std::string>("save").empty())
+        if (!savePath.empty())
         {
-            rec->save(parser.get<std::string>("save"));
-            std::cout << "saved the model to " << parser.get<std::string>("save") << std::endl;
+            rec->save(savePath);
+            std::cout << "saved the model to " << savePath << std::endl;
         }
         cv::FileStorage json(".json", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
         json << "queries" << "[";
@@ -154,18 +128,17 @@ int main(int argc, char** argv)
                 if (outDir.empty())
                     continue;
                 const std::string path = outDir + "/" + stem(queries[qi]) + "_" + std::to_string(k) + ".png";
-                writeImage(path, annotate(query, viewImages.empty() ? cv::Mat() : viewImages[d.view],
-                                          rec->getDatabase(), kps, d));
+                writeImage(path, drawDetection(query, kps, viewImages[d.view], *rec->getDatabase(), d));
                 std::cout << "  wrote " << path << std::endl;
             }
             json << "]" << "}";
         }
         json << "]";
         const std::string text = json.releaseAndGetString();
-        if (!parser.get<std::string>("json").empty())
+        if (!jsonPath.empty())
         {
-            writeTextFile(parser.get<std::string>("json"), text);
-            std::cout << "wrote " << parser.get<std::string>("json") << std::endl;
+            writeTextFile(jsonPath, text);
+            std::cout << "wrote " << jsonPath << std::endl;
         }
     }
     catch (const cv::Exception& e)

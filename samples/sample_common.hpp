@@ -341,6 +341,21 @@ inline void drawOutline(cv::Mat& canvas, cv::Size viewSize, const cv::Detection&
     cv::putText(canvas, d.label, poly[0] + cv::Point(5, 20), cv::FONT_HERSHEY_SIMPLEX, 0.6, colour, 2);
 }
 
+/** The query with a detection's outline, beside the view with the inliers joined when the view's
+image is known (a saved model holds no images: then the query alone). */
+inline cv::Mat drawDetection(const cv::Mat& query, const std::vector<cv::KeyPoint>& queryKps, const cv::Mat& view,
+                             const cv::ViewDatabase& db, const cv::Detection& d)
+{
+    cv::Mat canvas;
+    if (view.empty())
+        cv::cvtColor(query, canvas, cv::COLOR_GRAY2BGR);
+    else  // drawMatches draws image 1 left (the query) and image 2 right (the view)
+        cv::drawMatches(query, queryKps, view, db.viewKeypoints()[d.view], d.inliers, canvas, cv::Scalar(0, 255, 0),
+                        cv::Scalar::all(-1), std::vector<char>(), cv::DrawMatchesFlags::NOT_DRAW_SINGLE_POINTS);
+    drawOutline(canvas, db.viewSizes()[d.view], d, cv::Scalar(0, 0, 255));
+    return canvas;
+}
+
 //! What a pair's picture shows: inliers of H1 (a1 -> b1) and H2 (a2 -> b2), F when 3D-verified.
 struct Figure
 {

@@ -33,11 +33,6 @@ int refinementFromName(const std::string& name)
     CV_Error(cv::Error::StsBadArg, "--refine must be none, ceres or opengv, not " + name);
 }
 
-void printMatrix(const char* name, const cv::Matx33d& M)
-{
-    std::cout << name << " = " << cv::Mat(M).reshape(1, 1) << "\n";
-}
-
 } // namespace
 
 int main(int argc, char** argv)
@@ -57,19 +52,13 @@ int main(int argc, char** argv)
         cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
         rec->addView(im1, stem(path1));
         rec->train();
-        bool hasK = false;
-        if (!parser.get<std::string>("K").empty())
-        {
-            rec->setIntrinsics(readMatrixFile(parser.get<std::string>("K")));
-            hasK = true;
-        }
-        else if (parser.get<double>("focal") > 0)
-        {
-            const double f = parser.get<double>("focal");
-            // One K for both cameras: the principal point of image 2 (the query) is used.
+        const std::string kPath = parser.get<std::string>("K");
+        const double f = parser.get<double>("focal");
+        const bool hasK = !kPath.empty() || f > 0;
+        if (!kPath.empty())
+            rec->setIntrinsics(readMatrixFile(kPath));
+        else if (f > 0)  // one K for both cameras, with the principal point of image 2 (the query)
             rec->setIntrinsics(cv::Matx33d(f, 0, (im2.cols - 1) * 0.5, 0, f, (im2.rows - 1) * 0.5, 0, 0, 1));
-            hasK = true;
-        }
         rec->getTwoPlane()->setPoseRefinement(refinementFromName(parser.get<std::string>("refine")));
 
         std::vector<cv::KeyPoint> kps;
@@ -104,7 +93,7 @@ int main(int argc, char** argv)
             fig.a1.push_back(vk[m.trainIdx].pt);
             fig.b1.push_back(kps[m.queryIdx].pt);
         }
-        printMatrix("H1", d.transform);
+        std::cout << "H1 = " << cv::Mat(d.transform).reshape(1, 1) << "\n";
         std::cout << "H1 inliers: " << d.numInliers << " (" << d.inlierFraction * 100 << "% of the view's keypoints)\n";
         if (!d.has3D)
             std::cout << "no second plane consistent with H1 was found\n";
@@ -116,8 +105,7 @@ int main(int argc, char** argv)
                 fig.a2.push_back(vk[matches[i].trainIdx].pt);
                 fig.b2.push_back(kps[matches[i].queryIdx].pt);
             }
-            printMatrix("H2", g.H2);
-            std::cout << "H2 inliers: " << g.inliers2.size() << "\n"
+            std::cout << "H2 = " << cv::Mat(g.H2).reshape(1, 1) << "\nH2 inliers: " << g.inliers2.size() << "\n"
                       << "two-plane check: "
                       << (g.decision == cv::TWO_PLANE_CONSISTENT     ? "consistent"
                           : g.decision == cv::TWO_PLANE_INCONSISTENT ? "inconsistent"
@@ -130,8 +118,8 @@ int main(int argc, char** argv)
             {
                 fig.hasF = true;
                 fig.F = g.F;
-                printMatrix("F", g.F);
-                std::cout << "epipole in image 1: " << g.epipole1 << ", in image 2: " << g.epipole2 << "\n"
+                std::cout << "F = " << cv::Mat(g.F).reshape(1, 1) << "\nepipole in image 1: " << g.epipole1
+                          << ", in image 2: " << g.epipole2 << "\n"
                           << "median Sampson error of the H1 and H2 inliers: " << g.sampsonError << " px\n";
             }
             if (g.hasPose)

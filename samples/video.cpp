@@ -1,7 +1,6 @@
-// example_recog3d_video: a webcam-style loop. Recognizes the trained objects in every
-// frame of a video file or camera, draws them with the time per frame, prints one line
-// per frame and a summary. Train on images (train.csv or one image), or on a region of
-// a frame of the video itself (--roi), as one would point a live camera at an object.
+// example_recog3d_video: a webcam-style loop. Recognizes the trained objects in every frame of a video file
+// or camera, draws them with the time per frame, prints one line per frame and a summary. Train on images
+// (train.csv or one image), or on a region of a frame of the video (--roi), as one points a camera at an object.
 #include <opencv2/recog3d.hpp>
 #include <opencv2/highgui.hpp>
 #include <opencv2/imgproc.hpp>
@@ -43,22 +42,13 @@ cv::VideoCapture openVideo(const std::string& source)
     CV_Error(cv::Error::StsError, "cannot open video " + source);
 }
 
-cv::Rect parseRoi(const std::string& s)
+//! A copy of the frame in BGR, to draw on (recognition takes 1, 3 or 4 channels).
+cv::Mat toBgr(const cv::Mat& frame)
 {
-    cv::Rect r;
-    if (std::sscanf(s.c_str(), "%d,%d,%d,%d", &r.x, &r.y, &r.width, &r.height) != 4 || r.empty())
-        CV_Error(cv::Error::StsBadArg, "--roi must be x,y,w,h with positive w and h, not " + s);
-    return r;
-}
-
-//! The frame in BGR (for drawing) and in gray (for recognition).
-void convertFrame(const cv::Mat& frame, cv::Mat& bgr, cv::Mat& gray)
-{
-    const int ch = frame.channels();
-    bgr = ch == 3 ? frame.clone() : cv::Mat();
-    if (ch != 3)
-        cv::cvtColor(frame, bgr, ch == 1 ? cv::COLOR_GRAY2BGR : cv::COLOR_BGRA2BGR);
-    cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+    cv::Mat bgr = frame.clone();
+    if (frame.channels() != 3)
+        cv::cvtColor(frame, bgr, frame.channels() == 1 ? cv::COLOR_GRAY2BGR : cv::COLOR_BGRA2BGR);
+    return bgr;
 }
 
 } // namespace
@@ -74,11 +64,14 @@ int main(int argc, char** argv)
         const std::string source = parser.get<std::string>("video");
         cv::Ptr<cv::HoughRecognizer> rec = cv::HoughRecognizer::create();
         rec->setMethod(methodFromName(parser.get<std::string>("method")));
-
         cv::VideoCapture cap = openVideo(source);
         if (!parser.get<std::string>("roi").empty())
         {
-            const cv::Rect roi = parseRoi(parser.get<std::string>("roi"));
+            const std::string roiText = parser.get<std::string>("roi");
+            cv::Rect roi;
+            if (std::sscanf(roiText.c_str(), "%d,%d,%d,%d", &roi.x, &roi.y, &roi.width, &roi.height) != 4 ||
+                roi.empty())
+                CV_Error(cv::Error::StsBadArg, "--roi must be x,y,w,h with positive w and h, not " + roiText);
             const int trainFrame = parser.get<int>("train-frame");
             cv::Mat frame;
             for (int i = 0; i <= trainFrame; i++)
@@ -86,22 +79,17 @@ int main(int argc, char** argv)
                     CV_Error(cv::Error::StsError, "the video has no frame " + std::to_string(trainFrame));
             if ((roi & cv::Rect(0, 0, frame.cols, frame.rows)) != roi)
                 CV_Error(cv::Error::StsBadArg, "--roi lies outside the frame");
-            cv::Mat bgr, gray;
-            convertFrame(frame, bgr, gray);
-            rec->addView(gray(roi).clone(), "object");
+            rec->addView(frame(roi).clone(), "object");
             std::cout << "trained on frame " << trainFrame << ", region " << roi << "\n";
             // A file plays again from the start; a camera goes on.
             if (!isCameraIndex(source))
                 cap = openVideo(source);
         }
+        else if (parser.get<std::string>("@train").empty())
+            CV_Error(cv::Error::StsBadArg, "give training images or --roi (see --help)");
         else
-        {
-            if (parser.get<std::string>("@train").empty())
-                CV_Error(cv::Error::StsBadArg, "give training images or --roi (see --help)");
             addViews(*rec, readTrain(parser.get<std::string>("@train")));
-        }
         rec->train();
-
         const int maxFrames = parser.get<int>("max-frames"), start = std::max(0, parser.get<int>("start"));
         const std::string outPath = parser.get<std::string>("out");
         const bool show = parser.get<int>("show") != 0;
@@ -115,26 +103,23 @@ int main(int argc, char** argv)
                 CV_Error(cv::Error::StsError, "the video has no frame " + std::to_string(start));
         for (int n = start; (maxFrames <= 0 || n < start + maxFrames) && cap.read(frame); n++)
         {
-            cv::Mat canvas, gray;
-            convertFrame(frame, canvas, gray);
             const double t0 = nowMs();
             std::vector<cv::Detection> dets;
-            rec->recognize(gray, dets);
+            rec->recognize(frame, dets);
             const double ms = nowMs() - t0;
             times.push_back(ms);
             framesWithDetection += !dets.empty();
-
+            cv::Mat canvas = toBgr(frame);
             std::printf("frame %d: %.1f ms, %d detection(s)", n, ms, (int)dets.size());
             for (const cv::Detection& d : dets)
+            {
                 std::printf(" [%s, score %.1f, %d inliers%s]", d.label.c_str(), d.score, d.numInliers,
                             d.has3D && d.geometry.decision == cv::TWO_PLANE_CONSISTENT ? ", 3D-verified" : "");
-            std::printf("\n");
-
-            for (const cv::Detection& d : dets)
                 drawOutline(canvas, rec->getDatabase()->viewSizes()[d.view], d, cv::Scalar(0, 0, 255));
-            char text[64];
-            std::snprintf(text, sizeof(text), "frame %d  %.1f ms", n, ms);
-            cv::putText(canvas, text, cv::Point(10, 25), cv::FONT_HERSHEY_SIMPLEX, 0.7, cv::Scalar(0, 255, 0), 2);
+            }
+            std::printf("\n");
+            cv::putText(canvas, cv::format("frame %d  %.1f ms", n, ms), cv::Point(10, 25), cv::FONT_HERSHEY_SIMPLEX,
+                        0.7, cv::Scalar(0, 255, 0), 2);
             if (!outPath.empty() && !writer.isOpened() &&
                 !writer.open(outPath, cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), fps > 0 ? fps : 25., canvas.size()))
                 CV_Error(cv::Error::StsError, "cannot write video " + outPath);
@@ -148,17 +133,13 @@ int main(int argc, char** argv)
         }
         if (times.empty())
             CV_Error(cv::Error::StsError, "no frames read from " + source);
-        if (!outPath.empty())
-        {
-            writer.release();
-            std::ifstream written(outPath, std::ios::binary | std::ios::ate);
-            if (!written || written.tellg() <= 0)
-                CV_Error(cv::Error::StsError, "cannot write video " + outPath);
-        }
-        std::vector<double> sorted(times);
-        std::sort(sorted.begin(), sorted.end());
+        writer.release();
+        std::ifstream written(outPath, std::ios::binary | std::ios::ate);
+        if (!outPath.empty() && (!written || written.tellg() <= 0))
+            CV_Error(cv::Error::StsError, "cannot write video " + outPath);
+        std::sort(times.begin(), times.end());
         std::printf("%d frames, %d with a detection; time per frame: median %.1f ms, max %.1f ms\n",
-                    (int)times.size(), framesWithDetection, sorted[sorted.size() / 2], sorted.back());
+                    (int)times.size(), framesWithDetection, times[times.size() / 2], times.back());
     }
     catch (const cv::Exception& e)
     {
