@@ -32,10 +32,12 @@ def main(folder, out, sizes):
              "Accuracy is product accuracy at the method's default "
              "acceptance; TPR is held TPR at FPR <= 0.01 (calibrated on other folds). Times per query: SIFT "
              "extraction of the query, matching against every view, and vote + verification. Peak memory is the "
-             "whole run's (every test image's features are held for the methods).", "",
+             "whole run's (every test image's features are held for the methods). Database B/kp is the heap the "
+             "trained database holds per keypoint (in use after train() less before the views' extraction; - in "
+             "runs of a tool that did not report it).", "",
              "| set | distractors | views | index | labels | combined accuracy | combined TPR | lowe accuracy | "
-             "opencv_magsac accuracy | extract ms | match ms | combined vote+verify ms | train s | peak GB |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "opencv_magsac accuracy | extract ms | match ms | combined vote+verify ms | train s | database B/kp | peak GB |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     runs = [d for d in os.listdir(folder) if os.path.isdir(os.path.join(folder, d))]
     for name in SETS:
         found = {int(m.group(1)) for d in runs for m in [re.match(re.escape(name) + r"-(\d+)-", d)] if m}
@@ -51,6 +53,7 @@ def main(folder, out, sizes):
                     continue
                 s = json.load(open(path))
                 m, t = s["methods"], s["timing"]
+                per_kp = s.get("database", {}).get("heap_bytes_per_keypoint", -1)
                 lines.append(
                     f"| {name} | {n} | {s['n_train'] + s.get('n_distractors', 0)} | {index} | "
                     f"{s.get('labels_per_keypoint', 1)} | "
@@ -58,7 +61,7 @@ def main(folder, out, sizes):
                     f"{m['lowe']['product_accuracy']:.3f} | {m['opencv_magsac']['product_accuracy']:.3f} | "
                     f"{t['extract_ms_per_query']:.1f} | {t['match_ms_per_query']:.1f} | "
                     f"{m['combined']['verify_ms_per_query']:.2f} | {t['train_ms'] / 1000:.1f} | "
-                    f"{peak_gb(os.path.join(folder, run + '.err')):.2f} |")
+                    f"{f'{per_kp:.0f}' if per_kp >= 0 else '-'} | {peak_gb(os.path.join(folder, run + '.err')):.2f} |")
     lines.append("")
     with open(out, "w") as f:
         f.write("\n".join(lines))

@@ -643,6 +643,9 @@ struct Prepared
     std::vector<double> extractMs, matchMs;  // extractMs: the training views', then the test images'
     double distractorExtractMs = 0;          // all distractor views, summed over threads
     double trainMs = 0;  // HoughRecognizer::train() on the extracted features
+    // The heap the trained database holds: in use after train() less before the views' extraction (-1: unknown).
+    double databaseBytes = -1;
+    double databaseKeypoints = 0;
     std::vector<std::vector<cv::DMatch> > matches;
 };
 
@@ -651,6 +654,7 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
 {
     Prepared p;
     const cv::Ptr<cv::ViewDatabase> db = rec->getDatabase();
+    const double heapBefore = heapInUse();
     p.trainF.resize(t.train.size());
     p.testF.resize(t.nTest);
     p.extractMs.resize(t.train.size() + t.nTest);
@@ -684,6 +688,10 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
     const double trainStart = nowMs();
     rec->train();
     p.trainMs = nowMs() - trainStart;
+    if (heapBefore >= 0)
+        p.databaseBytes = heapInUse() - heapBefore;
+    for (const std::vector<cv::KeyPoint>& kps : db->viewKeypoints())
+        p.databaseKeypoints += (double)kps.size();
     runParallel("test images", t.nTest, [&](int i) {
         const double t0 = nowMs();
         p.testF[i] = extract(db, joinPath(o.dataset, t.test[i].at("image")));
@@ -1161,6 +1169,12 @@ void writeOutputs(const Options& o, const TestSet& t, const Folds& folds, const 
        << ", \"match_ms_per_query\": " << jsonNumber(matchSum / t.nTest) << ", \"train_ms\": " << jsonNumber(p.trainMs)
        << ", \"distractor_extract_ms_per_view\": "
        << jsonNumber(t.distractors.empty() ? 0. : p.distractorExtractMs / t.distractors.size()) << "},\n";
+    const double views = (double)(t.train.size() + t.distractors.size());
+    js << "  \"database\": {\"keypoints\": " << jsonNumber(p.databaseKeypoints) << ", \"heap_bytes\": "
+       << jsonNumber(p.databaseBytes) << ", \"heap_bytes_per_view\": "
+       << jsonNumber(p.databaseBytes < 0 ? -1. : p.databaseBytes / std::max(views, 1.))
+       << ", \"heap_bytes_per_keypoint\": "
+       << jsonNumber(p.databaseBytes < 0 ? -1. : p.databaseBytes / std::max(p.databaseKeypoints, 1.)) << "},\n";
     if (comb != results.end())
     {
         writeCalibration(js, comb->held, o.costRatio);

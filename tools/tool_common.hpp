@@ -5,7 +5,22 @@
 
 #include "../samples/sample_common.hpp"
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 namespace recog3d_samples {
+
+//! Bytes allocated on the heap and in use (glibc's mallinfo2), or -1 where it is missing.
+inline double heapInUse()
+{
+#if defined(__GLIBC__) && (__GLIBC__ > 2 || (__GLIBC__ == 2 && __GLIBC_MINOR__ >= 33))
+    const struct mallinfo2 mi = mallinfo2();
+    return (double)(mi.uordblks + mi.hblkhd);
+#else
+    return -1;
+#endif
+}
 
 //! A CSV cell, quoted when it holds a comma or a quote.
 inline std::string csvField(const std::string& s)

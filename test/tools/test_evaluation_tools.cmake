@@ -72,6 +72,13 @@ if(NOT nd EQUAL 2 OR NOT nt EQUAL 2 OR NOT qms GREATER 0 OR NOT dms GREATER 0 OR
   message(FATAL_ERROR "--distractors: n_distractors ${nd}, n_train ${nt}, extract_ms_per_query ${qms}, "
                       "distractor_extract_ms_per_view ${dms}, lowe product_accuracy ${acc}")
 endif()
+# The heap the trained database holds: the kd-tree keeps each keypoint's 128 floats (512 bytes),
+# its KeyPoint and its share of the trees.
+string(JSON dbk GET "${js}" database keypoints)
+string(JSON dbb GET "${js}" database heap_bytes_per_keypoint)
+if(NOT dbk GREATER 1000 OR NOT dbb GREATER 540 OR NOT dbb LESS 2000)
+  message(FATAL_ERROR "database: ${dbk} keypoints, ${dbb} heap bytes per keypoint")
+endif()
 file(WRITE "${WORK}/distractors/clash.csv" "image,label\nbaboon.jpg,box\n")
 execute_process(COMMAND "${BIN}/example_recog3d_evaluate" --dataset=${WORK}/set --out=${WORK}/eval_clash
                         --distractors=${WORK}/distractors/clash.csv RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
