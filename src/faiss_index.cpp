@@ -13,10 +13,12 @@
 #include <faiss/IndexBinary.h>
 #include <faiss/IndexBinaryHNSW.h>
 #include <faiss/IndexBinaryIVF.h>
+#include <faiss/IndexIVF.h>
 #include <faiss/impl/FaissException.h>
 #include <faiss/impl/io.h>
 #include <faiss/index_factory.h>
 #include <faiss/index_io.h>
+#include <faiss/invlists/InvertedLists.h>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
@@ -91,15 +93,29 @@ public:
 
     bool canAdd() const CV_OVERRIDE { return true; }
 
+    /** An add that at least doubles the index (train()'s, of every view) then trims the spare
+    capacity of an inverted file's lists, which grow one entry at a time and so hold up to twice
+    their entries: IVF256_HNSW32,PQ32 then holds 69 bytes per keypoint added, not 88 (doc/notes.md).
+    A view added to a large index leaves it as it is, so adding stays amortised. */
     void add(const Mat& rowsIn) CV_OVERRIDE
     {
         const Mat rows = rowsIn.isContinuous() ? rowsIn : rowsIn.clone();
+        const bool doubles = rows.rows >= this->rows();
         callFaiss("add", [&] {
             if (floats_)
                 floats_->add(rows.rows, rows.ptr<float>());
             else
                 binary_->add(rows.rows, rows.ptr<uchar>());
         });
+        faiss::IndexIVF* ivf = dynamic_cast<faiss::IndexIVF*>(floats_.get());
+        faiss::IndexBinaryIVF* binaryIvf = dynamic_cast<faiss::IndexBinaryIVF*>(binary_.get());
+        faiss::ArrayInvertedLists* lists = dynamic_cast<faiss::ArrayInvertedLists*>(
+            ivf ? ivf->invlists : binaryIvf ? binaryIvf->invlists : nullptr);
+        for (size_t list = 0; doubles && lists && list < lists->nlist; list++)
+        {
+            lists->codes[list].shrink_to_fit();
+            lists->ids[list].shrink_to_fit();
+        }
     }
 
     /** In blocks of rows (forRowBlocks()), each block by FAISS on one OpenMP thread:

@@ -168,6 +168,40 @@ TEST(Recog3D_ViewDatabaseIndex, adding_a_view_grows_the_index_without_train)
     expectSameMatches(expected, matchesOf(*grown, views.query), 1e-2f, "grown");
 }
 
+// An inverted file searched in all its lists is exact, whether train() built it from every view
+// at once or it grew one view at a time; adds that double it trim its lists' spare capacity, and
+// its stored rows still read back as added.
+TEST(Recog3D_ViewDatabaseIndex, inverted_file_in_all_lists_gives_the_exact_matches_built_or_grown)
+{
+    if (!haveFaissEngine())
+        return;
+    const RandomViews views;
+    Ptr<ViewDatabase> flat = ViewDatabase::create(), built = ViewDatabase::create(), grown = ViewDatabase::create();
+    flat->setIndex("Flat");
+    for (const Ptr<ViewDatabase>& db : { built, grown })
+    {
+        db->setIndex("IVF16,Flat");
+        db->setIndexParameters("nprobe=16");
+    }
+    views.addTo(*flat);
+    views.addTo(*built);
+    flat->train();
+    built->train();
+    views.addTo(*grown, 0, 1);
+    grown->train();
+    for (int v = 1; v < 5; v++)  // 190 rows onto 150 double the index; the later views do not
+    {
+        views.addTo(*grown, v, v + 1);
+        ASSERT_TRUE(grown->isTrained());
+    }
+    const std::vector<DMatch> expected = matchesOf(*flat, views.query);
+    ASSERT_GT(expected.size(), 250u);
+    expectSameMatches(expected, matchesOf(*built, views.query), 1e-2f, "built");
+    expectSameMatches(expected, matchesOf(*grown, views.query), 1e-2f, "grown");
+    for (int v = 0; v < 5; v++)
+        EXPECT_EQ(0., cv::norm(views.descriptors[v], grown->getViewDescriptors(v), NORM_INF)) << "view " << v;
+}
+
 // A removed view stops matching at once, stays removed through save() and read(), and
 // train() leaves it out; for the default kd-tree and for FAISS.
 TEST(Recog3D_ViewDatabaseIndex, removed_views_stop_matching)
