@@ -34,7 +34,8 @@ def sharding(measured):
         return lines
     lines += ["Per-shard figures, from the largest run of each index above: the database's heap per keypoint "
               "and the match time per query as measured at that run's size, the heap that 10^5 such views would "
-              "take (it grows with the keypoints), and the shards of at most 8 GB that 10^6 and 10^7 views would "
+              "take (scaled with the keypoints, the index's fixed part too, so an upper bound), and the shards of "
+              "at most 8 GB that 10^6 and 10^7 views would "
               "need. A shard of more views than the run's matches more slowly than measured here (an inverted "
               "file with the same lists scans longer lists), and the merge's traffic (k neighbours per query "
               "keypoint from every shard) is not measured.", "",
