@@ -220,11 +220,11 @@ parameters). Timed: train() (train), match() of the query (match), adding one vi
 trained database until it is searchable again (add_view, 10 views: the kd-tree is rebuilt each
 time, FAISS grows in place), write() to an in-memory YAML model (save) and read() of it until
 the database is trained (load), and the recognizer's HoughRecognizer::save() to a YAML file,
-which puts a FAISS index in a file beside it (save_file), and HoughRecognizer::load() of that
-(load_file). Counters: the heap the trained database holds per view, the in-memory model's
-bytes per view (model_bytes_per_view; the files': file_bytes_per_view), and the matches of
-the query (which recall changes). One trained database per engine serves every op but
-add_view, which works on a copy read from its model. */
+which puts the views' features, the kd-tree's trees or a FAISS index in a data file beside it
+(save_file), and HoughRecognizer::load() of that (load_file). Counters: the heap the trained
+database holds per view, the in-memory model's bytes per view (model_bytes_per_view; the
+files': file_bytes_per_view), and the matches of the query (which recall changes). One trained
+database per engine serves every op but add_view, which works on a copy read from its model. */
 struct Indexed
 {
     Ptr<HoughRecognizer> rec;
@@ -236,7 +236,7 @@ struct Indexed
         if (modelPath.empty())
             return;
         std::vector<String> files;
-        glob(modelPath + ".*.faiss", files, false);
+        glob(modelPath + ".*.data", files, false);
         files.push_back(modelPath);
         for (const String& f : files)
             std::remove(f.c_str());
@@ -302,10 +302,10 @@ void Index(benchmark::State& state, const String& engine, IndexOp op)
     if (e.heapBytesPerView >= 0)
         state.counters["heap_bytes_per_view"] = e.heapBytesPerView;
     state.counters["model_bytes_per_view"] = (double)e.model.size() / views;
-    std::vector<String> indexFile;
-    glob(e.modelPath + ".*.faiss", indexFile, false);
+    std::vector<String> dataFile;
+    glob(e.modelPath + ".*.data", dataFile, false);
     state.counters["file_bytes_per_view"] =
-        (fileBytes(e.modelPath) + (indexFile.empty() ? 0. : fileBytes(indexFile[0]))) / views;
+        (fileBytes(e.modelPath) + (dataFile.empty() ? 0. : fileBytes(dataFile[0]))) / views;
     e.db->match(s.desc, matches);
     state.counters["matches"] = (double)matches.size();
 }

@@ -165,8 +165,8 @@ def main(path, out):
                   "FAISS's default search parameters (`ViewDatabase::setIndex`). Milliseconds: train(), match() "
                   "of the query, adding one view to the trained database until it is searchable (the kd-tree is "
                   "rebuilt, FAISS grows in place), write() and read() of the model (in-memory YAML, a FAISS index "
-                  "inside it), and HoughRecognizer::save() and load() of it as YAML files (a FAISS index in "
-                  "its own file beside the model); the heap the trained database holds, the in-memory model's "
+                  "inside it), and HoughRecognizer::save() and load() of it as YAML files (the views' keypoints and "
+                  "descriptors, the kd-tree's trees or a FAISS index in a data file beside the model); the heap the trained database holds, the in-memory model's "
                   "size and the files' size, per view; the query's matches (recall).", "",
                   "| views | index | train ms | match ms | add view ms | save ms | load ms | save file ms | "
                   "load file ms | database KB per view | model KB per view | files KB per view | matches |",

@@ -33,7 +33,8 @@ public:
     virtual String description() const = 0;
     //! Rows [begin, end) as stored: exact for flat storage, decoded for compressed codes.
     virtual Mat reconstruct(int begin, int end) const = 0;
-    //! The engine's own serialisation (empty: the engine is rebuilt from the views instead).
+    /** The engine's own serialisation: a FAISS index whole, the kd-tree's trees without the
+    descriptors they index (empty: the engine is rebuilt from the views instead). */
     virtual std::vector<uchar> serialize() const = 0;
 };
 
@@ -50,8 +51,11 @@ template <typename F> void forRowBlocks(int rows, const F& search)
 
 /** The default engine for float descriptors: 4 randomised kd-trees over `data` (CV_32F, kept
 by reference, not copied), searched with 64 checks, as FlannBasedMatcher(KDTreeIndexParams(4),
-SearchParams(64)) would, built with a fixed seed. It cannot grow: the database rebuilds it. */
-std::unique_ptr<DescriptorIndex> createKdTreeIndex(const Mat& data);
+SearchParams(64)) would, built with a fixed seed, or read from `trees` (the bytes of its
+serialize() over the same `data`; throws when they are not trees over data of this size). It
+cannot grow: the database rebuilds it. */
+std::unique_ptr<DescriptorIndex> createKdTreeIndex(const Mat& data,
+                                                   const std::vector<uchar>& trees = std::vector<uchar>());
 
 //! Whether this build has the FAISS engine (CMake option RECOG3D_WITH_FAISS, libfaiss-dev).
 bool haveFaiss();
@@ -72,9 +76,10 @@ std::unique_ptr<DescriptorIndex> createFaissIndex(const String& description, con
 std::unique_ptr<DescriptorIndex> readFaissIndex(std::vector<uchar> bytes, const String& description,
                                                 const String& searchParameters, int type, int cols);
 
-/** ViewDatabase::write(), with a FAISS index (when the database has one) in the file
-`indexPath` instead of inside `fs`; the model names that file `indexName`. */
-void writeDatabase(const ViewDatabase& db, FileStorage& fs, const String& indexPath, const String& indexName);
+/** ViewDatabase::write(), with the views' keypoints and descriptors and a FAISS index (when the
+database has one) in the data file `dataPath` instead of inside `fs` (when that is not empty);
+the model names that file `dataName`. */
+void writeDatabase(const ViewDatabase& db, FileStorage& fs, const String& dataPath, const String& dataName);
 
 /** A readers-writer lock that lets a waiting writer in. std::shared_mutex (glibc's rwlock)
 lets readers in while a writer waits, so queries that follow each other without a pause kept

@@ -426,8 +426,9 @@ public:
 
     void write(FileStorage& fs) const CV_OVERRIDE { writeModel(fs, String(), String()); }
 
-    //! write(), with a FAISS index in the file `indexPath` (named `indexName` in the model); see save().
-    void writeModel(FileStorage& fs, const String& indexPath, const String& indexName) const
+    //! write(), with the views' features and a FAISS index in the data file `dataPath` (named
+    //! `dataName` in the model); see save().
+    void writeModel(FileStorage& fs, const String& dataPath, const String& dataName) const
     {
         writeFormatHeader(fs, getDefaultName(), kRecognizerFormatVersion);
         fs << "method" << method_ << "maxClusters" << maxClusters_ << "operatingThreshold" << operating_.threshold
@@ -448,7 +449,7 @@ public:
         writeChild(fs, "homography", homography_);
         writeChild(fs, "twoPlane", twoPlane_);
         fs << "database" << "{";
-        writeDatabase(*db_, fs, indexPath, indexName);
+        writeDatabase(*db_, fs, dataPath, dataName);
         fs << "}";
     }
 
@@ -1116,10 +1117,11 @@ void HoughRecognizer::save(const String& filename) const
     if (name.empty())
         CV_Error_(Error::StsBadArg, ("HoughRecognizer::save(%s): no file name", filename.c_str()));
     // Beside the target (a rename within one file system is atomic), ending as it does (the format).
-    // A FAISS index goes to a file of its own, named for this save, so the previous model keeps its own.
+    // The views' features and a FAISS index go to a data file named for this save, so the previous
+    // model keeps its own.
     const String token = format("%llx", (unsigned long long)getTickCount());
     const String partial = dir + "partial-" + token + "-" + name;
-    const String indexName = name + "." + token + ".faiss";
+    const String dataName = name + "." + token + ".data";
     const HoughRecognizerImpl* impl = dynamic_cast<const HoughRecognizerImpl*>(this);
     try
     {
@@ -1129,7 +1131,7 @@ void HoughRecognizer::save(const String& filename) const
                                         partial.c_str()));
         fs << getDefaultName() << "{";
         if (impl)
-            impl->writeModel(fs, dir + indexName, indexName);
+            impl->writeModel(fs, dir + dataName, dataName);
         else
             write(fs);
         fs << "}";
@@ -1151,26 +1153,30 @@ void HoughRecognizer::save(const String& filename) const
     catch (...)
     {
         std::remove(partial.c_str());
-        std::remove((dir + indexName).c_str());
+        std::remove((dir + dataName).c_str());
         throw;
     }
     if (std::rename(partial.c_str(), filename.c_str()) != 0)
     {
         const int error = errno;
         std::remove(partial.c_str());
-        std::remove((dir + indexName).c_str());
+        std::remove((dir + dataName).c_str());
         CV_Error_(Error::StsError, ("HoughRecognizer::save(%s): cannot replace it: %s", filename.c_str(),
                                     std::strerror(error)));
     }
-    // The index files of the models this one replaced: <name>.<hex digits>.faiss.
-    std::vector<String> indexFiles;
-    glob((dir.empty() ? String("./") : dir) + name + ".*.faiss", indexFiles, false);
-    for (const String& f : indexFiles)
+    // The data files of the models this one replaced, <name>.<hex digits>.data, and the index
+    // files of models of format 5, <name>.<hex digits>.faiss.
+    for (const String ext : { ".data", ".faiss" })
     {
-        const String base = f.substr(folderOf(f).size());
-        const String middle = base.substr(name.size() + 1, base.size() - name.size() - 7);
-        if (base != indexName && !middle.empty() && middle.find_first_not_of("0123456789abcdef") == String::npos)
-            std::remove(f.c_str());
+        std::vector<String> files;
+        glob((dir.empty() ? String("./") : dir) + name + ".*" + ext, files, false);
+        for (const String& f : files)
+        {
+            const String base = f.substr(folderOf(f).size());
+            const String middle = base.substr(name.size() + 1, base.size() - name.size() - 1 - ext.size());
+            if (base != dataName && !middle.empty() && middle.find_first_not_of("0123456789abcdef") == String::npos)
+                std::remove(f.c_str());
+        }
     }
 }
 

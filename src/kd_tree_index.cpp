@@ -11,6 +11,8 @@
 
 #include <opencv2/flann.hpp>
 
+#include <cstdio>
+
 namespace cv {
 namespace recog3d {
 namespace {
@@ -18,17 +20,22 @@ namespace {
 class KdTreeIndex CV_FINAL : public DescriptorIndex
 {
 public:
-    explicit KdTreeIndex(const Mat& data) : data_(data)
+    KdTreeIndex(const Mat& data, const std::vector<uchar>& trees) : data_(data)
     {
         CV_Assert(data_.type() == CV_32F && data_.isContinuous());
+        const cvflann::Matrix<float> rows(data_.ptr<float>(), (size_t)data_.rows, (size_t)data_.cols);
+        tree_.reset(new Tree(rows, cvflann::KDTreeIndexParams(4)));
+        if (!trees.empty())
+        {
+            readTrees(trees);
+            return;
+        }
         // FLANN's randomised kd-trees draw from cv::theRNG(): a fixed seed makes training
         // repeatable; the caller's generator state is restored afterwards.
         const RNG saved = theRNG();
         theRNG() = RNG(0x5eed);
         try
         {
-            const cvflann::Matrix<float> rows(data_.ptr<float>(), (size_t)data_.rows, (size_t)data_.cols);
-            tree_.reset(new Tree(rows, cvflann::KDTreeIndexParams(4)));
             tree_->buildIndex();
         }
         catch (...)
@@ -62,9 +69,45 @@ public:
     int rows() const CV_OVERRIDE { return data_.rows; }
     String description() const CV_OVERRIDE { return String(); }
     Mat reconstruct(int begin, int end) const CV_OVERRIDE { return data_.rowRange(begin, end); }
-    std::vector<uchar> serialize() const CV_OVERRIDE { return std::vector<uchar>(); }
+    //! FLANN's header (which names the data's size) and trees, as cvflann writes them to a file.
+    std::vector<uchar> serialize() const CV_OVERRIDE
+    {
+        TempFile f;
+        cvflann::save_header(f.file, *tree_);
+        tree_->saveIndex(f.file);
+        std::vector<uchar> bytes((size_t)std::ftell(f.file));
+        std::rewind(f.file);
+        if (std::fread(bytes.data(), 1, bytes.size(), f.file) != bytes.size())
+            CV_Error(Error::StsError, "KdTreeIndex: cannot read back the serialised trees");
+        return bytes;
+    }
 
 private:
+    //! cvflann reads and writes a FILE*: a temporary file, closed (and so removed) with this.
+    struct TempFile
+    {
+        FILE* file = std::tmpfile();
+        TempFile()
+        {
+            if (!file)
+                CV_Error(Error::StsError, "KdTreeIndex: cannot create a temporary file for the trees");
+        }
+        ~TempFile() { std::fclose(file); }
+    };
+
+    void readTrees(const std::vector<uchar>& bytes)
+    {
+        TempFile f;
+        if (std::fwrite(bytes.data(), 1, bytes.size(), f.file) != bytes.size())
+            CV_Error(Error::StsError, "KdTreeIndex: cannot write the trees to a temporary file");
+        std::rewind(f.file);
+        const cvflann::IndexHeader header = cvflann::load_header(f.file);
+        if (header.data_type != cvflann::FLANN_FLOAT32 || header.index_type != cvflann::FLANN_INDEX_KDTREE ||
+            header.rows != (size_t)data_.rows || header.cols != (size_t)data_.cols)
+            CV_Error(Error::StsParseError, "KdTreeIndex: the stored trees are not trees over these descriptors");
+        tree_->loadIndex(f.file);
+    }
+
     typedef cvflann::Index<cvflann::L2<float> > Tree;
     Mat data_;
     std::unique_ptr<Tree> tree_;
@@ -72,9 +115,9 @@ private:
 
 } // namespace
 
-std::unique_ptr<DescriptorIndex> createKdTreeIndex(const Mat& data)
+std::unique_ptr<DescriptorIndex> createKdTreeIndex(const Mat& data, const std::vector<uchar>& trees)
 {
-    return std::unique_ptr<DescriptorIndex>(new KdTreeIndex(data));
+    return std::unique_ptr<DescriptorIndex>(new KdTreeIndex(data, trees));
 }
 
 } // namespace recog3d

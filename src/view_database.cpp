@@ -19,6 +19,7 @@
 #include "persistence.hpp"
 #include "descriptor_index.hpp"
 
+#include <opencv2/core/utils/filesystem.hpp>
 #include <opencv2/core/utils/logger.hpp>
 
 #include <cerrno>
@@ -40,15 +41,147 @@ using namespace recog3d;
 // 3: distinctiveness, the training-side ratio test.
 // 4: the index engine, its FAISS index (indexData) and removed views.
 // 5: the FAISS index may be in a file beside the model (indexData.file).
-const int kDatabaseFormatVersion = 5;
+// 6: save() puts the views' keypoints and descriptors, and a FAISS index, in a data file beside the model.
+const int kDatabaseFormatVersion = 6;
 // Beyond this many labels per query keypoint (k = 3 x as many neighbours) the ratio test no longer tests.
 const int kMaxLabelsPerKeypoint = 100;
 // The most neighbours one query descriptor fetches, knn or 3 x labels per keypoint: each query row
 // holds k of them, so an unbounded k (a corrupt model's) would fetch every training descriptor.
 const int kMaxKnn = 3 * kMaxLabelsPerKeypoint;
+// The widest descriptor a data file may claim, in elements (SIFT's are 128 wide).
+const int kMaxDescriptorCols = 1 << 16;
 
-// The first bytes of a model's index file; the bytes of DescriptorIndex::serialize() follow.
+// The first bytes of a model's data file (format 6), and of a format 5 model's index file.
+const char kDataFileMagic[] = "recog3d model data 1\n";
 const char kIndexFileMagic[] = "recog3d FAISS index 1\n";
+// The data file holds keypoints as their bytes.
+static_assert(std::is_trivially_copyable<KeyPoint>::value && sizeof(KeyPoint) == 28, "KeyPoint is 7 plain fields");
+
+//! FNV-1a: a stored index or data file that was damaged, or swapped for another, is refused.
+class Checksum
+{
+public:
+    void add(const void* data, size_t n)
+    {
+        for (const uchar *p = (const uchar*)data, *end = p + n; p != end; ++p)
+            h_ = (h_ ^ *p) * 1099511628211ull;
+    }
+    String hex() const { return format("%016llx", (unsigned long long)h_); }
+
+private:
+    uint64_t h_ = 1469598103934665603ull;
+};
+
+String checksum(const std::vector<uchar>& bytes)
+{
+    Checksum c;
+    c.add(bytes.data(), bytes.size());
+    return c.hex();
+}
+
+/** Opens a file that starts with `magic` (a recog3d data or index file), positioned after it;
+`size` is what follows the magic. A missing file or another magic throws. */
+std::ifstream openDataFile(const String& path, const char* magic, size_t& size)
+{
+    std::ifstream in(path, std::ios::binary | std::ios::ate);
+    if (!in)
+        CV_Error_(Error::StsParseError, ("ViewDatabase::read: cannot open the model's data file %s", path.c_str()));
+    const size_t length = std::strlen(magic), total = (size_t)in.tellg();
+    std::vector<char> header(length);
+    in.seekg(0);
+    if (total < length || !in.read(header.data(), length) || std::memcmp(header.data(), magic, length) != 0)
+        CV_Error_(Error::StsParseError, ("ViewDatabase::read: %s is not a recog3d data file of this model",
+                                         path.c_str()));
+    size = total - length;
+    return in;
+}
+
+/** A model's data file as save() writes it, bytes appended in order. Destroyed before finish(),
+after a throw, it removes the file. */
+class DataWriter
+{
+public:
+    explicit DataWriter(const String& path) : path_(path), f_(std::fopen(path.c_str(), "wb"))
+    {
+        if (!f_)
+            CV_Error_(Error::StsError, ("ViewDatabase: cannot write the data file %s: %s", path.c_str(),
+                                        std::strerror(errno)));
+        ok_ = std::fputs(kDataFileMagic, f_) >= 0;
+    }
+    ~DataWriter()
+    {
+        if (!f_)
+            return;
+        std::fclose(f_);
+        std::remove(path_.c_str());
+    }
+    void write(const void* data, size_t n)
+    {
+        ok_ = ok_ && (n == 0 || std::fwrite(data, 1, n, f_) == n);
+        sum_.add(data, n);
+    }
+    //! Closes the file and returns its checksum; a failed or short write throws.
+    String finish()
+    {
+        const int error = errno;
+        const bool closed = std::fclose(f_) == 0;
+        f_ = nullptr;
+        if (!closed || !ok_)
+        {
+            std::remove(path_.c_str());
+            CV_Error_(Error::StsError, ("ViewDatabase: writing the data file %s failed: %s", path_.c_str(),
+                                        std::strerror(ok_ ? errno : error)));
+        }
+        return sum_.hex();
+    }
+
+private:
+    String path_;
+    FILE* f_;
+    bool ok_;
+    Checksum sum_;
+};
+
+//! A model's data file read in the order DataWriter wrote it, never past its end.
+class DataReader
+{
+public:
+    explicit DataReader(const String& path) : path_(path), in_(openDataFile(path, kDataFileMagic, left_)) {}
+    //! Throws unless `n` more bytes are there.
+    void check(size_t n) const
+    {
+        if (n > left_)
+            CV_Error_(Error::StsParseError, ("ViewDatabase::read: the data file %s ends before the model's views "
+                                             "and index do", path_.c_str()));
+    }
+    void read(void* data, size_t n)
+    {
+        check(n);
+        if (!in_.read((char*)data, n))
+            CV_Error_(Error::StsParseError, ("ViewDatabase::read: cannot read the data file %s", path_.c_str()));
+        left_ -= n;
+        sum_.add(data, n);
+    }
+    std::vector<uchar> rest()
+    {
+        std::vector<uchar> bytes(left_);
+        read(bytes.data(), bytes.size());
+        return bytes;
+    }
+    //! Throws unless everything was read and its checksum is `expected`.
+    void verify(const String& expected) const
+    {
+        if (left_ != 0 || sum_.hex() != expected)
+            CV_Error_(Error::StsParseError, ("ViewDatabase::read: the data file %s does not match its model's "
+                                             "checksum (a damaged or foreign file)", path_.c_str()));
+    }
+
+private:
+    String path_;
+    size_t left_ = 0;
+    std::ifstream in_;
+    Checksum sum_;
+};
 
 Ptr<Feature2D> featuresByName(const String& name)
 {
@@ -109,11 +242,17 @@ public:
         return view;
     }
 
-    /** Builds the index from every view that has descriptors and is not removed. A view whose
-    descriptors live only in a FAISS index is read back from it first. */
     void train() CV_OVERRIDE
     {
         std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        build(std::vector<uchar>());
+    }
+
+    /** Builds the index from every view that has descriptors and is not removed. A view whose
+    descriptors live only in a FAISS index is read back from it first. The kd-tree is read from
+    `kdTrees` instead, when given (a model's, see serialize()). */
+    void build(const std::vector<uchar>& kdTrees)
+    {
         std::vector<Mat> used;
         std::vector<int> usedViews;
         for (size_t v = 0; v < labels_.size(); v++)
@@ -144,7 +283,7 @@ public:
             Mat merged;
             vconcat(used, merged);
             if (indexDescription_.empty())
-                index_ = createKdTreeIndex(merged);
+                index_ = createKdTreeIndex(merged, kdTrees);
             else
             {
                 index_ = createFaissIndex(indexDescription_, indexParameters_, merged.type(), merged.cols, merged);
@@ -359,9 +498,9 @@ public:
 
     void write(FileStorage& fs) const CV_OVERRIDE { writeModel(fs, String(), String()); }
 
-    /** write(), with a FAISS index in the file `indexPath` instead of inside `fs` when that is
-    not empty; the model names the file `indexName`. */
-    void writeModel(FileStorage& fs, const String& indexPath, const String& indexName) const
+    /** write(), with the views' keypoints and descriptors and a FAISS index in the data file
+    `dataPath` instead of inside `fs` when that is not empty; the model names the file `dataName`. */
+    void writeModel(FileStorage& fs, const String& dataPath, const String& dataName) const
     {
         std::shared_lock<ViewsMutex> lock(*stateMutex_);
         writeFormatHeader(fs, getDefaultName(), kDatabaseFormatVersion);
@@ -372,8 +511,10 @@ public:
         fs << "featureParameters" << "{";
         features_->write(fs);
         fs << "}";
+        std::unique_ptr<DataWriter> data(dataPath.empty() ? nullptr : new DataWriter(dataPath));
         // A FAISS index is stored as it is, and the views it holds are written without descriptors.
-        const std::vector<uchar> bytes = index_ ? index_->serialize() : std::vector<uchar>();
+        const bool kdTree = index_ && indexDescription_.empty();
+        const std::vector<uchar> bytes = index_ && !kdTree ? index_->serialize() : std::vector<uchar>();
         fs << "views" << "[";
         for (size_t v = 0; v < labels_.size(); v++)
         {
@@ -381,26 +522,49 @@ public:
             if (removed_[v])
                 fs << "removed" << 1;
             const bool inIndex = !bytes.empty() && firstRow_[v] >= 0;
-            fs << "keypoints" << keypoints_[v];
-            fs << "descriptors" << (inIndex ? Mat() : getViewDescriptors((int)v)) << "}";
+            Mat desc = inIndex ? Mat() : getViewDescriptors((int)v);
+            if (!desc.isContinuous())
+                desc = desc.clone();
+            if (data)
+            {
+                fs << "descriptorRows" << desc.rows;
+                data->write(keypoints_[v].data(), keypoints_[v].size() * sizeof(KeyPoint));
+                data->write(desc.data, desc.total() * desc.elemSize());
+            }
+            else
+                fs << "keypoints" << keypoints_[v] << "descriptors" << desc;
+            fs << "}";
         }
         fs << "]";
-        if (bytes.empty())
+        if (!bytes.empty())
+        {
+            fs << "indexData" << "{" << "trained" << (int)trained_ << "type" << descType_ << "cols" << descCols_;
+            fs << "views" << matcherView_ << "starts" << viewStart_;
+            if (data)
+                data->write(bytes.data(), bytes.size());  // the rest of the data file
+            else
+            {
+                fs << "checksum" << checksum(bytes) << "bytes" << "[:";
+                fs.writeRaw("u", bytes.data(), bytes.size());
+                fs << "]";
+            }
+            fs << "}";
+        }
+        if (!data)
             return;
-        fs << "indexData" << "{" << "trained" << (int)trained_ << "type" << descType_ << "cols" << descCols_;
-        fs << "views" << matcherView_ << "starts" << viewStart_ << "checksum" << checksum(bytes);
-        if (indexPath.empty())
+        // The kd-tree's trees follow the views when they index exactly the views written: trained,
+        // and no view removed since.
+        bool kdTrees = kdTree && trained_;
+        for (int v : matcherView_)
+            kdTrees = kdTrees && !removed_[v];
+        if (kdTrees)
         {
-            fs << "bytes" << "[:";
-            fs.writeRaw("u", bytes.data(), bytes.size());
-            fs << "]";
+            const std::vector<uchar> trees = index_->serialize();
+            data->write(trees.data(), trees.size());
         }
-        else
-        {
-            writeIndexFile(indexPath, bytes);
-            fs << "file" << indexName;
-        }
-        fs << "}";
+        // The name beside the model, and the whole path for a read() that does not know the model's folder.
+        fs << "data" << "{" << "file" << dataName << "type" << descType_ << "cols" << descCols_ << "kdTrees"
+           << (int)kdTrees << "checksum" << data->finish() << "path" << utils::fs::canonical(dataPath) << "}";
     }
 
     /** Validates everything into a new database first and takes its contents only then, so a
@@ -424,6 +588,22 @@ public:
         FileNode views = fn["views"];
         if (!views.isNone() && !views.isSeq())
             CV_Error(Error::StsParseError, "ViewDatabase::read: 'views' must be a sequence");
+        const FileNode dataNode = fn["data"];
+        std::unique_ptr<DataReader> data;
+        int dataType = -1, dataCols = 0;
+        if (!dataNode.empty())
+        {
+            String file = modelDir + readOr(dataNode, "file", String());
+            const String path = readOr(dataNode, "path", String());
+            if (modelDir.empty() && !path.empty() && !utils::fs::exists(file))
+                file = path;
+            data.reset(new DataReader(file));
+            readRequired(dataNode, "type", dataType);
+            readRequired(dataNode, "cols", dataCols);
+            if ((dataType != -1 || dataCols != 0) &&
+                ((dataType != CV_32F && dataType != CV_8U) || dataCols <= 0 || dataCols > kMaxDescriptorCols))
+                CV_Error(Error::StsParseError, "ViewDatabase::read: the data file's descriptor type is malformed");
+        }
         for (FileNodeIterator it = views.begin(); it != views.end(); ++it)
         {
             const FileNode& vn = *it;
@@ -437,8 +617,13 @@ public:
             readRequired(vn, "label", label);
             readRequired(vn, "size", size);
             readRequired(vn, "count", count);
-            readRequired(vn, "keypoints", kps);
-            readRequired(vn, "descriptors", desc);
+            if (data)
+                readViewData(*data, vn, count, dataType, dataCols, kps, desc);
+            else
+            {
+                readRequired(vn, "keypoints", kps);
+                readRequired(vn, "descriptors", desc);
+            }
             if (count != (int)kps.size() || (!desc.empty() && desc.rows != count))
                 CV_Error_(Error::StsParseError, ("ViewDatabase::read: view %d claims %d keypoints, holds %d keypoints "
                                                  "and %d descriptors",
@@ -453,7 +638,20 @@ public:
             if (readOr(vn, "removed", 0))
                 next.markRemoved(next.getNumViews() - 1);
         }
-        next.readIndex(fn["indexData"], modelDir);
+        std::vector<uchar> indexBytes;
+        if (data)
+        {
+            indexBytes = data->rest();
+            data->verify(readOr(dataNode, "checksum", String()));
+        }
+        if (data && readOr(dataNode, "kdTrees", 0))
+        {
+            if (!fn["indexData"].empty() || !next.indexDescription_.empty() || indexBytes.empty())
+                CV_Error(Error::StsParseError, "ViewDatabase::read: the model's kd-trees are malformed or missing");
+            next.build(indexBytes);
+        }
+        else
+            next.readIndex(fn["indexData"], modelDir, data ? &indexBytes : nullptr);
         for (int v = 0; v < next.getNumViews(); v++)
             if (!next.keypoints_[v].empty() && next.descriptors_[v].empty() && next.firstRow_[v] < 0)
                 CV_Error_(Error::StsParseError, ("ViewDatabase::read: view %d has keypoints but no descriptors", v));
@@ -517,13 +715,40 @@ private:
         desc = selectRows(desc, keep);
     }
 
-    /** The FAISS index of a model (its "indexData" node, or the file it names), checked against
-    the views read before it: the checksum, the engine's type and width, and each indexed view's
-    row count. */
-    void readIndex(const FileNode& node, const String& modelDir)
+    /** A view's keypoints and descriptors from a model's data file; `count` is the view's, the
+    descriptors' type and width the data file's. */
+    static void readViewData(DataReader& data, const FileNode& vn, int count, int type, int cols,
+                             std::vector<KeyPoint>& kps, Mat& desc)
+    {
+        int rows = -1;
+        readRequired(vn, "descriptorRows", rows);
+        if (count < 0 || (rows != 0 && (rows != count || type < 0)))
+            CV_Error(Error::StsParseError, "ViewDatabase::read: a view's keypoint or descriptor count is malformed");
+        std::vector<KeyPoint> k;  // filled only after its bytes are known to be there
+        Mat d;
+        data.check((size_t)count * sizeof(KeyPoint) + (rows > 0 ? (size_t)rows * cols * CV_ELEM_SIZE(type) : 0));
+        k.resize(count);
+        data.read(k.data(), k.size() * sizeof(KeyPoint));
+        if (rows > 0)
+        {
+            d.create(rows, cols, type);
+            data.read(d.data, d.total() * d.elemSize());
+        }
+        kps.swap(k);
+        desc = d;
+    }
+
+    /** The FAISS index of a model (its "indexData" node, or the file it names, or the rest of
+    the model's data file, `dataBytes`), checked against the views read before it: the
+    checksum, the engine's type and width, and each indexed view's row count. */
+    void readIndex(const FileNode& node, const String& modelDir, std::vector<uchar>* dataBytes)
     {
         if (node.empty())
+        {
+            if (dataBytes && !dataBytes->empty())
+                CV_Error(Error::StsParseError, "ViewDatabase::read: the data file holds more than the model's views");
             return;
+        }
         if (!node.isMap())
             CV_Error(Error::StsParseError, "ViewDatabase::read: 'indexData' must be a map");
         std::vector<int> views, starts;
@@ -533,22 +758,33 @@ private:
         readRequired(node, "cols", cols);
         readRequired(node, "views", views);
         readRequired(node, "starts", starts);
-        readRequired(node, "checksum", sum);
-        const String file = readOr(node, "file", String());
-        const FileNode raw = node["bytes"];
-        if (file.empty() && !raw.isSeq())
-            CV_Error(Error::StsParseError, "ViewDatabase::read: 'indexData' has neither 'bytes' nor 'file'");
         std::vector<uchar> bytes;
-        if (file.empty())
-        {
-            bytes.resize(raw.size());
-            raw.readRaw("u", bytes.data(), bytes.size());
-        }
+        if (dataBytes)  // the data file's checksum covered it
+            bytes.swap(*dataBytes);
         else
-            bytes = readIndexFile(modelDir + file);
-        if (checksum(bytes) != sum)
-            CV_Error(Error::StsParseError, "ViewDatabase::read: the stored index does not match its checksum "
-                                           "(a damaged or foreign index)");
+        {
+            readRequired(node, "checksum", sum);
+            const String file = readOr(node, "file", String());
+            const FileNode raw = node["bytes"];
+            if (file.empty() && !raw.isSeq())
+                CV_Error(Error::StsParseError, "ViewDatabase::read: 'indexData' has neither 'bytes' nor 'file'");
+            if (file.empty())
+            {
+                bytes.resize(raw.size());
+                raw.readRaw("u", bytes.data(), bytes.size());
+            }
+            else
+            {
+                size_t size = 0;
+                std::ifstream in = openDataFile(modelDir + file, kIndexFileMagic, size);
+                bytes.resize(size);
+                if (!in.read((char*)bytes.data(), bytes.size()))
+                    CV_Error_(Error::StsParseError, ("ViewDatabase::read: cannot read %s", file.c_str()));
+            }
+            if (checksum(bytes) != sum)
+                CV_Error(Error::StsParseError, "ViewDatabase::read: the stored index does not match its checksum "
+                                               "(a damaged or foreign index)");
+        }
         if (starts.size() != views.size() + 1 || starts[0] != 0)
             CV_Error(Error::StsParseError, "ViewDatabase::read: the index's view ranges are malformed");
         if (descType_ >= 0 && (type != descType_ || cols != descCols_))
@@ -577,52 +813,6 @@ private:
             findOtherLabelDistances();
             trained_ = true;
         }
-    }
-
-    //! Writes kIndexFileMagic and `bytes` to `path`; a failed or short write throws and removes the file.
-    static void writeIndexFile(const String& path, const std::vector<uchar>& bytes)
-    {
-        FILE* f = std::fopen(path.c_str(), "wb");
-        if (!f)
-            CV_Error_(Error::StsError, ("ViewDatabase: cannot write the index file %s: %s", path.c_str(),
-                                        std::strerror(errno)));
-        const size_t magic = sizeof(kIndexFileMagic) - 1;
-        bool written = std::fwrite(kIndexFileMagic, 1, magic, f) == magic;
-        written = written && std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-        const int error = errno;
-        if (std::fclose(f) != 0 || !written)
-        {
-            std::remove(path.c_str());
-            CV_Error_(Error::StsError, ("ViewDatabase: writing the index file %s failed: %s", path.c_str(),
-                                        std::strerror(written ? errno : error)));
-        }
-    }
-
-    //! The bytes that writeIndexFile() wrote to `path`.
-    static std::vector<uchar> readIndexFile(const String& path)
-    {
-        std::ifstream in(path, std::ios::binary | std::ios::ate);
-        if (!in)
-            CV_Error_(Error::StsParseError, ("ViewDatabase::read: cannot open the model's index file %s",
-                                             path.c_str()));
-        const size_t magic = sizeof(kIndexFileMagic) - 1, size = (size_t)in.tellg();
-        char header[sizeof(kIndexFileMagic)] = { 0 };
-        in.seekg(0);
-        if (size < magic || !in.read(header, magic) || std::memcmp(header, kIndexFileMagic, magic) != 0)
-            CV_Error_(Error::StsParseError, ("ViewDatabase::read: %s is not a recog3d index file", path.c_str()));
-        std::vector<uchar> bytes(size - magic);
-        if (!in.read((char*)bytes.data(), bytes.size()))
-            CV_Error_(Error::StsParseError, ("ViewDatabase::read: cannot read the index file %s", path.c_str()));
-        return bytes;
-    }
-
-    //! FNV-1a over the bytes: a stored index that was damaged, or swapped for another, is refused.
-    static String checksum(const std::vector<uchar>& bytes)
-    {
-        uint64_t h = 1469598103934665603ull;
-        for (uchar b : bytes)
-            h = (h ^ b) * 1099511628211ull;
-        return format("%016llx", (unsigned long long)h);
     }
 
     void checkViewFeatures(const std::vector<KeyPoint>& keypoints, const Mat& desc, Size imageSize) const
@@ -879,11 +1069,11 @@ private:
 
 namespace recog3d {
 
-void writeDatabase(const ViewDatabase& db, FileStorage& fs, const String& indexPath, const String& indexName)
+void writeDatabase(const ViewDatabase& db, FileStorage& fs, const String& dataPath, const String& dataName)
 {
     const ViewDatabaseImpl* impl = dynamic_cast<const ViewDatabaseImpl*>(&db);
     if (impl)
-        impl->writeModel(fs, indexPath, indexName);
+        impl->writeModel(fs, dataPath, dataName);
     else
         db.write(fs);
 }

@@ -286,14 +286,13 @@ TEST(Recog3D_HoughRecognizer, bad_input)
     EXPECT_THROW(rec->setIntrinsics(Matx33d::zeros()), cv::Exception);
     EXPECT_THROW(rec->setIntrinsics(Matx33d(1, 0, 0, 0, std::nan(""), 0, 0, 0, 1)), cv::Exception);
 
-    // Corrupt, truncated and wrong-version model files.
+    // Corrupt, truncated and wrong-version model files, the views' features inside the model.
     const std::string path = cv::tempfile(".yml");
-    rec->save(path);
-    std::string text;
-    {
-        std::ifstream in(path);
-        text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    }
+    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
+    fs << rec->getDefaultName() << "{";
+    rec->write(fs);
+    fs << "}";
+    const std::string text = fs.releaseAndGetString();
     auto loadText = [&](const std::string& t) {
         {
             std::ofstream out(path);

@@ -1,9 +1,9 @@
 // This file is part of the recog3d module. It is subject to the license terms
 // in the LICENSE file found in the top-level directory of this distribution.
 //
-// HoughRecognizer over a FAISS index: the detections of exact search, views added after
-// train(), and models that keep their index. Skipped (after checking the refusal) in a
-// build without FAISS.
+// HoughRecognizer over a FAISS index: the detections of exact search and views added after
+// train() (skipped, after checking the refusal, in a build without FAISS); and models that keep
+// their views and index in a data file beside them.
 #include "test_precomp.hpp"
 #include "test_recognizer_scenes.hpp"
 
@@ -90,92 +90,218 @@ TEST(Recog3D_HoughRecognizer, faiss_index_gives_the_detections_of_exact_search)
     EXPECT_EQ((std::vector<String>{ "first" }), labelsOf(grown));
 }
 
-//! The index files beside the model `path` (<name>.<token>.faiss).
-std::vector<String> indexFilesOf(const std::string& path)
+//! The data files beside the model `path` (<name>.<token>.data).
+std::vector<String> dataFilesOf(const std::string& path)
 {
     std::vector<String> found;
-    glob(path + ".*.faiss", found, false);
+    glob(path + ".*.data", found, false);
     return found;
 }
 
-// save() puts a FAISS index in a file of its own beside the model, in every format; load()
-// reads it back and rebuilds nothing (the database is read trained), with the same
-// detections. Saving again replaces that file; a damaged or missing one is refused.
-TEST(Recog3D_HoughRecognizer, model_keeps_its_faiss_index_beside_it)
+//! Changes one byte in the middle of `path`, or cuts the file at its middle.
+void damageFile(const String& path, bool cut)
 {
-    if (!faissRefusedUnlessBuilt())
-        return;
-    const TwoObjects scene;
-    Ptr<HoughRecognizer> rec = twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "HNSW16", true);
-    std::vector<Detection> expected, got;
-    rec->recognize(scene.query, expected);
-    ASSERT_EQ(2u, expected.size());
-    for (const char* ext : { ".yml", ".xml.gz", ".json" })
-    {
-        const std::string path = cv::tempfile(ext);
-        rec->save(path);
-        const std::vector<String> first = indexFilesOf(path);
-        ASSERT_EQ(1u, first.size()) << ext;
-        Ptr<HoughRecognizer> back = HoughRecognizer::load(path);
-        EXPECT_EQ("HNSW16", back->getDatabase()->getIndex()) << ext;
-        EXPECT_TRUE(back->getDatabase()->isTrained()) << ext;
-        back->recognize(scene.query, got);
-        expectSameDetections(expected, got, ext);
-        // Saved again: one index file, the new one.
-        back->save(path);
-        const std::vector<String> second = indexFilesOf(path);
-        ASSERT_EQ(1u, second.size()) << ext;
-        EXPECT_NE(first[0], second[0]) << ext;
-        HoughRecognizer::load(path)->recognize(scene.query, got);
-        expectSameDetections(expected, got, ext);
-        // One byte changed in the middle of the index file, then the file gone.
-        {
-            std::fstream f(second[0], std::ios::in | std::ios::out | std::ios::binary);
-            f.seekg(0, std::ios::end);
-            const std::streamoff middle = f.tellg() / 2;
-            f.seekg(middle);
-            const char c = (char)f.get();
-            f.seekp(middle);
-            f.put((char)(c ^ 0x5a));
-        }
-        EXPECT_THROW(HoughRecognizer::load(path), cv::Exception) << ext;
-        std::remove(second[0].c_str());
-        try
-        {
-            HoughRecognizer::load(path);
-            ADD_FAILURE() << ext << ": a model without its index file loaded";
-        }
-        catch (const cv::Exception& e)
-        {
-            EXPECT_NE(std::string::npos, e.err.find(second[0].substr(second[0].find_last_of('/') + 1))) << e.err;
-        }
-        std::remove(path.c_str());
-    }
-    // Written into one FileStorage (Algorithm::write()), the model holds the index itself.
-    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
-    fs << rec->getDefaultName() << "{";
-    rec->write(fs);
-    fs << "}";
-    HoughRecognizer::loadFromString(fs.releaseAndGetString())->recognize(scene.query, got);
-    expectSameDetections(expected, got, "in memory");
+    std::ifstream in(path, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    in.close();
+    if (cut)
+        bytes.resize(bytes.size() / 2);
+    else
+        bytes[bytes.size() / 2] ^= 0x5a;
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
 }
 
-// A save that fails after writing the index file (its target is a folder, which the written
-// model cannot replace) removes that file and leaves the other models' index files alone.
-TEST(Recog3D_HoughRecognizer, failed_save_removes_its_index_file)
+// save() puts the views' keypoints and descriptors, and a FAISS index, in a data file beside
+// the model, in every format, for the kd-tree and FAISS alike; load() reads them back with the
+// same detections, a FAISS index already trained. Saving again replaces that file; a damaged,
+// cut or missing one is refused.
+TEST(Recog3D_HoughRecognizer, model_keeps_its_views_and_index_beside_it)
+{
+    const TwoObjects scene;
+    std::vector<String> engines = { "" };
+    if (faissRefusedUnlessBuilt())
+        engines.push_back("HNSW16");
+    for (const String& engine : engines)
+    {
+        Ptr<HoughRecognizer> rec = twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), engine, !engine.empty());
+        std::vector<Detection> expected, got;
+        rec->recognize(scene.query, expected);
+        ASSERT_EQ(2u, expected.size()) << engine;
+        for (const char* ext : { ".yml", ".xml.gz", ".json" })
+        {
+            const std::string path = cv::tempfile(ext), what = engine + ext;
+            rec->save(path);
+            const std::vector<String> first = dataFilesOf(path);
+            ASSERT_EQ(1u, first.size()) << what;
+            Ptr<HoughRecognizer> back = HoughRecognizer::load(path);
+            EXPECT_EQ(engine, back->getDatabase()->getIndex()) << what;
+            EXPECT_TRUE(back->getDatabase()->isTrained()) << what;
+            for (int v = 0; v < 3; v++)
+            {
+                const Ptr<ViewDatabase> a = rec->getDatabase(), b = back->getDatabase();
+                const std::vector<KeyPoint> ka = a->getViewKeypoints(v), kb = b->getViewKeypoints(v);
+                ASSERT_EQ(ka.size(), kb.size()) << what;
+                for (size_t i = 0; i < ka.size(); i++)
+                    ASSERT_TRUE(ka[i].pt == kb[i].pt && ka[i].size == kb[i].size && ka[i].angle == kb[i].angle &&
+                                ka[i].octave == kb[i].octave) << what;
+                EXPECT_EQ(0, cv::norm(a->getViewDescriptors(v), b->getViewDescriptors(v), NORM_INF)) << what;
+            }
+            back->recognize(scene.query, got);
+            expectSameDetections(expected, got, what);
+            if (std::string(ext) == ".yml")  // a model that claims another keypoint count than its data file holds
+            {
+                std::ifstream in(path);
+                std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+                const size_t c = text.find("count: ");
+                ASSERT_NE(std::string::npos, c);
+                text.replace(c, 7, "count: 1");
+                const std::string lying = path + ".lying.yml";
+                std::ofstream(lying) << text;
+                EXPECT_THROW(HoughRecognizer::load(lying), cv::Exception);
+                std::remove(lying.c_str());
+            }
+            // Saved again: one data file, the new one.
+            back->save(path);
+            const std::vector<String> second = dataFilesOf(path);
+            ASSERT_EQ(1u, second.size()) << what;
+            EXPECT_NE(first[0], second[0]) << what;
+            HoughRecognizer::load(path)->recognize(scene.query, got);
+            expectSameDetections(expected, got, what);
+            // One byte changed in the middle of the data file, the file cut, then the file gone.
+            damageFile(second[0], false);
+            EXPECT_THROW(HoughRecognizer::load(path), cv::Exception) << what;
+            back->save(path);
+            damageFile(dataFilesOf(path)[0], true);
+            EXPECT_THROW(HoughRecognizer::load(path), cv::Exception) << what;
+            const String third = dataFilesOf(path)[0];
+            std::remove(third.c_str());
+            try
+            {
+                HoughRecognizer::load(path);
+                ADD_FAILURE() << what << ": a model without its data file loaded";
+            }
+            catch (const cv::Exception& e)
+            {
+                EXPECT_NE(std::string::npos, e.err.find(third.substr(third.find_last_of('/') + 1))) << e.err;
+            }
+            std::remove(path.c_str());
+        }
+        // Written into one FileStorage (Algorithm::write()), the model holds its views and index itself.
+        FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
+        fs << rec->getDefaultName() << "{";
+        rec->write(fs);
+        fs << "}";
+        HoughRecognizer::loadFromString(fs.releaseAndGetString())->recognize(scene.query, got);
+        expectSameDetections(expected, got, engine + " in memory");
+    }
+}
+
+//! The text of the model file `path`.
+std::string fileText(const std::string& path)
+{
+    std::ifstream in(path);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+// The kd-tree's trees are saved in the data file when they index exactly the views saved, and
+// load() reads them instead of building them; after a view is removed they are not saved, and
+// load() builds the trees again. Either way the loaded database matches as the saved one does
+// once trained.
+TEST(Recog3D_HoughRecognizer, model_keeps_its_kd_trees_while_they_fit_its_views)
+{
+    const TwoObjects scene;
+    Ptr<HoughRecognizer> rec = twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "");
+    Mat query;
+    std::vector<KeyPoint> keypoints;
+    SIFT::create()->detectAndCompute(scene.query, noArray(), keypoints, query);
+    for (int removed = 0; removed < 2; removed++)
+    {
+        if (removed)
+            rec->getDatabase()->removeView(1);
+        const std::string path = cv::tempfile(".yml");
+        rec->save(path);
+        const std::string text = fileText(path), stored = removed ? "kdTrees: 0" : "kdTrees: 1";
+        const size_t at = text.find(stored);
+        ASSERT_NE(std::string::npos, at) << stored;
+        std::vector<DMatch> expected, got;
+        if (removed)  // until train(), the trees hold the removed view's rows
+            rec->train();
+        rec->getDatabase()->match(query, expected);
+        HoughRecognizer::load(path)->getDatabase()->match(query, got);
+        ASSERT_EQ(expected.size(), got.size()) << stored;
+        for (size_t i = 0; i < got.size(); i++)
+            ASSERT_TRUE(expected[i].queryIdx == got[i].queryIdx && expected[i].imgIdx == got[i].imgIdx &&
+                        expected[i].trainIdx == got[i].trainIdx && expected[i].distance == got[i].distance)
+                << stored << ", match " << i;
+        // The trees are in the data file: a model that says they are not is refused, and so is
+        // one that says they are where they are not.
+        std::string lying = text;
+        lying.replace(at, stored.size(), removed ? "kdTrees: 1" : "kdTrees: 0");
+        std::ofstream(path) << lying;
+        EXPECT_THROW(HoughRecognizer::load(path), cv::Exception) << stored;
+        std::remove(dataFilesOf(path)[0].c_str());
+        std::remove(path.c_str());
+    }
+}
+
+// A model of format 5 kept its FAISS index in a file of its own (a header line, then the
+// index's bytes; the model named it and held its checksum): it still loads.
+TEST(Recog3D_HoughRecognizer, model_with_a_faiss_index_file_of_format_5_loads)
 {
     if (!faissRefusedUnlessBuilt())
         return;
     const TwoObjects scene;
     Ptr<HoughRecognizer> rec = twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "Flat");
+    std::vector<Detection> expected, got;
+    rec->recognize(scene.query, expected);
+    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
+    fs << rec->getDefaultName() << "{";
+    rec->write(fs);
+    fs << "}";
+    std::string text = fs.releaseAndGetString();
+    // The index's bytes move from the model to the file.
+    std::vector<uchar> bytes;
+    {
+        FileStorage in(text, FileStorage::READ | FileStorage::MEMORY);
+        const FileNode raw = in[rec->getDefaultName()]["database"]["indexData"]["bytes"];
+        ASSERT_TRUE(raw.isSeq());
+        bytes.resize(raw.size());
+        raw.readRaw("u", bytes.data(), bytes.size());
+    }
+    const size_t from = text.find("bytes: ["), to = text.find(']', from);
+    ASSERT_NE(std::string::npos, to);
+    const std::string path = cv::tempfile(".yml"), file = path + ".1234.faiss";
+    const std::string name = file.substr(file.find_last_of('/') + 1);
+    text.replace(from, to + 1 - from, "file: \"" + name + "\"");
+    std::ofstream(path) << text;
+    std::ofstream(file, std::ios::binary) << "recog3d FAISS index 1\n"
+                                          << std::string(bytes.begin(), bytes.end());
+    Ptr<HoughRecognizer> back = HoughRecognizer::load(path);
+    EXPECT_TRUE(back->getDatabase()->isTrained());
+    back->recognize(scene.query, got);
+    expectSameDetections(expected, got, "format 5");
+    // Saved again, the model has a data file, and the old index file is gone.
+    back->save(path);
+    EXPECT_EQ(1u, dataFilesOf(path).size());
+    EXPECT_FALSE(utils::fs::exists(file));
+    std::remove(dataFilesOf(path)[0].c_str());
+    std::remove(path.c_str());
+}
+
+// A save that fails after writing the data file (its target is a folder, which the written
+// model cannot replace) removes that file and leaves the other models' data files alone.
+TEST(Recog3D_HoughRecognizer, failed_save_removes_its_data_file)
+{
+    const TwoObjects scene;
+    Ptr<HoughRecognizer> rec = twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "");
     const std::string path = cv::tempfile(".yml"), folder = cv::tempfile();
     rec->save(path);
-    const std::vector<String> before = indexFilesOf(path);
+    const std::vector<String> before = dataFilesOf(path);
     ASSERT_EQ(1u, before.size());
     ASSERT_TRUE(utils::fs::createDirectory(folder));
     EXPECT_THROW(rec->save(folder), cv::Exception);
-    EXPECT_TRUE(indexFilesOf(folder).empty());
-    EXPECT_EQ(before, indexFilesOf(path));
+    EXPECT_TRUE(dataFilesOf(folder).empty());
+    EXPECT_EQ(before, dataFilesOf(path));
     EXPECT_EQ(3, HoughRecognizer::load(path)->getDatabase()->getNumViews());
     utils::fs::remove_all(folder);
     std::remove(before[0].c_str());

@@ -662,7 +662,7 @@ double fileBytes(const std::string& path)
 }
 
 /** What persistence and growth cost at this size: `rec` saved to `path` (the model and the
-index file beside it), loaded into a fresh recognizer, and `extra` added to that one as a new
+data file beside it), loaded into a fresh recognizer, and `extra` added to that one as a new
 view, timed until it is searchable (with train() when adding leaves the database untrained). */
 void measureModel(const std::string& path, const cv::Ptr<cv::HoughRecognizer>& rec, const Features& extra,
                   Prepared& p)
@@ -670,10 +670,10 @@ void measureModel(const std::string& path, const cv::Ptr<cv::HoughRecognizer>& r
     double t0 = nowMs();
     rec->save(path);
     p.saveMs = nowMs() - t0;
-    std::vector<cv::String> indexFiles;
-    cv::glob(path + ".*.faiss", indexFiles, false);
+    std::vector<cv::String> dataFiles;
+    cv::glob(path + ".*.data", dataFiles, false);
     p.modelBytes = fileBytes(path);
-    for (const cv::String& f : indexFiles)
+    for (const cv::String& f : dataFiles)
         p.modelBytes += fileBytes(f);
     t0 = nowMs();
     const cv::Ptr<cv::HoughRecognizer> back = cv::HoughRecognizer::load(path);

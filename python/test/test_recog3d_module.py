@@ -185,7 +185,7 @@ class ModuleTest(unittest.TestCase):
         self.assertEqual("box", rec.recognize(grey("box_in_scene.png"))[0].label)
         path = os.path.join(tempfile.mkdtemp(), "m.yml.gz")
         rec.save(path)
-        self.assertEqual(1, len(glob.glob(path + ".*.faiss")))  # the index, in FAISS's format
+        self.assertEqual(1, len(glob.glob(path + ".*.data")))  # the views and the index, beside the model
         back = recog3d.HoughRecognizer.load(path)
         self.assertEqual("HNSW32", back.getIndex())
         self.assertEqual("efSearch=64", back.getIndexParameters())

@@ -80,17 +80,25 @@ string(JSON dbb GET "${js}" database heap_bytes_per_keypoint)
 if(NOT dbk GREATER 1000 OR NOT dbb GREATER 540 OR NOT dbb LESS 2000)
   message(FATAL_ERROR "database: ${dbk} keypoints, ${dbb} heap bytes per keypoint")
 endif()
-# --model-file: the model is saved, loaded and grown by a view; the kd-tree rebuilds for it.
+# --model-file: the model (its views' features in one data file beside it) is saved, loaded and grown by
+# a view; the kd-tree rebuilds for it.
 string(JSON sms GET "${js}" model save_ms)
 string(JSON lms GET "${js}" model load_ms)
 string(JSON mb GET "${js}" model bytes)
 string(JSON ams GET "${js}" model add_view_ms)
 string(JSON retrain GET "${js}" model add_view_needs_train)
 file(SIZE "${WORK}/eval_distractors/model.yml" yml)
-if(NOT sms GREATER 0 OR NOT lms GREATER 0 OR NOT ams GREATER 0 OR NOT mb EQUAL yml OR NOT yml GREATER 100000
+file(GLOB data "${WORK}/eval_distractors/model.yml.*.data")
+list(LENGTH data ndata)
+set(dataBytes 0)
+if(ndata EQUAL 1)
+  file(SIZE "${data}" dataBytes)
+endif()
+math(EXPR files "${yml} + ${dataBytes}")
+if(NOT sms GREATER 0 OR NOT lms GREATER 0 OR NOT ams GREATER 0 OR NOT mb EQUAL files OR NOT dataBytes GREATER 100000
    OR NOT retrain)
-  message(FATAL_ERROR "model: save ${sms} ms, load ${lms} ms, ${mb} bytes (file ${yml}), add a view ${ams} ms, "
-                      "needs train ${retrain}")
+  message(FATAL_ERROR "model: save ${sms} ms, load ${lms} ms, ${mb} bytes (files ${yml} + ${dataBytes}, ${ndata} data "
+                      "files), add a view ${ams} ms, needs train ${retrain}")
 endif()
 file(WRITE "${WORK}/distractors/clash.csv" "image,label\nbaboon.jpg,box\n")
 execute_process(COMMAND "${BIN}/example_recog3d_evaluate" --dataset=${WORK}/set --out=${WORK}/eval_clash

@@ -170,9 +170,12 @@ public:
     Feature2D::write() gives them (AKAZE; not SIFT, ORB or BRISK in OpenCV 4.6): pass the
     detector the model was trained with to keep its parameters. A detector of another name is
     refused. Everything else is stored: the method, operating point and probabilities, ambiguity ratio, every stage's
-    parameters, the views and the global and per-view intrinsics. A FAISS index that save() put
-    beside the model is read from the model's folder (see save()); a model whose index file is
-    missing, damaged or another save's is refused.
+    parameters, the views and the global and per-view intrinsics. The data file that save() put
+    beside the model is read from the model's folder (see save()); a model whose data file is
+    missing, damaged, cut or another save's is refused. Models of earlier formats load too (their
+    views inside the model; format 5's FAISS index in `filename.<token>.faiss`). Algorithm::load()
+    and read(), which do not know the model's folder, look for the data file in the working
+    directory, then where save() wrote it.
     @param filepath the model file.
     @param features detector/extractor for queries, kept as given (empty: the model's detector,
     with its stored parameters or the defaults).
@@ -185,16 +188,17 @@ public:
     atomically: the model is written to a file beside `filename`, read back, and only then
     renamed over it, so a save that fails part-way (an exception from a stage's write(), an
     unwritable or full disk, a file that does not read back) throws cv::Exception, removes its
-    partial file and leaves a previous model at `filename` as it was. A database on a FAISS index
-    (ViewDatabase::setIndex()) has that index written in FAISS's format to a file of its own,
-    `filename.<token>.faiss` beside the model (the model names it), rather than as numbers in
-    the model's text: a new token each save, so a previous model keeps its own index file until
-    the new model replaces it; then the index files of the models it replaced are removed. Copy
-    or move the two files together. Hides Algorithm::save(), which a call through
-    Ptr<Algorithm> still reaches (it writes in place, the index inside the model). */
+    partial file and leaves a previous model at `filename` as it was. The views' keypoints and
+    descriptors, and a FAISS index (ViewDatabase::setIndex()) in FAISS's format, go as bytes to a
+    data file beside the model, `filename.<token>.data` (the model names it and holds its
+    checksum), rather than as numbers in the model's text: a new token each save, so a previous
+    model keeps its own data file until the new model replaces it; then the data files of the
+    models it replaced are removed. The data file is in the machine's byte order. Copy or move
+    the two files together. Hides Algorithm::save(), which a call through Ptr<Algorithm> still
+    reaches (it writes in place, everything inside the model). */
     CV_WRAP void save(const String& filename) const;
-    //! The same as load(), from the contents of a model file held in memory; an index file that
-    //! the model names is looked for in the working directory.
+    //! The same as load(), from the contents of a model file held in memory; a data file that
+    //! the model names is looked for in the working directory, then where save() wrote it.
     CV_WRAP static Ptr<HoughRecognizer> loadFromString(const String& model,
                                                        const Ptr<Feature2D>& features = Ptr<Feature2D>(),
                                                        const Ptr<DescriptorMatcher>& matcher = Ptr<DescriptorMatcher>(),
