@@ -5,6 +5,9 @@
 // cv::FileStorage with fuzzer-chosen damage (nodes dropped, scalars replaced by other
 // types or extreme values, maps and sequences emptied), in YAML, JSON or XML, and
 // loaded with HoughRecognizer::loadFromString(); a model that loads is queried once.
+// The input's first byte picks the model: below 0x80 the model of Algorithm::write(),
+// everything inside it; else the model of HoughRecognizer::save(), whose views and
+// kd-trees are in its data file (intact; the damaged model names it by its path).
 // The files are well-formed, so what is fuzzed is recog3d's read(), not OpenCV's
 // parser: byte-level fuzzing of OpenCV 4.6's parser finds its own defects (see
 // fuzz/opencv_parser_defects/ and doc/robustness.md).
@@ -14,13 +17,27 @@
 #include <opencv2/imgproc.hpp>
 
 #include <climits>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
+#include <vector>
 
 using namespace recog3d_fuzz;
 
 namespace {
 
-cv::FileStorage* reference = 0;
+cv::FileStorage* references[2] = { 0, 0 };  // written inside, saved beside its data file
+const cv::FileStorage* reference = 0;        // the one of this input
+std::string savedModel;
+
+void removeSavedModel()
+{
+    std::vector<cv::String> files;
+    cv::glob(savedModel + ".*.data", files, false);
+    files.push_back(savedModel);
+    for (const cv::String& f : files)
+        std::remove(f.c_str());
+}
 
 void emitValue(cv::FileStorage& out, FuzzedDataProvider& in)
 {
@@ -95,15 +112,24 @@ extern "C" int LLVMFuzzerInitialize(int*, char***)
     fs << rec->getDefaultName() << "{";
     rec->write(fs);
     fs << "}";
-    reference = new cv::FileStorage(fs.releaseAndGetString(), cv::FileStorage::READ | cv::FileStorage::MEMORY);
-    // The harness itself: an undamaged re-emission must load.
-    FuzzedDataProvider none(0, 0);
-    cv::HoughRecognizer::loadFromString(damagedModel(none), cv::SIFT::create());
+    references[0] = new cv::FileStorage(fs.releaseAndGetString(), cv::FileStorage::READ | cv::FileStorage::MEMORY);
+    savedModel = cv::tempfile(".yml");
+    std::atexit(removeSavedModel);
+    rec->save(savedModel);
+    references[1] = new cv::FileStorage(savedModel, cv::FileStorage::READ);
+    // The harness itself: an undamaged re-emission of each must load.
+    for (const cv::FileStorage* r : references)
+    {
+        reference = r;
+        FuzzedDataProvider none(0, 0);
+        cv::HoughRecognizer::loadFromString(damagedModel(none), cv::SIFT::create());
+    }
     return 0;
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size)
 {
+    reference = references[size > 0 && data[0] >= 0x80];
     FuzzedDataProvider in(data, size);
     const std::string text = damagedModel(in);
 

@@ -116,7 +116,7 @@ matchLocked() under it, not match(), which would lock again. */
 std::shared_lock<ViewsMutex> lockForQuery(const ViewDatabase& db);
 void matchLocked(const ViewDatabase& db, InputArray queryDescriptors, std::vector<DMatch>& matches);
 
-/** ViewDatabase::read(), with the name of an index file resolved against `modelDir` ("" or a
+/** ViewDatabase::read(), with the name of a data file resolved against `modelDir` ("" or a
 folder ending in a separator). */
 void readDatabase(ViewDatabase& db, const FileNode& fn, const String& modelDir);
 

@@ -457,7 +457,7 @@ public:
     //! throw the recognizer is as it was, unless training the read database fails.
     void read(const FileNode& fn) CV_OVERRIDE { readModel(fn, String()); }
 
-    //! read(), with the database's index file resolved against `modelDir`; see load().
+    //! read(), with the database's data file resolved against `modelDir`; see load().
     void readModel(const FileNode& fn, const String& modelDir)
     {
         checkFormatHeader(fn, getDefaultName(), kRecognizerFormatVersion);

@@ -57,27 +57,58 @@ const char kIndexFileMagic[] = "recog3d FAISS index 1\n";
 // The data file holds keypoints as their bytes.
 static_assert(std::is_trivially_copyable<KeyPoint>::value && sizeof(KeyPoint) == 28, "KeyPoint is 7 plain fields");
 
-//! FNV-1a: a stored index or data file that was damaged, or swapped for another, is refused.
+const uint64_t kFnvOffset = 1469598103934665603ull, kFnvPrime = 1099511628211ull;
+
+//! FNV-1a over the bytes: a FAISS index stored inside a model (or in a format 5 index file) that
+//! was damaged, or swapped for another, is refused.
+String checksum(const std::vector<uchar>& bytes)
+{
+    uint64_t h = kFnvOffset;
+    for (uchar b : bytes)
+        h = (h ^ b) * kFnvPrime;
+    return format("%016llx", (unsigned long long)h);
+}
+
+/** The data file's checksum: FNV-1a over 8-byte words (in the machine's byte order), whatever
+the pieces the bytes come in (a last partial word is padded with zeros and its length mixed
+in); a data file holds gigabytes, and this is 8x faster than checksum() (doc/notes.md). */
 class Checksum
 {
 public:
     void add(const void* data, size_t n)
     {
-        for (const uchar *p = (const uchar*)data, *end = p + n; p != end; ++p)
-            h_ = (h_ ^ *p) * 1099511628211ull;
+        const uchar* p = (const uchar*)data;
+        for (; n > 0 && filled_ > 0; n--)
+            push(*p++);
+        for (; n >= 8; n -= 8, p += 8)
+        {
+            uint64_t w;
+            std::memcpy(&w, p, 8);
+            h_ = (h_ ^ w) * kFnvPrime;
+        }
+        for (; n > 0; n--)
+            push(*p++);
     }
-    String hex() const { return format("%016llx", (unsigned long long)h_); }
+    String hex() const
+    {
+        const uint64_t h = filled_ ? (h_ ^ word_ ^ ((uint64_t)filled_ << 56)) * kFnvPrime : h_;
+        return format("%016llx", (unsigned long long)h);
+    }
 
 private:
-    uint64_t h_ = 1469598103934665603ull;
-};
+    void push(uchar b)
+    {
+        word_ |= (uint64_t)b << (8 * filled_);
+        if (++filled_ < 8)
+            return;
+        h_ = (h_ ^ word_) * kFnvPrime;
+        word_ = 0;
+        filled_ = 0;
+    }
 
-String checksum(const std::vector<uchar>& bytes)
-{
-    Checksum c;
-    c.add(bytes.data(), bytes.size());
-    return c.hex();
-}
+    uint64_t h_ = kFnvOffset, word_ = 0;
+    int filled_ = 0;
+};
 
 /** Opens a file that starts with `magic` (a recog3d data or index file), positioned after it;
 `size` is what follows the magic. A missing file or another magic throws. */
@@ -120,6 +151,8 @@ public:
         ok_ = ok_ && (n == 0 || std::fwrite(data, 1, n, f_) == n);
         sum_.add(data, n);
     }
+    //! Adds a count that the model states to the checksum, so that the model must state it again.
+    void bind(int value) { sum_.add(&value, sizeof(value)); }
     //! Closes the file and returns its checksum; a failed or short write throws.
     String finish()
     {
@@ -162,6 +195,7 @@ public:
         left_ -= n;
         sum_.add(data, n);
     }
+    void bind(int value) { sum_.add(&value, sizeof(value)); }  // as DataWriter::bind()
     std::vector<uchar> rest()
     {
         std::vector<uchar> bytes(left_);
@@ -528,6 +562,8 @@ public:
             if (data)
             {
                 fs << "descriptorRows" << desc.rows;
+                data->bind((int)keypoints_[v].size());
+                data->bind(desc.rows);
                 data->write(keypoints_[v].data(), keypoints_[v].size() * sizeof(KeyPoint));
                 data->write(desc.data, desc.total() * desc.elemSize());
             }
@@ -536,6 +572,22 @@ public:
             fs << "}";
         }
         fs << "]";
+        // The kd-tree's trees follow the views when they index exactly the views written: trained,
+        // and no view removed since.
+        bool kdTrees = data && kdTree && trained_;
+        for (int v : matcherView_)
+            kdTrees = kdTrees && !removed_[v];
+        if (data)
+        {
+            data->bind(descType_);
+            data->bind(descCols_);
+            data->bind((int)kdTrees);
+        }
+        if (kdTrees)
+        {
+            const std::vector<uchar> trees = index_->serialize();
+            data->write(trees.data(), trees.size());
+        }
         if (!bytes.empty())
         {
             fs << "indexData" << "{" << "trained" << (int)trained_ << "type" << descType_ << "cols" << descCols_;
@@ -552,16 +604,6 @@ public:
         }
         if (!data)
             return;
-        // The kd-tree's trees follow the views when they index exactly the views written: trained,
-        // and no view removed since.
-        bool kdTrees = kdTree && trained_;
-        for (int v : matcherView_)
-            kdTrees = kdTrees && !removed_[v];
-        if (kdTrees)
-        {
-            const std::vector<uchar> trees = index_->serialize();
-            data->write(trees.data(), trees.size());
-        }
         // The name beside the model, and the whole path for a read() that does not know the model's folder.
         fs << "data" << "{" << "file" << dataName << "type" << descType_ << "cols" << descCols_ << "kdTrees"
            << (int)kdTrees << "checksum" << data->finish() << "path" << utils::fs::canonical(dataPath) << "}";
@@ -572,7 +614,7 @@ public:
     setFeature2D()), and a model of another detector is refused; else it is the model's. */
     void read(const FileNode& fn) CV_OVERRIDE { readModel(fn, String()); }
 
-    //! read(), with an index file's name resolved against `modelDir` ("" or ending in a separator).
+    //! read(), with a data or index file's name resolved against `modelDir` ("" or ending in a separator).
     void readModel(const FileNode& fn, const String& modelDir)
     {
         checkFormatHeader(fn, getDefaultName(), kDatabaseFormatVersion);
@@ -628,19 +670,21 @@ public:
                 CV_Error_(Error::StsParseError, ("ViewDatabase::read: view %d claims %d keypoints, holds %d keypoints "
                                                  "and %d descriptors",
                                                  next.getNumViews(), count, (int)kps.size(), desc.rows));
-            if (desc.empty())  // an empty view, or one whose descriptors are in indexData
-            {
-                next.checkViewFeatures(kps, desc, size);
-                next.appendView(kps, desc, label, size);
-            }
-            else
-                next.addViewFeatures(kps, desc, label, size);
+            // addViewFeatures() without its copy of the descriptors (read into a matrix of their
+            // own). A view whose descriptors are in indexData keeps its keypoints as they are.
+            if (!desc.empty())
+                next.capFeatures(kps, desc, "ViewDatabase::read");
+            next.checkViewFeatures(kps, desc, size);
+            next.appendView(kps, desc, label, size);
             if (readOr(vn, "removed", 0))
                 next.markRemoved(next.getNumViews() - 1);
         }
         std::vector<uchar> indexBytes;
         if (data)
         {
+            data->bind(dataType);
+            data->bind(dataCols);
+            data->bind(readOr(dataNode, "kdTrees", 0));
             indexBytes = data->rest();
             data->verify(readOr(dataNode, "checksum", String()));
         }
@@ -726,6 +770,8 @@ private:
             CV_Error(Error::StsParseError, "ViewDatabase::read: a view's keypoint or descriptor count is malformed");
         std::vector<KeyPoint> k;  // filled only after its bytes are known to be there
         Mat d;
+        data.bind(count);
+        data.bind(rows);
         data.check((size_t)count * sizeof(KeyPoint) + (rows > 0 ? (size_t)rows * cols * CV_ELEM_SIZE(type) : 0));
         k.resize(count);
         data.read(k.data(), k.size() * sizeof(KeyPoint));

@@ -98,6 +98,27 @@ std::vector<String> dataFilesOf(const std::string& path)
     return found;
 }
 
+//! The text of the model file `path`.
+std::string fileText(const std::string& path)
+{
+    std::ifstream in(path);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+//! Swaps the values (up to the line's end) of the first two lines with `key`; false if there are fewer.
+bool swapFirstTwoValues(std::string& text, const std::string& key)
+{
+    const size_t a = text.find(key), b = a == std::string::npos ? a : text.find(key, a + 1);
+    if (b == std::string::npos)
+        return false;
+    const size_t aFrom = a + key.size(), aTo = text.find('\n', aFrom);
+    const size_t bFrom = b + key.size(), bTo = text.find('\n', bFrom);
+    const std::string va = text.substr(aFrom, aTo - aFrom), vb = text.substr(bFrom, bTo - bFrom);
+    text.replace(bFrom, bTo - bFrom, va);
+    text.replace(aFrom, aTo - aFrom, vb);
+    return true;
+}
+
 //! Changes one byte in the middle of `path`, or cuts the file at its middle.
 void damageFile(const String& path, bool cut)
 {
@@ -148,16 +169,15 @@ TEST(Recog3D_HoughRecognizer, model_keeps_its_views_and_index_beside_it)
             }
             back->recognize(scene.query, got);
             expectSameDetections(expected, got, what);
-            if (std::string(ext) == ".yml")  // a model that claims another keypoint count than its data file holds
+            if (std::string(ext) == ".yml")
             {
-                std::ifstream in(path);
-                std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-                const size_t c = text.find("count: ");
-                ASSERT_NE(std::string::npos, c);
-                text.replace(c, 7, "count: 1");
+                // A model that gives the first view's keypoint count to the second and the second's to
+                // the first: the same bytes in all, but the checksum binds each view's counts.
+                std::string text = fileText(path);
+                ASSERT_TRUE(swapFirstTwoValues(text, "count: ") && swapFirstTwoValues(text, "descriptorRows: "));
                 const std::string lying = path + ".lying.yml";
                 std::ofstream(lying) << text;
-                EXPECT_THROW(HoughRecognizer::load(lying), cv::Exception);
+                EXPECT_THROW(HoughRecognizer::load(lying), cv::Exception) << what;
                 std::remove(lying.c_str());
             }
             // Saved again: one data file, the new one.
@@ -194,13 +214,6 @@ TEST(Recog3D_HoughRecognizer, model_keeps_its_views_and_index_beside_it)
         HoughRecognizer::loadFromString(fs.releaseAndGetString())->recognize(scene.query, got);
         expectSameDetections(expected, got, engine + " in memory");
     }
-}
-
-//! The text of the model file `path`.
-std::string fileText(const std::string& path)
-{
-    std::ifstream in(path);
-    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 // The kd-tree's trees are saved in the data file when they index exactly the views saved, and
