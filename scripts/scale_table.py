@@ -67,8 +67,8 @@ def persistence(measured):
         return []
     lines = ["", "## Saving, loading and adding a view", "",
              "Runs with `--model-file`: `HoughRecognizer::save()` of the trained recognizer (the model, and the "
-             "data file beside it with the views' keypoints and descriptors or, for FAISS, its index; save() "
-             "reads the model back before it replaces a previous one), "
+             "data file beside it with the views' keypoints and descriptors, and the kd-tree's trees or the FAISS "
+             "index; save() reads the model back before it replaces a previous one), "
              "`HoughRecognizer::load()` of it into a fresh recognizer, and one more view (the features of the "
              "set's first test image) added to the loaded one and timed until it is searchable: with the "
              "kd-tree that includes the train() that rebuilds it, a FAISS index grows in place. The peak "
