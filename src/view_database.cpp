@@ -41,7 +41,8 @@ using namespace recog3d;
 // 3: distinctiveness, the training-side ratio test.
 // 4: the index engine, its FAISS index (indexData) and removed views.
 // 5: the FAISS index may be in a file beside the model (indexData.file).
-// 6: save() puts the views' keypoints and descriptors, and a FAISS index, in a data file beside the model.
+// 6: save() puts the views' keypoints and descriptors, and a FAISS index or the kd-tree's trees, in a data
+// file beside the model (data).
 const int kDatabaseFormatVersion = 6;
 // Beyond this many labels per query keypoint (k = 3 x as many neighbours) the ratio test no longer tests.
 const int kMaxLabelsPerKeypoint = 100;
@@ -532,8 +533,9 @@ public:
 
     void write(FileStorage& fs) const CV_OVERRIDE { writeModel(fs, String(), String()); }
 
-    /** write(), with the views' keypoints and descriptors and a FAISS index in the data file
-    `dataPath` instead of inside `fs` when that is not empty; the model names the file `dataName`. */
+    /** write(), with the views' keypoints and descriptors, and a FAISS index or the kd-tree's
+    trees, in the data file `dataPath` instead of inside `fs` when that is not empty; the model
+    names the file `dataName`. */
     void writeModel(FileStorage& fs, const String& dataPath, const String& dataName) const
     {
         std::shared_lock<ViewsMutex> lock(*stateMutex_);
@@ -632,7 +634,7 @@ public:
             CV_Error(Error::StsParseError, "ViewDatabase::read: 'views' must be a sequence");
         const FileNode dataNode = fn["data"];
         std::unique_ptr<DataReader> data;
-        int dataType = -1, dataCols = 0;
+        int dataType = -1, dataCols = 0, kdTrees = 0;
         if (!dataNode.empty())
         {
             String file = modelDir + readOr(dataNode, "file", String());
@@ -642,6 +644,7 @@ public:
             data.reset(new DataReader(file));
             readRequired(dataNode, "type", dataType);
             readRequired(dataNode, "cols", dataCols);
+            kdTrees = readOr(dataNode, "kdTrees", 0);
             if ((dataType != -1 || dataCols != 0) &&
                 ((dataType != CV_32F && dataType != CV_8U) || dataCols <= 0 || dataCols > kMaxDescriptorCols))
                 CV_Error(Error::StsParseError, "ViewDatabase::read: the data file's descriptor type is malformed");
@@ -670,10 +673,8 @@ public:
                 CV_Error_(Error::StsParseError, ("ViewDatabase::read: view %d claims %d keypoints, holds %d keypoints "
                                                  "and %d descriptors",
                                                  next.getNumViews(), count, (int)kps.size(), desc.rows));
-            // addViewFeatures() without its copy of the descriptors (read into a matrix of their
-            // own). A view whose descriptors are in indexData keeps its keypoints as they are.
-            if (!desc.empty())
-                next.capFeatures(kps, desc, "ViewDatabase::read");
+            // As stored: the keypoint cap applies to views as they are added, and the stored
+            // kd-trees or FAISS index hold each view's rows.
             next.checkViewFeatures(kps, desc, size);
             next.appendView(kps, desc, label, size);
             if (readOr(vn, "removed", 0))
@@ -684,11 +685,11 @@ public:
         {
             data->bind(dataType);
             data->bind(dataCols);
-            data->bind(readOr(dataNode, "kdTrees", 0));
+            data->bind(kdTrees);
             indexBytes = data->rest();
             data->verify(readOr(dataNode, "checksum", String()));
         }
-        if (data && readOr(dataNode, "kdTrees", 0))
+        if (kdTrees)
         {
             if (!fn["indexData"].empty() || !next.indexDescription_.empty() || indexBytes.empty())
                 CV_Error(Error::StsParseError, "ViewDatabase::read: the model's kd-trees are malformed or missing");

@@ -219,11 +219,13 @@ TEST(Recog3D_HoughRecognizer, model_keeps_its_views_and_index_beside_it)
 // The kd-tree's trees are saved in the data file when they index exactly the views saved, and
 // load() reads them instead of building them; after a view is removed they are not saved, and
 // load() builds the trees again. Either way the loaded database matches as the saved one does
-// once trained.
+// once trained. A keypoint cap lowered after the views were added leaves the saved views whole.
 TEST(Recog3D_HoughRecognizer, model_keeps_its_kd_trees_while_they_fit_its_views)
 {
     const TwoObjects scene;
     Ptr<HoughRecognizer> rec = twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "");
+    ASSERT_GT(rec->getDatabase()->getViewKeypoints(0).size(), 10u);
+    rec->getDatabase()->setMaxKeypoints(10);
     Mat query;
     std::vector<KeyPoint> keypoints;
     SIFT::create()->detectAndCompute(scene.query, noArray(), keypoints, query);

@@ -146,6 +146,7 @@ public:
     a 50000 cap changed its results).
     Beyond it detectAndCompute() and addViewFeatures() keep the strongest by response (ties:
     the earlier keypoint) and log a warning; HoughRecognizer applies it to query features too.
+    read() keeps the views of a model as they were saved.
     It bounds the memory of a query: matches, Hough votes and verification grow with it. */
     CV_WRAP virtual int getMaxKeypoints() const = 0;
     //! Sets the keypoint cap (>= 0; 0: none); see getMaxKeypoints().
