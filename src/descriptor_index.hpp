@@ -76,9 +76,9 @@ std::unique_ptr<DescriptorIndex> createFaissIndex(const String& description, con
 std::unique_ptr<DescriptorIndex> readFaissIndex(std::vector<uchar> bytes, const String& description,
                                                 const String& searchParameters, int type, int cols);
 
-/** ViewDatabase::write(), with the views' keypoints and descriptors and a FAISS index (when the
-database has one) in the data file `dataPath` instead of inside `fs` (when that is not empty);
-the model names that file `dataName`. */
+/** ViewDatabase::write(), with the views' keypoints and descriptors and the kd-tree's trees or a
+FAISS index in the data file `dataPath` instead of inside `fs` (when that is not empty); the
+model names that file `dataName`. */
 void writeDatabase(const ViewDatabase& db, FileStorage& fs, const String& dataPath, const String& dataName);
 
 /** A readers-writer lock that lets a waiting writer in. std::shared_mutex (glibc's rwlock)

@@ -426,8 +426,8 @@ public:
 
     void write(FileStorage& fs) const CV_OVERRIDE { writeModel(fs, String(), String()); }
 
-    //! write(), with the views' features and a FAISS index in the data file `dataPath` (named
-    //! `dataName` in the model); see save().
+    //! write(), with the views' features and the kd-tree's trees or a FAISS index in the data file
+    //! `dataPath` (named `dataName` in the model); see save().
     void writeModel(FileStorage& fs, const String& dataPath, const String& dataName) const
     {
         writeFormatHeader(fs, getDefaultName(), kRecognizerFormatVersion);
@@ -1117,8 +1117,8 @@ void HoughRecognizer::save(const String& filename) const
     if (name.empty())
         CV_Error_(Error::StsBadArg, ("HoughRecognizer::save(%s): no file name", filename.c_str()));
     // Beside the target (a rename within one file system is atomic), ending as it does (the format).
-    // The views' features and a FAISS index go to a data file named for this save, so the previous
-    // model keeps its own.
+    // The views' features and the kd-tree's trees or a FAISS index go to a data file named for this
+    // save, so the previous model keeps its own.
     const String token = format("%llx", (unsigned long long)getTickCount());
     const String partial = dir + "partial-" + token + "-" + name;
     const String dataName = name + "." + token + ".data";
