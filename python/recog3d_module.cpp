@@ -459,6 +459,15 @@ void bindRecognizer(py::module_& m)
         .def(
             "setIndex", [](HoughRecognizer& r, const std::string& engine) { r.getDatabase()->setIndex(engine); },
             py::arg("engine"), "ViewDatabase::setIndex(): a FAISS factory string ('' for the kd-tree); train() after")
+        .def(
+            "trainIndex",
+            [](HoughRecognizer& r, const py::object& descriptors) {
+                const cv::Mat sample = descriptorsOf(descriptors);
+                py::gil_scoped_release release;
+                r.getDatabase()->trainIndex(sample);
+            },
+            py::arg("descriptors"), "ViewDatabase::trainIndex(): train the FAISS index once, apart from the views")
+        .def("isIndexTrainedApart", [](const HoughRecognizer& r) { return r.getDatabase()->isIndexTrainedApart(); })
         .def("getLabelsPerKeypoint", [](const HoughRecognizer& r) { return r.getDatabase()->getLabelsPerKeypoint(); })
         .def(
             "setLabelsPerKeypoint", [](HoughRecognizer& r, int n) { r.getDatabase()->setLabelsPerKeypoint(n); },

@@ -43,7 +43,8 @@ using namespace recog3d;
 // 5: the FAISS index may be in a file beside the model (indexData.file).
 // 6: save() puts the views' keypoints and descriptors, and a FAISS index or the kd-tree's trees, in a data
 // file beside the model (data).
-const int kDatabaseFormatVersion = 6;
+// 7: a FAISS index trained apart from the views (indexTraining).
+const int kDatabaseFormatVersion = 7;
 // Beyond this many labels per query keypoint (k = 3 x as many neighbours) the ratio test no longer tests.
 const int kMaxLabelsPerKeypoint = 100;
 // The most neighbours one query descriptor fetches, knn or 3 x labels per keypoint: each query row
@@ -218,6 +219,51 @@ private:
     Checksum sum_;
 };
 
+/** Writes `bytes` into the node being written: appended to the data file when there is one (the
+node states their size, which the data file's checksum binds), else inline with their checksum. */
+void writeBytes(FileStorage& fs, const std::vector<uchar>& bytes, DataWriter* data)
+{
+    if (data)
+    {
+        CV_Assert(bytes.size() <= (size_t)INT_MAX);
+        fs << "size" << (int)bytes.size();
+        data->bind((int)bytes.size());
+        data->write(bytes.data(), bytes.size());
+        return;
+    }
+    fs << "checksum" << checksum(bytes) << "bytes" << "[:";
+    fs.writeRaw("u", bytes.data(), bytes.size());
+    fs << "]";
+}
+
+//! The bytes that writeBytes() wrote into `node`; throws for a malformed node or bytes that fail their checksum.
+std::vector<uchar> readBytes(const FileNode& node, DataReader* data)
+{
+    std::vector<uchar> bytes;
+    if (data)
+    {
+        int size = -1;
+        readRequired(node, "size", size);
+        CV_Check(size, size >= 0, "ViewDatabase::read: a negative size of stored bytes");
+        data->check((size_t)size);
+        data->bind(size);
+        bytes.resize((size_t)size);
+        data->read(bytes.data(), bytes.size());
+        return bytes;
+    }
+    String sum;
+    readRequired(node, "checksum", sum);
+    const FileNode raw = node["bytes"];
+    if (!raw.isSeq())
+        CV_Error(Error::StsParseError, "ViewDatabase::read: stored bytes are missing");
+    bytes.resize(raw.size());
+    raw.readRaw("u", bytes.data(), bytes.size());
+    if (checksum(bytes) != sum)
+        CV_Error(Error::StsParseError, "ViewDatabase::read: stored bytes do not match their checksum (a damaged or "
+                                       "foreign model)");
+    return bytes;
+}
+
 Ptr<Feature2D> featuresByName(const String& name)
 {
     if (name == "Feature2D.SIFT")
@@ -306,6 +352,8 @@ public:
             labelIds_.push_back(labelId(labels_[v]));
         if (used.empty())
         {
+            if (!indexTraining_.empty() && !userMatcher_)
+                index_ = trainedIndex();  // empty, for addView() to grow
             trained_ = true;
             return;
         }
@@ -321,7 +369,9 @@ public:
                 index_ = createKdTreeIndex(merged, kdTrees);
             else
             {
-                index_ = createFaissIndex(indexDescription_, indexParameters_, merged.type(), merged.cols, merged);
+                index_ = !indexTraining_.empty() ? trainedIndex()
+                                                 : createFaissIndex(indexDescription_, indexParameters_, merged.type(),
+                                                                    merged.cols, merged);
                 index_->add(merged);
                 merged.release();
             }
@@ -352,8 +402,8 @@ public:
         removed_.clear();
         firstRow_.clear();
         resetIndex();
-        descType_ = -1;
-        descCols_ = 0;
+        descType_ = trainingType_;  // the index trained apart stays, and with it its descriptors' type
+        descCols_ = trainingCols_;
         trained_ = false;
     }
 
@@ -386,9 +436,47 @@ public:
         if (!description.empty() && !haveFaiss())
             CV_Error(Error::StsNotImplemented, "ViewDatabase::setIndex: this build has no FAISS (libfaiss-dev, "
                                                "RECOG3D_WITH_FAISS); only the default index (\"\") is available");
+        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        if (description != indexDescription_)
+            setIndexTraining(std::vector<uchar>(), -1, 0);
         indexDescription_ = description;
         trained_ = false;
     }
+    void trainIndex(InputArray descriptors) CV_OVERRIDE
+    {
+        const Mat sample = descriptors.getMat();
+        if (sample.empty())
+        {
+            std::unique_lock<ViewsMutex> lock(*stateMutex_);
+            setIndexTraining(std::vector<uchar>(), -1, 0);
+            trained_ = false;
+            return;
+        }
+        if (indexDescription_.empty())
+            CV_Error(Error::StsBadArg, "ViewDatabase::trainIndex: only a FAISS index (setIndex()) is trained apart "
+                                       "from the views");
+        CV_CheckEQ(sample.channels(), 1, "trainIndex: descriptors must be single-channel");
+        CV_Check(sample.type(), sample.type() == CV_32F || sample.type() == CV_8U,
+                 "trainIndex: descriptors must be CV_32F or CV_8U");
+        if (sample.type() == CV_32F && !checkRange(sample))
+            CV_Error(Error::StsBadArg, "trainIndex: descriptors contain NaN or Inf");
+        const auto checkWidth = [&] {
+            if (descType_ >= 0 && (sample.type() != descType_ || sample.cols != descCols_))
+                CV_Error(Error::StsBadArg, "trainIndex: descriptor type/width differs from the views'");
+        };
+        {
+            std::shared_lock<ViewsMutex> lock(*stateMutex_);
+            checkWidth();
+        }
+        // Trained without the lock (minutes for a large inverted file): queries go on meanwhile.
+        const std::vector<uchar> bytes = createFaissIndex(indexDescription_, indexParameters_, sample.type(),
+                                                          sample.cols, sample)->serialize();
+        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        checkWidth();  // again: views may have come meanwhile
+        setIndexTraining(bytes, sample.type(), sample.cols);
+        trained_ = false;
+    }
+    bool isIndexTrainedApart() const CV_OVERRIDE { return !indexTraining_.empty(); }
     String getBuiltIndex() const CV_OVERRIDE
     {
         std::shared_lock<ViewsMutex> lock(*stateMutex_);
@@ -574,6 +662,12 @@ public:
             fs << "}";
         }
         fs << "]";
+        if (!indexTraining_.empty())
+        {
+            fs << "indexTraining" << "{" << "type" << trainingType_ << "cols" << trainingCols_;
+            writeBytes(fs, indexTraining_, data.get());
+            fs << "}";
+        }
         // The kd-tree's trees follow the views when they index exactly the views written: trained,
         // and no view removed since.
         bool kdTrees = data && kdTree && trained_;
@@ -597,11 +691,7 @@ public:
             if (data)
                 data->write(bytes.data(), bytes.size());  // the rest of the data file
             else
-            {
-                fs << "checksum" << checksum(bytes) << "bytes" << "[:";
-                fs.writeRaw("u", bytes.data(), bytes.size());
-                fs << "]";
-            }
+                writeBytes(fs, bytes, nullptr);
             fs << "}";
         }
         if (!data)
@@ -680,6 +770,9 @@ public:
             if (readOr(vn, "removed", 0))
                 next.markRemoved(next.getNumViews() - 1);
         }
+        const FileNode training = fn["indexTraining"];
+        if (!training.empty())
+            next.readIndexTraining(training, data.get());
         std::vector<uchar> indexBytes;
         if (data)
         {
@@ -805,29 +898,20 @@ private:
         readRequired(node, "cols", cols);
         readRequired(node, "views", views);
         readRequired(node, "starts", starts);
+        const String file = readOr(node, "file", String());
         std::vector<uchar> bytes;
         if (dataBytes)  // the data file's checksum covered it
             bytes.swap(*dataBytes);
-        else
+        else if (file.empty())
+            bytes = readBytes(node, nullptr);
+        else  // format 5
         {
             readRequired(node, "checksum", sum);
-            const String file = readOr(node, "file", String());
-            const FileNode raw = node["bytes"];
-            if (file.empty() && !raw.isSeq())
-                CV_Error(Error::StsParseError, "ViewDatabase::read: 'indexData' has neither 'bytes' nor 'file'");
-            if (file.empty())
-            {
-                bytes.resize(raw.size());
-                raw.readRaw("u", bytes.data(), bytes.size());
-            }
-            else
-            {
-                size_t size = 0;
-                std::ifstream in = openDataFile(modelDir + file, kIndexFileMagic, size);
-                bytes.resize(size);
-                if (!in.read((char*)bytes.data(), bytes.size()))
-                    CV_Error_(Error::StsParseError, ("ViewDatabase::read: cannot read %s", file.c_str()));
-            }
+            size_t size = 0;
+            std::ifstream in = openDataFile(modelDir + file, kIndexFileMagic, size);
+            bytes.resize(size);
+            if (!in.read((char*)bytes.data(), bytes.size()))
+                CV_Error_(Error::StsParseError, ("ViewDatabase::read: cannot read %s", file.c_str()));
             if (checksum(bytes) != sum)
                 CV_Error(Error::StsParseError, "ViewDatabase::read: the stored index does not match its checksum "
                                                "(a damaged or foreign index)");
@@ -860,6 +944,22 @@ private:
             findOtherLabelDistances();
             trained_ = true;
         }
+    }
+
+    //! The index trained apart (trainIndex()) from its node, which must fit the model's index and views.
+    void readIndexTraining(const FileNode& node, DataReader* data)
+    {
+        int type = -1, cols = 0;
+        readRequired(node, "type", type);
+        readRequired(node, "cols", cols);
+        std::vector<uchar> bytes = readBytes(node, data);
+        if (indexDescription_.empty() || (type != CV_32F && type != CV_8U) || cols <= 0 || cols > kMaxDescriptorCols ||
+            (descType_ >= 0 && (type != descType_ || cols != descCols_)))
+            CV_Error(Error::StsParseError, "ViewDatabase::read: the index trained apart is malformed or does not fit "
+                                           "the model's views");
+        if (readFaissIndex(bytes, indexDescription_, indexParameters_, type, cols)->rows() != 0)
+            CV_Error(Error::StsParseError, "ViewDatabase::read: the index trained apart holds descriptors");
+        setIndexTraining(std::move(bytes), type, cols);
     }
 
     void checkViewFeatures(const std::vector<KeyPoint>& keypoints, const Mat& desc, Size imageSize) const
@@ -897,6 +997,27 @@ private:
         if (trained_)
             labelIds_.push_back(labelId(label));
         return (int)labels_.size() - 1;
+    }
+
+    //! Keeps `bytes`, an empty FAISS index trained apart from the views (trainIndex()), or drops it ({}, -1, 0).
+    void setIndexTraining(std::vector<uchar> bytes, int type, int cols)
+    {
+        indexTraining_.swap(bytes);
+        trainingType_ = type;
+        trainingCols_ = cols;
+        const bool viewDescriptors = std::any_of(keypoints_.begin(), keypoints_.end(),
+                                                 [](const std::vector<KeyPoint>& k) { return !k.empty(); });
+        if (type >= 0 || !viewDescriptors)
+        {
+            descType_ = viewDescriptors ? descType_ : type;
+            descCols_ = viewDescriptors ? descCols_ : cols;
+        }
+    }
+
+    //! An empty copy of the index trained apart.
+    std::unique_ptr<DescriptorIndex> trainedIndex() const
+    {
+        return readFaissIndex(indexTraining_, indexDescription_, indexParameters_, trainingType_, trainingCols_);
     }
 
     int labelId(const String& label)
@@ -1108,6 +1229,10 @@ private:
     std::vector<int> viewStart_;
     int descType_ = -1;
     int descCols_ = 0;
+    // trainIndex(): the FAISS index trained apart, empty, as FAISS writes it, and its descriptors' type.
+    std::vector<uchar> indexTraining_;
+    int trainingType_ = -1;
+    int trainingCols_ = 0;
     int maxKeypoints_ = 100000;
     bool trained_;
 };

@@ -132,6 +132,51 @@ void damageFile(const String& path, bool cut)
     std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
 }
 
+// An index trained apart from the views goes with the saved model, in its data file: views added
+// to an empty trained index give the exact index's detections, and after load() train() adds to
+// it again without training. A model that states another size for it is refused.
+TEST(Recog3D_HoughRecognizer, index_trained_apart_goes_with_the_saved_model)
+{
+    if (!faissRefusedUnlessBuilt())
+        return;
+    const TwoObjects scene;
+    std::vector<Detection> flat, got;
+    twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "Flat")->recognize(scene.query, flat);
+    ASSERT_EQ(2u, flat.size());
+    Mat sample(2000, 128, CV_32F);
+    RNG(3).fill(sample, RNG::UNIFORM, 0, 100);
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->getDatabase()->setIndex("IVF16,Flat");
+    rec->getDatabase()->setIndexParameters("nprobe=16");  // every list: exact
+    rec->getDatabase()->trainIndex(sample);
+    rec->train();
+    rec->addView(scene.objects[0], "first");
+    rec->addView(scene.distractor, "distractor");
+    rec->addView(scene.objects[1], "second");
+    ASSERT_TRUE(rec->getDatabase()->isTrained());
+    rec->recognize(scene.query, got);
+    expectSameDetections(flat, got, "grown from no views");
+    const std::string path = cv::tempfile(".yml");
+    rec->save(path);
+    Ptr<HoughRecognizer> back = HoughRecognizer::load(path);
+    EXPECT_TRUE(back->getDatabase()->isIndexTrainedApart());
+    back->recognize(scene.query, got);
+    expectSameDetections(flat, got, "loaded");
+    back->train();  // a rebuild, from the views' descriptors as the index stores them
+    EXPECT_EQ("IVF16,Flat", back->getDatabase()->getBuiltIndex());
+    back->recognize(scene.query, got);
+    expectSameDetections(flat, got, "loaded, trained again");
+    std::string text = fileText(path);
+    const size_t size = text.find("size: ", text.find("indexTraining:"));
+    ASSERT_NE(std::string::npos, size);
+    text.insert(size + 6, "1");
+    std::ofstream(path, std::ios::trunc) << text;
+    EXPECT_THROW(HoughRecognizer::load(path), cv::Exception);
+    for (const String& f : dataFilesOf(path))
+        std::remove(f.c_str());
+    std::remove(path.c_str());
+}
+
 // save() puts the views' keypoints and descriptors, and a FAISS index, in a data file beside
 // the model, in every format, for the kd-tree and FAISS alike; load() reads them back with the
 // same detections, a FAISS index already trained. Saving again replaces that file; a damaged,

@@ -342,7 +342,7 @@ TEST(Recog3D_ViewDatabase, persistence_round_trip)
     // The training-side ratio is stored; a format-2 model (without it) loads with it off.
     db->setDistinctiveness(0.75);
     const std::string text = yamlOf(db);
-    ASSERT_NE(std::string::npos, text.find("format_version: 6"));
+    ASSERT_NE(std::string::npos, text.find("format_version: 7"));
     EXPECT_EQ(0.75, readYaml(text, back)->getDistinctiveness());
     EXPECT_EQ(0., readYaml(olderFormat(text, 2, "distinctiveness"), back)->getDistinctiveness());
 

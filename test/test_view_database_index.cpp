@@ -321,6 +321,86 @@ TEST(Recog3D_ViewDatabaseIndex, stored_index_is_read_back_and_checked)
     }
 }
 
+// An index trained apart from the views (trainIndex()) on a generic sample: train() adds the
+// views to it without training, a database trained on no views grows in place, and the training
+// survives train(), clear() and a model's round trip until it is dropped.
+TEST(Recog3D_ViewDatabaseIndex, index_trained_apart_is_kept_and_only_added_to)
+{
+    if (!haveFaissEngine())
+        return;
+    const RandomViews views;
+    Mat sample(4000, 128, CV_32F);
+    RNG(7).fill(sample, RNG::UNIFORM, 0, 60);
+    Ptr<ViewDatabase> flat = ViewDatabase::create(), db = ViewDatabase::create();
+    flat->setIndex("Flat");
+    views.addTo(*flat);
+    flat->train();
+    const std::vector<DMatch> expected = matchesOf(*flat, views.query);
+    EXPECT_THROW(db->trainIndex(sample), cv::Exception);  // the kd-tree is not trained apart
+    db->setIndex("IVF,Flat");
+    db->setIndexParameters("nprobe=64");  // every list: exact
+    db->trainIndex(sample);
+    EXPECT_TRUE(db->isIndexTrainedApart());
+    // Views of 1150 descriptors would train 16 lists; the sample of 4000 trained 64.
+    db->train();
+    EXPECT_EQ("IVF64,Flat", db->getBuiltIndex());
+    EXPECT_TRUE(matchesOf(*db, views.query).empty());
+    views.addTo(*db);
+    EXPECT_TRUE(db->isTrained());  // each view joined the lists in place
+    expectSameMatches(expected, matchesOf(*db, views.query), 1e-2f, "grown");
+    db->removeView(4);
+    db->train();
+    EXPECT_EQ("IVF64,Flat", db->getBuiltIndex());
+    Ptr<ViewDatabase> back = readYaml(yamlOf(db), ViewDatabase::create());
+    EXPECT_TRUE(back->isIndexTrainedApart());
+    back->clear();
+    views.addTo(*back);
+    back->train();
+    EXPECT_EQ("IVF64,Flat", back->getBuiltIndex());
+    expectSameMatches(expected, matchesOf(*back, views.query), 1e-2f, "read back, cleared, trained");
+    back->setIndex("IVF,Flat");  // the same engine keeps it
+    EXPECT_TRUE(back->isIndexTrainedApart());
+    back->trainIndex(Mat());
+    EXPECT_FALSE(back->isIndexTrainedApart());
+    back->train();
+    EXPECT_EQ("IVF16,Flat", back->getBuiltIndex());
+    db->setIndex("HNSW16");
+    EXPECT_FALSE(db->isIndexTrainedApart());
+
+    // Refused, and the training kept: another width, NaN, a sample too small for its lists.
+    back->setIndex("IVF256,Flat");
+    back->trainIndex(sample);
+    Mat narrow(4000, 64, CV_32F, Scalar(1)), nan = sample.clone();
+    nan.at<float>(5, 5) = std::numeric_limits<float>::quiet_NaN();
+    back->setIndex("IVF256,Flat");
+    for (const Mat& bad : { narrow, nan })
+        EXPECT_THROW(back->trainIndex(bad), cv::Exception);
+    EXPECT_TRUE(back->isIndexTrainedApart());
+    back->setIndex("IVF4096,Flat");
+    EXPECT_THROW(back->trainIndex(sample), cv::Exception);
+    back->setIndex("IVF256,Flat");
+    back->trainIndex(sample);
+    back->train();
+    EXPECT_EQ("IVF256,Flat", back->getBuiltIndex());
+
+    // A model whose trained index is damaged, or claims another width, is refused.
+    const std::string text = yamlOf(back);
+    const size_t node = text.find("indexTraining:");
+    ASSERT_NE(std::string::npos, node);
+    std::string damaged = text, wider = text;
+    const size_t sum = damaged.find("checksum: ", node);
+    damaged[sum + 12] = damaged[sum + 12] == '0' ? '1' : '0';
+    const size_t cols = wider.find("cols: 128", node);
+    ASSERT_NE(std::string::npos, cols);
+    wider.replace(cols, 9, "cols: 129");
+    for (const std::string& bad : { damaged, wider })
+    {
+        Ptr<ViewDatabase> kept = ViewDatabase::create();
+        EXPECT_THROW(readYaml(bad, kept), cv::Exception);
+        EXPECT_FALSE(kept->isIndexTrainedApart());
+    }
+}
+
 // Binary descriptors: "BFlat" is exact Hamming search, the default brute force's matches.
 TEST(Recog3D_ViewDatabaseIndex, binary_flat_gives_the_matches_of_brute_force)
 {

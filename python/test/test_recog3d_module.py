@@ -193,6 +193,25 @@ class ModuleTest(unittest.TestCase):
         self.assertEqual(1, back.removeLabel("box"))
         self.assertEqual([], [d.label for d in back.recognize(grey("box_in_scene.png"))])
 
+    def test_index_trained_apart(self):
+        needs("box.png", "box_in_scene.png", "graf1.png")
+        rec = recog3d.HoughRecognizer.create()
+        try:
+            rec.setIndex("IVF16,Flat")
+        except recog3d.error:  # a build without FAISS: test_faiss_index_grows_and_forgets checks the refusal
+            return
+        rec.setIndexParameters("nprobe=16")
+        sample = np.random.default_rng(5).uniform(0, 100, (2000, 128)).astype(np.float32)
+        rec.trainIndex(sample)
+        self.assertTrue(rec.isIndexTrainedApart())
+        rec.train()  # no views: an empty index that grows
+        rec.addView(grey("graf1.png"), "graf")
+        rec.addView(grey("box.png"), "box")
+        self.assertEqual("IVF16,Flat", rec.getBuiltIndex())
+        self.assertEqual("box", rec.recognize(grey("box_in_scene.png"))[0].label)
+        with self.assertRaises(recog3d.error):
+            rec.trainIndex(np.ascontiguousarray(sample[:, :64]))
+
     def test_labels_per_keypoint(self):
         needs("box.png", "box_in_scene.png")
         rec = box_recognizer()

@@ -60,7 +60,7 @@ parameters (the distinctiveness too; a format-2 model loads with it off), the ke
 the index engine and its parameters (a format-3 model loads with the default), a FAISS index
 itself with its checksum (read() then needs no train(), and refuses an index that does not
 match its checksum or its views; HoughRecognizer::save() puts it in a file of its own beside
-the model, and the model names that file), the detector's
+the model, and the model names that file), a FAISS index trained apart (trainIndex()), the detector's
 name and, when its Feature2D::write() stores any (AKAZE in OpenCV 4.6; SIFT, ORB and BRISK
 store none), its parameters. read() keeps a detector that the caller
 gave (create() or setFeature2D()) and throws when the model names another one; without one
@@ -200,7 +200,8 @@ public:
     cv::parallel_for_, one FAISS thread each). FAISS builds with its OpenMP threads
     (OMP_NUM_THREADS): HNSW graphs built with more than one thread differ from run to run (their
     searches on a given graph do not); an exact index gives the same neighbours for any count.
-    Indexes that need training (IVF, PQ, SQ) are trained at train() on the views' descriptors.
+    Indexes that need training (IVF, PQ, SQ) are trained at train() on the views' descriptors,
+    or once, apart from them, by trainIndex().
     An inverted file named without its list count ("IVF_HNSW32,PQ32", "IVF,SQ8", "BIVF") takes
     one from the database's size at each train(): the power of two nearest 4 sqrt(N) for N
     descriptors (the low end of FAISS's guide, 4-16 sqrt(N)), at most N / 39 (FAISS's minimum of
@@ -217,6 +218,23 @@ public:
     million descriptors as "IVF8192_HNSW32,PQ32"). Empty for the default engine, a matcher
     given by setMatcher(), or a database that is not trained (isTrained()). */
     CV_WRAP virtual String getBuiltIndex() const = 0;
+    /** @brief Trains the FAISS index (setIndex()) on `descriptors` now, so that train() only adds
+    the views to a copy of it.
+    Training an inverted file's lists and a quantiser's codebooks on the views takes most of a
+    large database's train() (doc/scale.md), and every train() repeats it. Trained once on a
+    sample of generic descriptors (from photos that the queries are not among), the index is
+    kept: each train() and each save() and read() keep it, views added after train() join its
+    lists, and a database trained on no views holds an empty index that addView() grows in
+    place. An inverted file named without its list count takes it from the sample's rows (see
+    getIndex()); name the count for a database much larger than the sample.
+    @param descriptors one row per descriptor, CV_32F or CV_8U of the views' width; an empty
+    matrix drops the training, and train() trains on the views again.
+    Throws StsBadArg without a FAISS index (setIndex()), for NaN or Inf, another type or width
+    than the views', or a sample FAISS cannot train on (FAISS wants 39 rows per list). The
+    database must be trained again; setIndex() with another string drops the training. */
+    CV_WRAP virtual void trainIndex(InputArray descriptors) = 0;
+    //! True while the FAISS index is trained apart from the views (trainIndex()).
+    CV_WRAP virtual bool isIndexTrainedApart() const = 0;
     /** Search parameters of a FAISS index, in FAISS's ParameterSpace syntax: comma-separated
     name=value pairs, e.g. "efSearch=64" (HNSW) or "nprobe=16" (IVF); empty: FAISS's defaults.
     Binary indexes take efSearch and nprobe. Stored with the model. */
