@@ -41,6 +41,8 @@ const char* kKeys =
     "{distractors    |      | more training views for scale runs: a CSV of image,label (paths relative to it) }"
     "{index          |      | ViewDatabase index engine: a FAISS factory string (Flat, HNSW32; empty: the kd-tree) }"
     "{index-parameters |    | FAISS search parameters, e.g. efSearch=64 (ViewDatabase::setIndexParameters) }"
+    "{index-training |      | train the FAISS index on these images' descriptors, not the views': a CSV with an "
+    "image column (paths relative to it), none a test image (ViewDatabase::trainIndex) }"
     "{labels-per-keypoint | 0 | matches kept per query keypoint (ViewDatabase::setLabelsPerKeypoint; 0: default) }"
     "{knn            | 0    | neighbours fetched per query keypoint (ViewDatabase::setKnn; 0: default) }"
     "{model-file     |      | also time save() to this file, load() and one more view (summary.json: model) }";
@@ -499,7 +501,7 @@ bool parseMethods(const std::string& list, std::vector<std::string>& out)
 //! The command line, checked.
 struct Options
 {
-    std::string dataset, outDir, distractors, index, indexParameters, modelFile;
+    std::string dataset, outDir, distractors, index, indexParameters, indexTraining, modelFile;
     std::string builtIndex;  // the index as train() built it (ViewDatabase::getBuiltIndex())
     int threads = -1, labelsPerKeypoint = 0, knn = 0, limit = 0, folds = 5, peerMinInliers = 10, resamples = 1000;
     double costRatio = 1, acceptFraction = -1, ambiguityRatio = -1, distinctiveness = -1;
@@ -526,6 +528,7 @@ int parseOptions(int argc, char** argv, Options& o)
     o.distractors = parser.get<std::string>("distractors");
     o.index = parser.get<std::string>("index");
     o.indexParameters = parser.get<std::string>("index-parameters");
+    o.indexTraining = parser.get<std::string>("index-training");
     o.modelFile = parser.get<std::string>("model-file");
     o.labelsPerKeypoint = parser.get<int>("labels-per-keypoint");
     o.knn = parser.get<int>("knn");
@@ -565,6 +568,7 @@ int parseOptions(int argc, char** argv, Options& o)
 struct TestSet
 {
     std::vector<CsvRow> train, test, distractors;  // distractors: image paths made absolute
+    std::vector<std::string> indexTraining;       // --index-training's images
     std::vector<std::string> truth, truthView;
     bool hasView = false;
     int nTest = 0, nPos = 0, nNeg = 0;
@@ -634,6 +638,19 @@ TestSet readTestSet(const Options& o)
             t.distractors.push_back(r);
         }
     }
+    if (!o.indexTraining.empty())
+    {
+        std::set<std::string> tests;
+        for (const CsvRow& r : t.test)
+            tests.insert(cv::utils::fs::canonical(joinPath(o.dataset, r.at("image"))));
+        for (const CsvRow& r : readCsv(o.indexTraining))
+        {
+            const std::string image = r.count("image") ? joinPath(dirname(o.indexTraining), r.at("image")) : "";
+            if (image.empty() || tests.count(cv::utils::fs::canonical(image)))
+                CV_Error(cv::Error::StsBadArg, o.indexTraining + ": every row needs an image that is not a test image");
+            t.indexTraining.push_back(image);
+        }
+    }
     std::cerr << o.dataset << ": " << t.train.size() << " views, " << t.nTest << " test images (" << t.nPos
               << " positive, " << t.nNeg << " negative)" << std::endl;
     return t;
@@ -646,6 +663,8 @@ struct Prepared
     std::vector<double> extractMs, matchMs;  // extractMs: the training views', then the test images'
     double distractorExtractMs = 0;          // all distractor views, summed over threads
     double trainMs = 0;  // HoughRecognizer::train() on the extracted features
+    // --index-training: its images' extraction and ViewDatabase::trainIndex() on their descriptors.
+    double indexTrainingExtractMs = 0, indexTrainingMs = 0, indexTrainingRows = 0;
     // The heap the trained database holds: in use after train() less before the views' extraction (-1: unknown).
     double databaseBytes = -1;
     double databaseKeypoints = 0;
@@ -692,6 +711,26 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
     Prepared p;
     const cv::Ptr<cv::ViewDatabase> db = rec->getDatabase();
     const double heapBefore = heapInUse();
+    if (!t.indexTraining.empty())
+    {
+        std::vector<Features> f(t.indexTraining.size());
+        double t0 = nowMs();
+        runParallel("index training images", (int)f.size(), [&](int i) { f[i] = extract(db, t.indexTraining[i]); });
+        p.indexTrainingExtractMs = nowMs() - t0;
+        std::vector<cv::Mat> rows;
+        for (const Features& one : f)
+            if (!one.descriptors.empty())
+                rows.push_back(one.descriptors);
+        cv::Mat sample;
+        if (!rows.empty())
+            cv::vconcat(rows, sample);
+        std::vector<Features>().swap(f);
+        std::vector<cv::Mat>().swap(rows);
+        t0 = nowMs();
+        db->trainIndex(sample);
+        p.indexTrainingMs = nowMs() - t0;
+        p.indexTrainingRows = sample.rows;
+    }
     p.trainF.resize(t.train.size());
     p.testF.resize(t.nTest);
     p.extractMs.resize(t.train.size() + t.nTest);
@@ -1215,6 +1254,9 @@ void writeOutputs(const Options& o, const TestSet& t, const Folds& folds, const 
        << jsonNumber(p.databaseBytes < 0 ? -1. : p.databaseBytes / std::max(views, 1.))
        << ", \"heap_bytes_per_keypoint\": "
        << jsonNumber(p.databaseBytes < 0 ? -1. : p.databaseBytes / std::max(p.databaseKeypoints, 1.)) << "},\n";
+    js << "  \"index_training\": {\"images\": " << t.indexTraining.size() << ", \"descriptors\": "
+       << jsonNumber(p.indexTrainingRows) << ", \"extract_ms\": " << jsonNumber(p.indexTrainingExtractMs)
+       << ", \"train_ms\": " << jsonNumber(p.indexTrainingMs) << "},\n";
     js << "  \"model\": {\"save_ms\": " << jsonNumber(p.saveMs) << ", \"bytes\": " << (long long)p.modelBytes
        << ", \"load_ms\": " << jsonNumber(p.loadMs) << ", \"add_view_ms\": " << jsonNumber(p.addViewMs)
        << ", \"add_view_needs_train\": " << (p.addViewNeedsTrain ? "true" : "false") << "},\n";

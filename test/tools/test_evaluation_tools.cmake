@@ -107,6 +107,36 @@ if(rc EQUAL 0 OR NOT err MATCHES "not a label of the dataset")
   message(FATAL_ERROR "a distractor labelled like the set: exit ${rc}, '${err}'")
 endif()
 
+# --index-training trains a FAISS index on other images' descriptors (a build without FAISS refuses
+# the index); a test image among them is refused.
+file(WRITE "${WORK}/distractors/training.csv" "image\nbaboon.jpg\nfruits.jpg\n")
+execute_process(COMMAND "${BIN}/example_recog3d_evaluate" --dataset=${WORK}/set --out=${WORK}/eval_training
+                        --index=IVF4,Flat --index-parameters=nprobe=4 --methods=lowe --resamples=0
+                        --index-training=${WORK}/distractors/training.csv
+                RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+if(rc EQUAL 0)
+  file(READ "${WORK}/eval_training/summary.json" js)
+  string(JSON images GET "${js}" index_training images)
+  string(JSON rows GET "${js}" index_training descriptors)
+  string(JSON tms GET "${js}" index_training train_ms)
+  string(JSON built GET "${js}" built_index)
+  string(JSON acc GET "${js}" methods lowe product_accuracy)
+  if(NOT images EQUAL 2 OR NOT rows GREATER 1000 OR NOT tms GREATER 0 OR NOT built STREQUAL "IVF4,Flat"
+     OR NOT acc EQUAL 1)
+    message(FATAL_ERROR "--index-training: ${images} images, ${rows} descriptors, ${tms} ms, built ${built}, "
+                        "lowe accuracy ${acc}")
+  endif()
+elseif(NOT err MATCHES "no FAISS")
+  message(FATAL_ERROR "--index-training: exit ${rc}, '${err}'")
+endif()
+file(WRITE "${WORK}/distractors/leak.csv" "image\n${DATA}/aloeL.jpg\n")
+execute_process(COMMAND "${BIN}/example_recog3d_evaluate" --dataset=${WORK}/set --out=${WORK}/eval_leak
+                        --index=IVF4,Flat --index-training=${WORK}/distractors/leak.csv
+                RESULT_VARIABLE rc OUTPUT_QUIET ERROR_VARIABLE err)
+if(rc EQUAL 0 OR NOT err MATCHES "not a test image|no FAISS")
+  message(FATAL_ERROR "a test image among the index's training images: exit ${rc}, '${err}'")
+endif()
+
 # Small and skewed sets finish with every output written: two test images (one positive: too
 # few to calibrate on other folds), and a limit that the file's first rows, all negatives, would
 # fill (the limit takes a stratified sample). The robust figures carry their intervals.
