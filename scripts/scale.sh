@@ -10,6 +10,8 @@
 # out/scale, so that runs of several invocations share one table. RECOG3D_SCALE_LABELS (default 1)
 # is the matches kept per query keypoint (ViewDatabase::setLabelsPerKeypoint). RECOG3D_SCALE_MODEL=1
 # also times save(), load() and adding a view (--model-file; the model is deleted after the run).
+# RECOG3D_SCALE_INDEX_TRAINING=coco256 trains each FAISS index once on the descriptors of the 256 whole
+# COCO photos (--index-training) instead of on the views' (runs named <set>-<n>-<index>-coco256).
 #   RECOG3D_SCALE_INDEXES="Flat HNSW32@efSearch=64" bash scripts/scale.sh 0
 #   RECOG3D_SCALE_LABELS=2 bash scripts/scale.sh
 #   bash scripts/scale.sh              # 1000 and 10000 distractors
@@ -22,6 +24,16 @@ sizes=("$@")
 read -r -a indexes <<<"${RECOG3D_SCALE_INDEXES:-kdtree HNSW32}"
 labels="${RECOG3D_SCALE_LABELS:-1}" suffix="" model="${RECOG3D_SCALE_MODEL:-0}"
 [ "$labels" = 1 ] || suffix="-labels$labels"
+training=() training_list="$root/out/distractors/coco256-training.csv"
+case "${RECOG3D_SCALE_INDEX_TRAINING:-}" in
+  "") ;;
+  coco256)
+    mkdir -p "$root/out/distractors"
+    { echo image; ls "$data"/distractors/coco256/images/*/*.jpg; } >"$training_list"
+    suffix="$suffix-coco256"
+    training=(--index-training="$training_list") ;;
+  *) echo "RECOG3D_SCALE_INDEX_TRAINING: coco256 or nothing" >&2; exit 1 ;;
+esac
 bash "$root/scripts/build.sh" >/dev/null
 out="$root/out/scale"
 mkdir -p "$out"
@@ -37,12 +49,13 @@ for set in grocery-dev scenes3d-dev; do
     for index in "${indexes[@]}"; do
       run="$set-$n-${index//,/_}$suffix"
       [ ! -f "$out/$run/summary.json" ] || continue
-      echo "== $set + $n distractors, index $index" >&2
       engine="${index%%@*}" parameters=""
       [ "$engine" = "$index" ] || parameters="${index#*@}"
       [ "$engine" != kdtree ] || engine=""
-      saving=()
-      [ "$model" = 0 ] || { mkdir -p "$out/$run.model"; saving=(--model-file="$out/$run.model/model.yml"); }
+      [ -n "$engine" ] || [ ${#training[@]} = 0 ] || continue  # the kd-tree is not trained
+      echo "== $set + $n distractors, index $index" >&2
+      saving=("${training[@]}")
+      [ "$model" = 0 ] || { mkdir -p "$out/$run.model"; saving+=(--model-file="$out/$run.model/model.yml"); }
       /usr/bin/time -v "$root/build/bin/example_recog3d_evaluate" --dataset="$data/recognition/$set" \
         --out="$out/$run" --index="$engine" --index-parameters="$parameters" \
         --labels-per-keypoint="$labels" "${extra[@]}" "${saving[@]}" >"$out/$run.log" \

@@ -45,7 +45,8 @@ def sharding(measured):
               "|---|---|---|---|---|---|---|---|"]
     largest = {}  # by the index asked for: a list count that follows the size is one index
     for name, views, index, s in measured:
-        asked = (name, s.get("index") or "kdtree", s.get("index_parameters", ""))
+        asked = (name, s.get("index") or "kdtree", s.get("index_parameters", ""),
+                 s.get("index_training", {}).get("images", 0))
         if views >= largest.get(asked, (0,))[0]:
             largest[asked] = (views, index, s)
     for name, views, index, s in sorted((k[0], *v) for k, v in largest.items()):
@@ -93,7 +94,11 @@ def main(folder, out, sizes):
              "the others are FAISS factory strings as built (an inverted file asked for without its list count, "
              "`IVF_HNSW32,PQ32`, shows the count it took from the database's size), with the search parameters "
              "shown, else FAISS's defaults "
-             "(HNSW: efSearch 16). Labels is the matches kept per query keypoint (`--labels-per-keypoint`, "
+             "(HNSW: efSearch 16). An index trained apart was trained once, before the views were added, on the "
+             "descriptors of the 256 whole COCO photos (`--index-training`, ViewDatabase::trainIndex(); "
+             "RECOG3D_SCALE_INDEX_TRAINING=coco256), in the time shown; train s is then adding the views to it. "
+             "Without it an index is trained on the views' descriptors at train() "
+             "(in train s). Labels is the matches kept per query keypoint (`--labels-per-keypoint`, "
              "ViewDatabase::setLabelsPerKeypoint; 1, the default, is Lowe's ratio test). The rows may come "
              "from several invocations of scale.sh (each keeps the runs "
              "already in out/scale); run them all on one machine. "
@@ -123,6 +128,10 @@ def main(folder, out, sizes):
                 s = json.load(open(path))
                 index = " ".join(filter(None, [s.get("built_index") or s.get("index") or "kdtree",
                                                s.get("index_parameters", "")]))
+                apart = s.get("index_training", {})
+                if apart.get("images", 0) > 0:
+                    index += (f", trained apart on {apart['images']} photos ({apart['descriptors'] / 1e6:.2f}M "
+                              f"descriptors, {apart['train_ms'] / 1000:.0f} s)")
                 m, t = s["methods"], s["timing"]
                 per_kp = s.get("database", {}).get("heap_bytes_per_keypoint", -1)
                 if per_kp >= 0 and s.get("labels_per_keypoint", 1) == 1:
