@@ -42,7 +42,8 @@ const char* kKeys =
     "{index          |      | ViewDatabase index engine: a FAISS factory string (Flat, HNSW32; empty: the kd-tree) }"
     "{index-parameters |    | FAISS search parameters, e.g. efSearch=64 (ViewDatabase::setIndexParameters) }"
     "{index-training |      | train the FAISS index on these images' descriptors, not the views': a CSV with an "
-    "image column (paths relative to it), none a test image (ViewDatabase::trainIndex) }"
+    "image column (paths relative to it), none a test image (ViewDatabase::trainIndex); the views then join it as "
+    "they are added (train_ms: their additions) }"
     "{labels-per-keypoint | 0 | matches kept per query keypoint (ViewDatabase::setLabelsPerKeypoint; 0: default) }"
     "{knn            | 0    | neighbours fetched per query keypoint (ViewDatabase::setKnn; 0: default) }"
     "{model-file     |      | also time save() to this file, load() and one more view (summary.json: model) }";
@@ -662,7 +663,9 @@ struct Prepared
     std::vector<Features> trainF, testF;
     std::vector<double> extractMs, matchMs;  // extractMs: the training views', then the test images'
     double distractorExtractMs = 0;          // all distractor views, summed over threads
-    double trainMs = 0;  // HoughRecognizer::train() on the extracted features
+    // HoughRecognizer::train() on the extracted features; with --index-training, the views' additions to
+    // the trained index (and a train() that they left to do, none unless a view made the database untrained).
+    double trainMs = 0;
     // --index-training: its images' extraction and ViewDatabase::trainIndex() on their descriptors.
     double indexTrainingExtractMs = 0, indexTrainingMs = 0, indexTrainingRows = 0;
     // The heap the trained database holds: in use after train() less before the views' extraction (-1: unknown).
@@ -730,7 +733,9 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
         db->trainIndex(sample);
         p.indexTrainingMs = nowMs() - t0;
         p.indexTrainingRows = sample.rows;
+        rec->train();  // on no views: each view below joins the trained index in place, none is held raw
     }
+    double addMs = 0;  // in addViewFeatures()
     p.trainF.resize(t.train.size());
     p.testF.resize(t.nTest);
     p.extractMs.resize(t.train.size() + t.nTest);
@@ -739,8 +744,10 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
         p.trainF[i] = extract(db, joinPath(o.dataset, t.train[i].at("image")));
         p.extractMs[i] = nowMs() - t0;
     });
+    double t0 = nowMs();
     for (size_t i = 0; i < t.train.size(); i++)
         rec->addViewFeatures(p.trainF[i].keypoints, p.trainF[i].descriptors, t.train[i].at("label"), p.trainF[i].size);
+    addMs += nowMs() - t0;
     std::vector<Features>().swap(p.trainF);  // in the database now
     // Distractors after the set's own views (whose indices stay), a chunk at a time: the tool
     // holds no more than a chunk of their features beside the database.
@@ -755,15 +762,18 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
             f[i] = extract(db, t.distractors[first + i].at("image"));
             ms[i] = nowMs() - t0;
         });
+        t0 = nowMs();
         for (int i = 0; i < n; i++)
-        {
             rec->addViewFeatures(f[i].keypoints, f[i].descriptors, t.distractors[first + i].at("label"), f[i].size);
+        addMs += nowMs() - t0;
+        for (int i = 0; i < n; i++)
             p.distractorExtractMs += ms[i];
-        }
     }
-    const double trainStart = nowMs();
-    rec->train();
-    p.trainMs = nowMs() - trainStart;
+    // With the index trained apart the views went into it as they came: that was the training.
+    t0 = nowMs();
+    if (!db->isTrained())
+        rec->train();
+    p.trainMs = nowMs() - t0 + (t.indexTraining.empty() ? 0. : addMs);
     if (heapBefore >= 0)
         p.databaseBytes = heapInUse() - heapBefore;
     for (const std::vector<cv::KeyPoint>& kps : db->viewKeypoints())
