@@ -6,8 +6,10 @@
 // types or extreme values, maps and sequences emptied), in YAML, JSON or XML, and
 // loaded with HoughRecognizer::loadFromString(); a model that loads is queried once.
 // The input's first byte picks the model: below 0x80 the model of Algorithm::write(),
-// everything inside it; else the model of HoughRecognizer::save(), whose views and
-// kd-trees are in its data file (intact; the damaged model names it by its path).
+// everything inside it; else a model of HoughRecognizer::save(), whose views and
+// kd-trees are in its data file (intact; the damaged model names it by its path), or from
+// 0xc0 on, in a build with FAISS, the views, a FAISS index and the index trained apart
+// (ViewDatabase::trainIndex()) that its data file holds.
 // The files are well-formed, so what is fuzzed is recog3d's read(), not OpenCV's
 // parser: byte-level fuzzing of OpenCV 4.6's parser finds its own defects (see
 // fuzz/opencv_parser_defects/ and doc/robustness.md).
@@ -26,17 +28,21 @@ using namespace recog3d_fuzz;
 
 namespace {
 
-cv::FileStorage* references[2] = { 0, 0 };  // written inside, saved beside its data file
-const cv::FileStorage* reference = 0;        // the one of this input
-std::string savedModel;
+// Written inside; saved beside its data file; saved with a FAISS index trained apart (else the second).
+cv::FileStorage* references[3] = { 0, 0, 0 };
+const cv::FileStorage* reference = 0;  // the one of this input
+std::string savedModels[2];
 
-void removeSavedModel()
+void removeSavedModels()
 {
-    std::vector<cv::String> files;
-    cv::glob(savedModel + ".*.data", files, false);
-    files.push_back(savedModel);
-    for (const cv::String& f : files)
-        std::remove(f.c_str());
+    for (const std::string& model : savedModels)
+    {
+        std::vector<cv::String> files;
+        cv::glob(model + ".*.data", files, false);
+        files.push_back(model);
+        for (const cv::String& f : files)
+            std::remove(f.c_str());
+    }
 }
 
 void emitValue(cv::FileStorage& out, FuzzedDataProvider& in)
@@ -113,10 +119,27 @@ extern "C" int LLVMFuzzerInitialize(int*, char***)
     rec->write(fs);
     fs << "}";
     references[0] = new cv::FileStorage(fs.releaseAndGetString(), cv::FileStorage::READ | cv::FileStorage::MEMORY);
-    savedModel = cv::tempfile(".yml");
-    std::atexit(removeSavedModel);
-    rec->save(savedModel);
-    references[1] = new cv::FileStorage(savedModel, cv::FileStorage::READ);
+    savedModels[0] = cv::tempfile(".yml");
+    savedModels[1] = cv::tempfile(".yml");
+    std::atexit(removeSavedModels);
+    rec->save(savedModels[0]);
+    references[1] = references[2] = new cv::FileStorage(savedModels[0], cv::FileStorage::READ);
+    try
+    {
+        rec->getDatabase()->setIndex("IVF2,Flat");
+    }
+    catch (const cv::Exception&)  // no FAISS in this build
+    {
+    }
+    if (!rec->getDatabase()->getIndex().empty())
+    {
+        cv::Mat sample(200, 128, CV_32F);
+        rng.fill(sample, cv::RNG::UNIFORM, 0, 100);
+        rec->getDatabase()->trainIndex(sample);
+        rec->train();
+        rec->save(savedModels[1]);
+        references[2] = new cv::FileStorage(savedModels[1], cv::FileStorage::READ);
+    }
     // The harness itself: an undamaged re-emission of each must load.
     for (const cv::FileStorage* r : references)
     {
@@ -129,7 +152,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***)
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size)
 {
-    reference = references[size > 0 && data[0] >= 0x80];
+    reference = references[size == 0 || data[0] < 0x80 ? 0 : data[0] < 0xc0 ? 1 : 2];
     FuzzedDataProvider in(data, size);
     const std::string text = damagedModel(in);
 
