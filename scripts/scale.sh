@@ -12,6 +12,7 @@
 # also times save(), load() and adding a view (--model-file; the model is deleted after the run).
 # RECOG3D_SCALE_INDEX_TRAINING=coco256 trains each FAISS index once on the descriptors of the 256 whole
 # COCO photos (--index-training) instead of on the views' (runs named <set>-<n>-<index>-coco256).
+# RECOG3D_SCALE_SETS (default "grocery-dev scenes3d-dev") is the sets run.
 #   RECOG3D_SCALE_INDEXES="Flat HNSW32@efSearch=64" bash scripts/scale.sh 0
 #   RECOG3D_SCALE_LABELS=2 bash scripts/scale.sh
 #   bash scripts/scale.sh              # 1000 and 10000 distractors
@@ -37,7 +38,8 @@ esac
 bash "$root/scripts/build.sh" >/dev/null
 out="$root/out/scale"
 mkdir -p "$out"
-for set in grocery-dev scenes3d-dev; do
+read -r -a sets <<<"${RECOG3D_SCALE_SETS:-grocery-dev scenes3d-dev}"
+for set in "${sets[@]}"; do
   for n in 0 "${sizes[@]}"; do
     extra=()
     if [ "$n" -gt 0 ]; then
