@@ -1005,12 +1005,11 @@ private:
         indexTraining_.swap(bytes);
         trainingType_ = type;
         trainingCols_ = cols;
-        const bool viewDescriptors = std::any_of(keypoints_.begin(), keypoints_.end(),
-                                                 [](const std::vector<KeyPoint>& k) { return !k.empty(); });
-        if (type >= 0 || !viewDescriptors)
+        // Views with descriptors keep their type (which a training must have); without any, it is the training's.
+        if (std::all_of(keypoints_.begin(), keypoints_.end(), [](const std::vector<KeyPoint>& k) { return k.empty(); }))
         {
-            descType_ = viewDescriptors ? descType_ : type;
-            descCols_ = viewDescriptors ? descCols_ : cols;
+            descType_ = type;
+            descCols_ = cols;
         }
     }
 
