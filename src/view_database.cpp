@@ -312,7 +312,7 @@ public:
             return view;
         // Grows a trained index in place; an engine that cannot grow, a matcher, or the
         // training-side distances (which every new view changes) wait for the next train().
-        if (!index_ || !index_->canAdd() || !otherLabelDistance_.empty())
+        if (!index_ || !index_->canAdd() || distinctiveness_ > 0)
         {
             trained_ = false;
             return view;

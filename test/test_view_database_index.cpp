@@ -367,6 +367,21 @@ TEST(Recog3D_ViewDatabaseIndex, index_trained_apart_is_kept_and_only_added_to)
     db->setIndex("HNSW16");
     EXPECT_FALSE(db->isIndexTrainedApart());
 
+    // With distinctiveness on, a view added after train() waits for the train() that computes the
+    // training-side distances, even where train() saw a single label (and so computed none).
+    Ptr<ViewDatabase> distinct = ViewDatabase::create();
+    distinct->setIndex("IVF,Flat");
+    distinct->setDistinctiveness(0.8);
+    distinct->trainIndex(sample);
+    distinct->train();
+    views.addTo(*distinct, 0, 1);
+    EXPECT_FALSE(distinct->isTrained());
+    distinct->train();
+    views.addTo(*distinct, 1, 5);
+    EXPECT_FALSE(distinct->isTrained());
+    distinct->train();
+    EXPECT_EQ("IVF64,Flat", distinct->getBuiltIndex());
+
     // Refused, and the training kept: another width, NaN, a sample too small for its lists.
     back->setIndex("IVF256,Flat");
     back->trainIndex(sample);

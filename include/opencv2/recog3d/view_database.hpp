@@ -194,7 +194,8 @@ public:
     ones, 1/4 of the memory), "IVF1024,SQ8"; binary descriptors take FAISS's binary indexes,
     "BFlat" (exact Hamming) or "BHNSW32" (FAISS has no NORM_HAMMING2: ORB with WTA_K 3 or 4 needs
     the default). A FAISS index holds the descriptors itself (the views' copies are released),
-    grows in place when addView() follows train() (no rebuild), and is stored with the model in
+    grows in place when addView() follows train() (no rebuild; with distinctiveness on, the view
+    waits for the train() that computes the training-side distances), and is stored with the model in
     FAISS's own format (inside it by write(), beside it by HoughRecognizer::save()), so read()
     rebuilds nothing. match() searches it as it does the kd-tree (blocks of query rows under
     cv::parallel_for_, one FAISS thread each). FAISS builds with its OpenMP threads
