@@ -1,5 +1,10 @@
 #!/usr/bin/python3
-"""Writes doc/scale.md from the runs of scripts/scale.sh (out/scale/<set>-<distractors>-<index>/)."""
+"""Writes doc/scale.md from the runs of scripts/scale.sh.
+
+Each run in out/scale/<set>-<distractors>-<index>/ is reduced to the figures the tables show and kept, under its run
+name, in doc/scale-runs.json, which is committed: doc/scale.md is written from every record there, so that a table of
+runs made by several invocations, on several checkouts, can be written again. A new run of a name replaces its record.
+"""
 import json
 import os
 import re
@@ -8,12 +13,40 @@ import sys
 from results_table import opencv_version
 
 SETS = ["grocery-dev", "scenes3d-dev"]
+RECORDS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "doc", "scale-runs.json")
 
 
 def peak_gb(err_path):
     with open(err_path) as f:
         m = re.search(r"Maximum resident set size \(kbytes\): (\d+)", f.read())
     return int(m.group(1)) / 1024 / 1024 if m else float("nan")
+
+
+def record(folder, run):
+    """The figures of one run of out/scale that the tables show."""
+    with open(os.path.join(folder, run, "summary.json")) as f:
+        s = json.load(f)
+    index = " ".join(filter(None, [s.get("built_index") or s.get("index") or "kdtree", s.get("index_parameters", "")]))
+    apart = s.get("index_training", {})
+    if apart.get("images", 0) > 0:
+        index += (f", trained apart on {apart['images']} photos ({apart['descriptors'] / 1e6:.2f}M "
+                  f"descriptors, {apart['train_ms'] / 1000:.0f} s)")
+    m, t, db = s["methods"], s["timing"], s.get("database", {})
+    model = s.get("model", {})
+    name, n = re.match(r"(.+?)-(\d+)-", run).groups()
+    return {"set": name, "distractors": int(n), "views": s["n_train"] + s.get("n_distractors", 0),
+            "index": index, "labels": s.get("labels_per_keypoint", 1),
+            "combined_accuracy": m["combined"]["product_accuracy"],
+            "combined_tpr": m["combined"]["held"]["tpr_at_fpr_0.01"],
+            "lowe_accuracy": m["lowe"]["product_accuracy"],
+            "opencv_magsac_accuracy": m["opencv_magsac"]["product_accuracy"],
+            "extract_ms": t["extract_ms_per_query"], "match_ms": t["match_ms_per_query"],
+            "verify_ms": m["combined"]["verify_ms_per_query"], "train_s": t["train_ms"] / 1000,
+            "bytes_per_keypoint": db["heap_bytes_per_keypoint"] if db.get("heap_bytes_per_keypoint", -1) >= 0 else None,
+            "keypoints": db.get("keypoints"), "peak_gb": peak_gb(os.path.join(folder, run + ".err")),
+            "model": {"mb": model["bytes"] / 2 ** 20, "save_s": model["save_ms"] / 1000,
+                      "load_s": model["load_ms"] / 1000, "add_view_ms": model["add_view_ms"],
+                      "rebuilds": bool(model["add_view_needs_train"])} if model.get("save_ms", -1) >= 0 else None}
 
 
 def sharding(measured):
@@ -43,27 +76,24 @@ def sharding(measured):
               "| set | views | index | keypoints per view | database B/kp | match ms | GB per 10^5 views | "
               "shards of <= 8 GB for 10^6 / 10^7 views |",
               "|---|---|---|---|---|---|---|---|"]
-    largest = {}  # by the index asked for: a list count that follows the size is one index
-    for name, views, index, s in measured:
-        asked = (name, s.get("index") or "kdtree", s.get("index_parameters", ""),
-                 s.get("index_training", {}).get("images", 0))
-        if views >= largest.get(asked, (0,))[0]:
-            largest[asked] = (views, index, s)
-    for name, views, index, s in sorted((k[0], *v) for k, v in largest.items()):
-        db = s["database"]
-        per_view = db["keypoints"] / max(views, 1)
-        gb = db["heap_bytes_per_keypoint"] * per_view * 1e5 / 2 ** 30
-        per_shard = max(1, int(8 / (db["heap_bytes_per_keypoint"] * per_view) * 2 ** 30))  # views in 8 GB
-        lines.append(f"| {name} | {views} | {index} | {per_view:.0f} | {db['heap_bytes_per_keypoint']:.0f} | "
-                     f"{s['timing']['match_ms_per_query']:.1f} | {gb:.1f} | "
-                     f"{-(-10 ** 6 // per_shard)} / {-(-10 ** 7 // per_shard)} |")
+    largest = {}  # by the index asked for (the run's name after <set>-<distractors>-)
+    for run, r in measured:
+        asked = (r["set"], run[len(f"{r['set']}-{r['distractors']}-"):])
+        if r["views"] >= largest.get(asked, {"views": 0})["views"]:
+            largest[asked] = r
+    for r in sorted(largest.values(), key=lambda r: (r["set"], r["views"], r["index"])):
+        per_view = r["keypoints"] / max(r["views"], 1)
+        per_kp = r["bytes_per_keypoint"]
+        gb = per_kp * per_view * 1e5 / 2 ** 30
+        per_shard = max(1, int(8 / (per_kp * per_view) * 2 ** 30))  # views in 8 GB
+        lines.append(f"| {r['set']} | {r['views']} | {r['index']} | {per_view:.0f} | {per_kp:.0f} | "
+                     f"{r['match_ms']:.1f} | {gb:.1f} | {-(-10 ** 6 // per_shard)} / {-(-10 ** 7 // per_shard)} |")
     return lines
 
 
 def persistence(measured):
     """The save, load and add-a-view figures of the runs that measured them (--model-file)."""
-    rows = [(name, views, index, s["model"]) for name, views, index, s in measured
-            if s.get("model", {}).get("save_ms", -1) >= 0]
+    rows = [r for _, r in measured if r["model"]]
     if not rows:
         return []
     lines = ["", "## Saving, loading and adding a view", "",
@@ -76,10 +106,10 @@ def persistence(measured):
              "memory of these runs includes the loaded copy.", "",
              "| set | views | index | model MB | save s | load s | add a view ms | rebuilds for it |",
              "|---|---|---|---|---|---|---|---|"]
-    for name, views, index, m in rows:
-        lines.append(f"| {name} | {views} | {index} | {m['bytes'] / 2 ** 20:.0f} | {m['save_ms'] / 1000:.1f} | "
-                     f"{m['load_ms'] / 1000:.1f} | {m['add_view_ms']:.1f} | "
-                     f"{'yes' if m['add_view_needs_train'] else 'no'} |")
+    for r in rows:
+        m = r["model"]
+        lines.append(f"| {r['set']} | {r['views']} | {r['index']} | {m['mb']:.0f} | {m['save_s']:.1f} | "
+                     f"{m['load_s']:.1f} | {m['add_view_ms']:.1f} | {'yes' if m['rebuilds'] else 'no'} |")
     return lines
 
 
@@ -99,9 +129,9 @@ def main(folder, out, sizes):
              "RECOG3D_SCALE_INDEX_TRAINING=coco256), in the time shown; train s is then adding the views to it. "
              "Without it an index is trained on the views' descriptors at train() "
              "(in train s). Labels is the matches kept per query keypoint (`--labels-per-keypoint`, "
-             "ViewDatabase::setLabelsPerKeypoint; 1, the default, is Lowe's ratio test). The rows may come "
-             "from several invocations of scale.sh (each keeps the runs "
-             "already in out/scale); run them all on one machine. "
+             "ViewDatabase::setLabelsPerKeypoint; 1, the default, is Lowe's ratio test). The rows come from "
+             "several invocations of scale.sh, on machines of one kind (2 cores, 24 GB): each run's figures are "
+             "kept in `doc/scale-runs.json` (a run in out/scale replaces its record there). "
              "Accuracy is product accuracy at the method's default "
              "acceptance; TPR is held TPR at FPR <= 0.01 (calibrated on other folds). Times per query: SIFT "
              "extraction of the query, matching against every view, and vote + verification. Peak memory is the "
@@ -112,38 +142,35 @@ def main(folder, out, sizes):
              "opencv_magsac accuracy | extract ms | match ms | combined vote+verify ms | train s | database B/kp | "
              "peak GB |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    runs = [d for d in os.listdir(folder) if os.path.isdir(os.path.join(folder, d))]
-    measured = []  # runs that report their database: (set, views, index, summary)
+    records = {}
+    if os.path.exists(RECORDS):
+        with open(RECORDS) as f:
+            records = json.load(f)
+    if os.path.isdir(folder):
+        for run in os.listdir(folder):
+            if os.path.exists(os.path.join(folder, run, "summary.json")):
+                records[run] = record(folder, run)
+    with open(RECORDS, "w") as f:
+        json.dump(records, f, indent=1, sort_keys=True)
+        f.write("\n")
+    measured = []  # runs that report their database, with labels 1: (run, record)
     for name in SETS:
-        found = {int(m.group(1)) for d in runs for m in [re.match(re.escape(name) + r"-(\d+)-", d)] if m}
+        found = {r["distractors"] for r in records.values() if r["set"] == name}
         for n in sorted(found | {int(s) for s in sizes}):
             prefix = f"{name}-{n}-"
-            engines = sorted((d[len(prefix):] for d in runs if d.startswith(prefix)),
+            engines = sorted((run[len(prefix):] for run in records if run.startswith(prefix)),
                              key=lambda e: (not e.startswith("kdtree"), e))
             for engine in engines:
                 run = prefix + engine
-                path = os.path.join(folder, run, "summary.json")
-                if not os.path.exists(path):
-                    continue
-                s = json.load(open(path))
-                index = " ".join(filter(None, [s.get("built_index") or s.get("index") or "kdtree",
-                                               s.get("index_parameters", "")]))
-                apart = s.get("index_training", {})
-                if apart.get("images", 0) > 0:
-                    index += (f", trained apart on {apart['images']} photos ({apart['descriptors'] / 1e6:.2f}M "
-                              f"descriptors, {apart['train_ms'] / 1000:.0f} s)")
-                m, t = s["methods"], s["timing"]
-                per_kp = s.get("database", {}).get("heap_bytes_per_keypoint", -1)
-                if per_kp >= 0 and s.get("labels_per_keypoint", 1) == 1:
-                    measured.append((name, s["n_train"] + s.get("n_distractors", 0), index, s))
+                r = records[run]
+                per_kp = r["bytes_per_keypoint"]
+                if per_kp is not None and r["labels"] == 1:
+                    measured.append((run, r))
                 lines.append(
-                    f"| {name} | {n} | {s['n_train'] + s.get('n_distractors', 0)} | {index} | "
-                    f"{s.get('labels_per_keypoint', 1)} | "
-                    f"{m['combined']['product_accuracy']:.3f} | {m['combined']['held']['tpr_at_fpr_0.01']:.3f} | "
-                    f"{m['lowe']['product_accuracy']:.3f} | {m['opencv_magsac']['product_accuracy']:.3f} | "
-                    f"{t['extract_ms_per_query']:.1f} | {t['match_ms_per_query']:.1f} | "
-                    f"{m['combined']['verify_ms_per_query']:.2f} | {t['train_ms'] / 1000:.1f} | "
-                    f"{f'{per_kp:.0f}' if per_kp >= 0 else '-'} | {peak_gb(os.path.join(folder, run + '.err')):.2f} |")
+                    f"| {name} | {n} | {r['views']} | {r['index']} | {r['labels']} | {r['combined_accuracy']:.3f} | "
+                    f"{r['combined_tpr']:.3f} | {r['lowe_accuracy']:.3f} | {r['opencv_magsac_accuracy']:.3f} | "
+                    f"{r['extract_ms']:.1f} | {r['match_ms']:.1f} | {r['verify_ms']:.2f} | {r['train_s']:.1f} | "
+                    f"{'-' if per_kp is None else f'{per_kp:.0f}'} | {r['peak_gb']:.2f} |")
     lines += persistence(measured)
     lines += sharding(measured)
     lines.append("")
