@@ -179,24 +179,15 @@ public:
     }
     RECOG3D_PARAMETER(int, MaxIterations, maxIterations_, value >= 1, "maxIterations must be at least 1")
 
-    void write(FileStorage& fs) const CV_OVERRIDE
+    RECOG3D_PERSISTED_PARAMETERS(1)
+    //! Every parameter the model file holds, under its key, with its setter.
+    template <typename Self, typename Visit> static void forEachParameter(Self& self, Visit visit)
     {
-        writeFormatHeader(fs, getDefaultName(), 1);
-        fs << "minInliers" << minInliers_ << "minProbability" << minProbability_ << "priorProbability" << prior_
-           << "maxIterations" << maxIterations_;
-    }
-
-    //! The strong guarantee: read into a copy, taken only when every value is valid.
-    void read(const FileNode& fn) CV_OVERRIDE { readAtomically(*this, fn); }
-    /** read() without the guarantee: assigns as it goes. The bins are the Hough's: the copies that
-    older models hold (orientationBin, scaleBin, locationBin) are not read. */
-    void readParameters(const FileNode& fn)
-    {
-        checkFormatHeader(fn, getDefaultName(), 1);
-        setMinInliers(readOr(fn, "minInliers", minInliers_));
-        setMinProbability(readOr(fn, "minProbability", minProbability_));
-        setPriorProbability(readOr(fn, "priorProbability", prior_));
-        setMaxIterations(readOr(fn, "maxIterations", maxIterations_));
+        using I = AffineHoughVerifierImpl;
+        visit("minInliers", self.minInliers_, &I::setMinInliers);
+        visit("minProbability", self.minProbability_, &I::setMinProbability);
+        visit("priorProbability", self.prior_, &I::setPriorProbability);
+        visit("maxIterations", self.maxIterations_, &I::setMaxIterations);
     }
 
 private:

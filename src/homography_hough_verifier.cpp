@@ -187,33 +187,22 @@ public:
     RECOG3D_PARAMETER(int, RestartSupport, restartSupport_, value >= 0,
                       "restartSupport must be >= 0 (0 disables the restarts)")
 
-    void write(FileStorage& fs) const CV_OVERRIDE
+    RECOG3D_PERSISTED_PARAMETERS(1)
+    //! Every parameter the model file holds, under its key, with its setter.
+    template <typename Self, typename Visit> static void forEachParameter(Self& self, Visit visit)
     {
-        writeFormatHeader(fs, getDefaultName(), 1);
-        fs << "sigma" << sigma_ << "inlierThreshold" << threshold_ << "scaleTolerance" << scaleTol_
-           << "orientationTolerance" << orientTol_ << "minInliers" << minInliers_ << "acceptFraction"
-           << acceptFraction_ << "maxIterations" << maxIterations_ << "maxFitIterations" << maxFitIterations_
-           << "maxScaleChange" << maxScaleChange_ << "restartSupport" << restartSupport_
-           << "minVisible" << minVisible_;
-    }
-
-    //! The strong guarantee: read into a copy, taken only when every value is valid.
-    void read(const FileNode& fn) CV_OVERRIDE { readAtomically(*this, fn); }
-    //! read() without the guarantee: assigns as it goes.
-    void readParameters(const FileNode& fn)
-    {
-        checkFormatHeader(fn, getDefaultName(), 1);
-        setSigma(readOr(fn, "sigma", sigma_));
-        setInlierThreshold(readOr(fn, "inlierThreshold", threshold_));
-        setScaleTolerance(readOr(fn, "scaleTolerance", scaleTol_));
-        setOrientationTolerance(readOr(fn, "orientationTolerance", orientTol_));
-        setMinInliers(readOr(fn, "minInliers", minInliers_));
-        setAcceptFraction(readOr(fn, "acceptFraction", acceptFraction_));
-        setMaxIterations(readOr(fn, "maxIterations", maxIterations_));
-        setMaxFitIterations(readOr(fn, "maxFitIterations", maxFitIterations_));
-        setMaxScaleChange(readOr(fn, "maxScaleChange", maxScaleChange_));
-        setRestartSupport(readOr(fn, "restartSupport", restartSupport_));
-        setMinVisible(readOr(fn, "minVisible", minVisible_));
+        using I = HomographyHoughVerifierImpl;
+        visit("sigma", self.sigma_, &I::setSigma);
+        visit("inlierThreshold", self.threshold_, &I::setInlierThreshold);
+        visit("scaleTolerance", self.scaleTol_, &I::setScaleTolerance);
+        visit("orientationTolerance", self.orientTol_, &I::setOrientationTolerance);
+        visit("minInliers", self.minInliers_, &I::setMinInliers);
+        visit("acceptFraction", self.acceptFraction_, &I::setAcceptFraction);
+        visit("maxIterations", self.maxIterations_, &I::setMaxIterations);
+        visit("maxFitIterations", self.maxFitIterations_, &I::setMaxFitIterations);
+        visit("maxScaleChange", self.maxScaleChange_, &I::setMaxScaleChange);
+        visit("restartSupport", self.restartSupport_, &I::setRestartSupport);
+        visit("minVisible", self.minVisible_, &I::setMinVisible);
     }
 
 private:

@@ -141,14 +141,28 @@ check has one home, and read() reaches it by calling the setter. */
     Type get##Name() const CV_OVERRIDE { return member; }                                                   \
     void set##Name(Type value) CV_OVERRIDE { member = checkedValue(value, valid, rule); }
 
-/** Algorithm::read() with the strong guarantee: `impl.readParameters(fn)` runs on a copy,
-which replaces `impl` only when it returns; a throw leaves `impl` as it was. */
-template <typename Impl> inline void readAtomically(Impl& impl, const FileNode& fn)
-{
-    Impl next(impl);
-    next.readParameters(fn);
-    impl = next;
-}
+/** write() and read() of an Algorithm whose parameters are listed once, by its
+`template <typename Self, typename Visit> static void forEachParameter(Self& self, Visit visit)`,
+which calls visit(key, self.member, &Impl::setter) for each. write() writes every member under
+its key after a format header of `version`. read() gives each key's value (the member's own
+when the key is missing) to the setter, so it checks what it reads as the setters do; it has
+the strong guarantee: it reads into a copy, which replaces the object only when every value
+is taken, and a throw leaves the object as it was. */
+#define RECOG3D_PERSISTED_PARAMETERS(version)                                                                \
+    void write(FileStorage& fs) const CV_OVERRIDE                                                            \
+    {                                                                                                        \
+        writeFormatHeader(fs, getDefaultName(), version);                                                    \
+        forEachParameter(*this, [&fs](const char* key, const auto& value, auto) { fs << key << value; });     \
+    }                                                                                                        \
+    void read(const FileNode& fn) CV_OVERRIDE                                                                \
+    {                                                                                                        \
+        checkFormatHeader(fn, getDefaultName(), version);                                                    \
+        auto next = *this;                                                                                   \
+        forEachParameter(next, [&fn, &next](const char* key, const auto& value, auto set) {                  \
+            (next.*set)(readOr(fn, key, value));                                                             \
+        });                                                                                                  \
+        *this = next;                                                                                        \
+    }
 
 inline void writeMatx(FileStorage& fs, const char* key, const Matx33d& M)
 {

@@ -105,24 +105,16 @@ public:
 
     RECOG3D_PARAMETER(int, MaxBinsPerView, maxBinsPerView_, value >= 1, "maxBinsPerView must be at least 1")
 
-    void write(FileStorage& fs) const CV_OVERRIDE
+    RECOG3D_PERSISTED_PARAMETERS(1)
+    //! Every parameter the model file holds, under its key, with its setter.
+    template <typename Self, typename Visit> static void forEachParameter(Self& self, Visit visit)
     {
-        writeFormatHeader(fs, getDefaultName(), 1);
-        fs << "orientationBin" << orientationBin_ << "scaleBin" << scaleBin_ << "locationBin" << locationBin_
-           << "minVotes" << minVotes_ << "maxBinsPerView" << maxBinsPerView_;
-    }
-
-    //! The strong guarantee: read into a copy, taken only when every value is valid.
-    void read(const FileNode& fn) CV_OVERRIDE { readAtomically(*this, fn); }
-    //! read() without the guarantee: assigns as it goes.
-    void readParameters(const FileNode& fn)
-    {
-        checkFormatHeader(fn, getDefaultName(), 1);
-        setOrientationBin(readOr(fn, "orientationBin", orientationBin_));
-        setScaleBin(readOr(fn, "scaleBin", scaleBin_));
-        setLocationBin(readOr(fn, "locationBin", locationBin_));
-        setMinVotes(readOr(fn, "minVotes", minVotes_));
-        setMaxBinsPerView(readOr(fn, "maxBinsPerView", maxBinsPerView_));
+        using I = SimilarityHoughImpl;
+        visit("orientationBin", self.orientationBin_, &I::setOrientationBin);
+        visit("scaleBin", self.scaleBin_, &I::setScaleBin);
+        visit("locationBin", self.locationBin_, &I::setLocationBin);
+        visit("minVotes", self.minVotes_, &I::setMinVotes);
+        visit("maxBinsPerView", self.maxBinsPerView_, &I::setMaxBinsPerView);
     }
 
 private:

@@ -128,40 +128,35 @@ public:
     RECOG3D_PARAMETER(int, MaxSecondClusters, maxSecondClusters_, value >= 0, "maxSecondClusters must be >= 0")
     RECOG3D_PARAMETER(double, MaskRadius, maskRadius_, value >= 0, "maskRadius must be >= 0")
 
-    void write(FileStorage& fs) const CV_OVERRIDE
+    RECOG3D_PERSISTED_PARAMETERS(kFormatVersion)
+    //! Every parameter the model file holds, under its key, with its setter.
+    template <typename Self, typename Visit> static void forEachParameter(Self& self, Visit visit)
     {
-        writeFormatHeader(fs, getDefaultName(), kFormatVersion);
-        fs << "secondPlaneSearch" << (int)secondPlaneSearch_ << "maxError" << maxError_ << "maxRelativeError"
-           << maxRelativeError_ << "robustSecondSeed"
-           << (int)robustSecondSeed_ << "minEigenGap" << minEigenGap_ << "maxSecondClusters" << maxSecondClusters_
-           << "maskRadius" << maskRadius_ << "poseRefinement" << poseRefinement_;
-    }
-
-    //! The strong guarantee: read into a copy, taken only when every value is valid.
-    void read(const FileNode& fn) CV_OVERRIDE { readAtomically(*this, fn); }
-    //! read() without the guarantee: assigns as it goes.
-    void readParameters(const FileNode& fn)
-    {
-        checkFormatHeader(fn, getDefaultName(), kFormatVersion);
-        setMaxError(readOr(fn, "maxError", maxError_));
-        setMaxRelativeError(readOr(fn, "maxRelativeError", maxRelativeError_));
-        setRobustSecondSeed(readOr(fn, "robustSecondSeed", robustSecondSeed_));
-        setSecondPlaneSearch(readOr(fn, "secondPlaneSearch", secondPlaneSearch_));
-        setMinEigenGap(readOr(fn, "minEigenGap", minEigenGap_));
-        setMaxSecondClusters(readOr(fn, "maxSecondClusters", maxSecondClusters_));
-        setMaskRadius(readOr(fn, "maskRadius", maskRadius_));
-        int refinement = readOr(fn, "poseRefinement", (int)POSE_REFINE_NONE);
-        if (refinement != POSE_REFINE_NONE && refinement >= 0 && refinement <= POSE_REFINE_OPENGV &&
-            !isPoseRefinementAvailable(refinement))
-        {
-            CV_LOG_WARNING(NULL, "recog3d: the model asks for pose refinement " << refinement
-                                 << ", which this build lacks; using POSE_REFINE_NONE");
-            refinement = POSE_REFINE_NONE;
-        }
-        setPoseRefinement(refinement);
+        using I = TwoPlaneEpipolarConsistencyImpl;
+        visit("secondPlaneSearch", self.secondPlaneSearch_, &I::setSecondPlaneSearch);
+        visit("maxError", self.maxError_, &I::setMaxError);
+        visit("maxRelativeError", self.maxRelativeError_, &I::setMaxRelativeError);
+        visit("robustSecondSeed", self.robustSecondSeed_, &I::setRobustSecondSeed);
+        visit("minEigenGap", self.minEigenGap_, &I::setMinEigenGap);
+        visit("maxSecondClusters", self.maxSecondClusters_, &I::setMaxSecondClusters);
+        visit("maskRadius", self.maskRadius_, &I::setMaskRadius);
+        visit("poseRefinement", self.poseRefinement_, &I::setPoseRefinementOfModel);
     }
 
 private:
+    //! A model's pose refinement: one that this build lacks falls back to none, with a warning.
+    void setPoseRefinementOfModel(int method)
+    {
+        if (method != POSE_REFINE_NONE && method >= 0 && method <= POSE_REFINE_OPENGV &&
+            !isPoseRefinementAvailable(method))
+        {
+            CV_LOG_WARNING(NULL, "recog3d: the model asks for pose refinement " << method
+                                 << ", which this build lacks; using POSE_REFINE_NONE");
+            method = POSE_REFINE_NONE;
+        }
+        setPoseRefinement(method);
+    }
+
     TwoPlaneThresholds thresholds() const { return TwoPlaneThresholds{ maxError_, maxRelativeError_, minEigenGap_ }; }
 
     // Set by the constructor from create(), where their defaults are. Why maxRelativeError is
