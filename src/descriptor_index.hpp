@@ -24,6 +24,8 @@ public:
     virtual bool canAdd() const = 0;
     //! Appends rows of the index's type and width.
     virtual void add(const Mat& rows) = 0;
+    //! Gives back the spare capacity that add() leaves in storage that grows (FAISS's inverted lists).
+    virtual void trim() {}
     /** The k nearest rows of each query row: indices CV_32S (-1 where there are fewer) and
     distances CV_32F (L2, not squared, for float descriptors; Hamming for binary ones), both
     query.rows x k. Const and safe to call from several threads at once. */

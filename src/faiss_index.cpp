@@ -134,9 +134,7 @@ public:
 
     bool canAdd() const CV_OVERRIDE { return true; }
 
-    /** An add that at least doubles the index (train()'s, of every view) then trims the spare
-    capacity of an inverted file's lists, which grow one entry at a time and so hold up to twice
-    their entries: IVF256_HNSW32,PQ32 then holds 69 bytes per keypoint added, not 88 (doc/notes.md).
+    /** An add that at least doubles the index (train()'s, of every view) then trims (trim()).
     A view added to a large index leaves it as it is, so adding stays amortised. */
     void add(const Mat& rowsIn) CV_OVERRIDE
     {
@@ -148,8 +146,16 @@ public:
             else
                 binary_->add(rows.rows, rows.ptr<uchar>());
         });
+        if (doubles)
+            trim();
+    }
+
+    /** An inverted file's lists grow one entry at a time and so hold up to twice their entries:
+    trimmed, IVF256_HNSW32,PQ32 holds 69 bytes per keypoint added, not 88 (doc/notes.md). */
+    void trim() CV_OVERRIDE
+    {
         faiss::ArrayInvertedLists* lists = dynamic_cast<faiss::ArrayInvertedLists*>(invertedLists());
-        for (size_t list = 0; doubles && lists && list < lists->nlist; list++)
+        for (size_t list = 0; lists && list < lists->nlist; list++)
         {
             lists->codes[list].shrink_to_fit();
             lists->ids[list].shrink_to_fit();

@@ -334,6 +334,8 @@ public:
     `kdTrees` instead, when given (a model's, see serialize()). */
     void build(const std::vector<uchar>& kdTrees)
     {
+        if (kdTrees.empty() && growIndexInPlace())
+            return;
         std::vector<Mat> used;
         std::vector<int> usedViews;
         for (size_t v = 0; v < labels_.size(); v++)
@@ -390,6 +392,42 @@ public:
         trained_ = true;
     }
 
+    /** train() of an index trained apart that still holds every view it was given (none removed
+    since): the views that wait join it, as addViewFeatures() would have added them, and its
+    storage gives back its spare capacity; nothing is decoded or built again, so a database of
+    many views trains without the memory of its raw descriptors. False, with nothing done, when
+    the index must be built again. */
+    bool growIndexInPlace()
+    {
+        if (!index_ || indexOutdated_ || indexTraining_.empty() || userMatcher_ || !index_->canAdd())
+            return false;
+        int lastIndexed = -1;
+        for (size_t v = 0; v < labels_.size(); v++)
+            if (firstRow_[v] >= 0)
+            {
+                if (removed_[v])
+                    return false;
+                lastIndexed = (int)v;
+            }
+        for (int v = 0; v < lastIndexed; v++)
+            if (firstRow_[v] < 0 && !descriptors_[v].empty())
+                return false;  // the index keeps its views in increasing order
+        trained_ = false;  // until every view is in: a throw below leaves the database untrained
+        for (size_t v = labelIds_.size(); v < labels_.size(); v++)
+            labelIds_.push_back(labelId(labels_[v]));
+        for (size_t v = 0; v < labels_.size(); v++)
+            if (firstRow_[v] < 0 && !descriptors_[v].empty())
+            {
+                index_->add(descriptors_[v]);
+                indexView((int)v, descriptors_[v].rows);
+                descriptors_[v].release();
+            }
+        index_->trim();
+        findOtherLabelDistances();
+        trained_ = true;
+        return true;
+    }
+
     bool isTrained() const CV_OVERRIDE { return trained_; }
 
     void clear() CV_OVERRIDE
@@ -440,6 +478,7 @@ public:
         if (description != indexDescription_)
             setIndexTraining(std::vector<uchar>(), -1, 0);
         indexDescription_ = description;
+        indexOutdated_ = true;
         trained_ = false;
     }
     void trainIndex(InputArray descriptors) CV_OVERRIDE
@@ -486,6 +525,7 @@ public:
     void setIndexParameters(const String& parameters) CV_OVERRIDE
     {
         indexParameters_ = parameters;
+        indexOutdated_ = true;
         trained_ = false;
     }
 
@@ -933,6 +973,7 @@ private:
             CV_Error_(Error::StsParseError, ("ViewDatabase::read: the index holds %d descriptors, its views %d",
                                              index->rows(), starts.back()));
         index_ = std::move(index);
+        indexOutdated_ = !readOr(node, "trained", 0);  // an untrained model's index may predate its settings
         descType_ = type;
         descCols_ = cols;
         for (size_t k = 0; k < views.size(); k++)
@@ -1002,6 +1043,7 @@ private:
     //! Keeps `bytes`, an empty FAISS index trained apart from the views (trainIndex()), or drops it ({}, -1, 0).
     void setIndexTraining(std::vector<uchar> bytes, int type, int cols)
     {
+        indexOutdated_ = true;
         indexTraining_.swap(bytes);
         trainingType_ = type;
         trainingCols_ = cols;
@@ -1037,6 +1079,7 @@ private:
     void resetIndex()
     {
         index_.reset();
+        indexOutdated_ = false;  // the next one is built from what is set now
         activeMatcher_.release();
         lockMatcher_ = false;
         matcherView_.clear();
@@ -1233,6 +1276,7 @@ private:
     int trainingType_ = -1;
     int trainingCols_ = 0;
     int maxKeypoints_ = 100000;
+    bool indexOutdated_ = false;  // setIndex(), setIndexParameters() or a training since index_ was made
     bool trained_;
 };
 

@@ -417,6 +417,55 @@ TEST(Recog3D_ViewDatabaseIndex, index_trained_apart_is_kept_and_only_added_to)
 }
 
 // Binary descriptors: "BFlat" is exact Hamming search, the default brute force's matches.
+// train() of an index trained apart adds the views that wait to it as it is; views removed
+// from it, or its parameters changed, build it again. Either way the matches are the exact ones
+// of the views there are, and the model reads back to the same matches.
+TEST(Recog3D_ViewDatabaseIndex, train_of_an_index_trained_apart_adds_the_views_that_wait)
+{
+    if (!haveFaissEngine())
+        return;
+    const RandomViews views;
+    Mat sample(4000, 128, CV_32F);
+    RNG(7).fill(sample, RNG::UNIFORM, 0, 60);
+    Ptr<ViewDatabase> flat = ViewDatabase::create(), db = ViewDatabase::create();
+    flat->setIndex("Flat");
+    views.addTo(*flat);
+    flat->train();
+    db->setIndex("IVF,Flat");
+    db->setIndexParameters("nprobe=64");  // every list: exact
+    db->trainIndex(sample);
+    db->train();
+    views.addTo(*db, 0, 2);  // in place
+    ASSERT_TRUE(db->isTrained());
+    db->setDistinctiveness(0.8);  // the next views wait for train()
+    views.addTo(*db, 2, 5);
+    ASSERT_FALSE(db->isTrained());
+    db->setDistinctiveness(0);
+    db->train();
+    ASSERT_TRUE(db->isTrained());
+    expectSameMatches(matchesOf(*flat, views.query), matchesOf(*db, views.query), 1e-2f, "views that waited");
+    for (int v = 0; v < 5; v++)
+        EXPECT_EQ(0., cv::norm(views.descriptors[v], db->getViewDescriptors(v), NORM_INF)) << "view " << v;
+    Ptr<ViewDatabase> back = readYaml(yamlOf(db), ViewDatabase::create());
+    back->train();
+    expectSameMatches(matchesOf(*flat, views.query), matchesOf(*back, views.query), 1e-2f, "read back, trained");
+
+    flat->removeView(1);
+    flat->train();
+    db->removeView(1);
+    db->train();
+    expectSameMatches(matchesOf(*flat, views.query), matchesOf(*db, views.query), 1e-2f, "a view removed");
+    EXPECT_TRUE(db->getViewDescriptors(1).empty());
+    db->setIndexParameters("nprobe=1");
+    db->train();
+    std::vector<DMatch> exact = matchesOf(*flat, views.query), oneList = matchesOf(*db, views.query);
+    EXPECT_FALSE(exact.size() == oneList.size() &&
+                 std::equal(exact.begin(), exact.end(), oneList.begin(), [](const DMatch& a, const DMatch& b) {
+                     return a.queryIdx == b.queryIdx && a.trainIdx == b.trainIdx && a.imgIdx == b.imgIdx;
+                 }))
+        << "nprobe=1 searches one list of 64, and gives other matches than the exact ones";
+}
+
 TEST(Recog3D_ViewDatabaseIndex, binary_flat_gives_the_matches_of_brute_force)
 {
     RECOG3D_REQUIRE_IMAGE(boxPath, "box.png");

@@ -769,10 +769,10 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
         for (int i = 0; i < n; i++)
             p.distractorExtractMs += ms[i];
     }
-    // With the index trained apart the views went into it as they came: that was the training.
+    // With the index trained apart the views went into it as they came: that was the training, and
+    // train() gives back the spare capacity of its lists.
     t0 = nowMs();
-    if (!db->isTrained())
-        rec->train();
+    rec->train();
     p.trainMs = nowMs() - t0 + (t.indexTraining.empty() ? 0. : addMs);
     if (heapBefore >= 0)
         p.databaseBytes = heapInUse() - heapBefore;

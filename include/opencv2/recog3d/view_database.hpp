@@ -226,7 +226,10 @@ public:
     sample of generic descriptors (from photos that the queries are not among), the index is
     kept: each train() and each save() and read() keep it, views added after train() join its
     lists, and a database trained on no views holds an empty index that addView() grows in
-    place. An inverted file named without its list count takes it from the sample's rows (see
+    place. train() then adds the views that wait (added while the database was not trained) to
+    the index as it is and gives back its lists' spare capacity, without decoding the views it
+    holds; it builds the index again, from their decoded descriptors, only after removeView() or
+    removeLabel() of a view it holds, or after setIndexParameters(). An inverted file named without its list count takes it from the sample's rows (see
     getIndex()); name the count for a database much larger than the sample.
     @param descriptors one row per descriptor, CV_32F or CV_8U of the views' width; an empty
     matrix drops the training, and train() trains on the views again.
