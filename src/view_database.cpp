@@ -317,9 +317,7 @@ public:
             trained_ = false;
             return view;
         }
-        index_->add(desc);
-        indexView(view, desc.rows);
-        descriptors_[view].release();  // the index holds it
+        addToIndex(view);
         return view;
     }
 
@@ -417,11 +415,7 @@ public:
             labelIds_.push_back(labelId(labels_[v]));
         for (size_t v = 0; v < labels_.size(); v++)
             if (firstRow_[v] < 0 && !descriptors_[v].empty())
-            {
-                index_->add(descriptors_[v]);
-                indexView((int)v, descriptors_[v].rows);
-                descriptors_[v].release();
-            }
+                addToIndex((int)v);
         index_->trim();
         findOtherLabelDistances();
         trained_ = true;
@@ -1064,6 +1058,24 @@ private:
     int labelId(const String& label)
     {
         return labelIndex_.insert(std::make_pair(label, (int)labelIndex_.size())).first->second;
+    }
+
+    /** Adds the view's descriptors to the index, which then holds them alone. An add that throws
+    may leave part of them in it: the database is then untrained, and train() builds it again. */
+    void addToIndex(int view)
+    {
+        try
+        {
+            index_->add(descriptors_[view]);
+        }
+        catch (...)
+        {
+            indexOutdated_ = true;
+            trained_ = false;
+            throw;
+        }
+        indexView(view, descriptors_[view].rows);
+        descriptors_[view].release();
     }
 
     //! The view's descriptors are the next `rows` rows of the index (or the matcher's next image).

@@ -92,6 +92,24 @@ std::vector<DMatch> matchesOf(const ViewDatabase& db, const Mat& query)
     return m;
 }
 
+//! 4000 descriptors drawn as the views' are, to train an index apart from them (64 lists).
+Mat genericSample()
+{
+    Mat sample(4000, 128, CV_32F);
+    RNG(7).fill(sample, RNG::UNIFORM, 0, 60);
+    return sample;
+}
+
+//! A trained database of the views on the exact engine, "Flat".
+Ptr<ViewDatabase> exactDatabaseOf(const RandomViews& views)
+{
+    Ptr<ViewDatabase> flat = ViewDatabase::create();
+    flat->setIndex("Flat");
+    views.addTo(*flat);
+    flat->train();
+    return flat;
+}
+
 // "Flat" is exact: the matches of a brute-force L2 matcher, for the same ratio test.
 TEST(Recog3D_ViewDatabaseIndex, flat_gives_the_matches_of_brute_force)
 {
@@ -329,12 +347,8 @@ TEST(Recog3D_ViewDatabaseIndex, index_trained_apart_is_kept_and_only_added_to)
     if (!haveFaissEngine())
         return;
     const RandomViews views;
-    Mat sample(4000, 128, CV_32F);
-    RNG(7).fill(sample, RNG::UNIFORM, 0, 60);
-    Ptr<ViewDatabase> flat = ViewDatabase::create(), db = ViewDatabase::create();
-    flat->setIndex("Flat");
-    views.addTo(*flat);
-    flat->train();
+    const Mat sample = genericSample();
+    Ptr<ViewDatabase> flat = exactDatabaseOf(views), db = ViewDatabase::create();
     const std::vector<DMatch> expected = matchesOf(*flat, views.query);
     EXPECT_THROW(db->trainIndex(sample), cv::Exception);  // the kd-tree is not trained apart
     db->setIndex("IVF,Flat");
@@ -425,12 +439,8 @@ TEST(Recog3D_ViewDatabaseIndex, train_of_an_index_trained_apart_adds_the_views_t
     if (!haveFaissEngine())
         return;
     const RandomViews views;
-    Mat sample(4000, 128, CV_32F);
-    RNG(7).fill(sample, RNG::UNIFORM, 0, 60);
-    Ptr<ViewDatabase> flat = ViewDatabase::create(), db = ViewDatabase::create();
-    flat->setIndex("Flat");
-    views.addTo(*flat);
-    flat->train();
+    const Mat sample = genericSample();
+    Ptr<ViewDatabase> flat = exactDatabaseOf(views), db = ViewDatabase::create();
     db->setIndex("IVF,Flat");
     db->setIndexParameters("nprobe=64");  // every list: exact
     db->trainIndex(sample);
