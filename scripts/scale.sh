@@ -6,8 +6,9 @@
 # Each run is repeated for every index engine in RECOG3D_SCALE_INDEXES (space-separated FAISS
 # factory strings, "kdtree" for the default kd-tree, ENGINE@PARAMETERS for FAISS search
 # parameters, e.g. HNSW32@efSearch=64; default: "kdtree HNSW32"). A run whose summary.json
-# exists is kept (delete out/scale/<run> to redo it), and doc/scale.md lists every run in
-# out/scale, so that runs of several invocations share one table. RECOG3D_SCALE_LABELS (default 1)
+# exists is kept (delete out/scale/<run> to redo it). Each run's figures are kept in doc/scale-runs.json
+# (committed; a run in out/scale replaces its record), and doc/scale.md lists every record, so that runs of
+# several invocations and checkouts share one table. RECOG3D_SCALE_LABELS (default 1)
 # is the matches kept per query keypoint (ViewDatabase::setLabelsPerKeypoint). RECOG3D_SCALE_MODEL=1
 # also times save(), load() and adding a view (--model-file; the model is deleted after the run).
 # RECOG3D_SCALE_INDEX_TRAINING=coco256 trains each FAISS index once on the descriptors of the 256 whole
