@@ -89,7 +89,10 @@ public:
     @param imageSize size of the view image (the Hough location bins scale with it). */
     CV_WRAP virtual int addViewFeatures(const std::vector<KeyPoint>& keypoints, InputArray descriptors,
                                         const String& label, Size imageSize) = 0;
-    //! Builds the matcher index. Must be called after the last addView and before match().
+    /** Builds the matcher index. Must be called after the last addView and before match(). With an
+    index trained apart (trainIndex()) it adds the views that wait to that index instead, and
+    trims its lists' spare capacity; it builds it again only after a removal or a change of its
+    settings. */
     CV_WRAP virtual void train() = 0;
     //! True once train() ran on the current views.
     CV_WRAP virtual bool isTrained() const = 0;
