@@ -50,6 +50,10 @@ const int kMaxLabelsPerKeypoint = 100;
 // The most neighbours one query descriptor fetches, knn or 3 x labels per keypoint: each query row
 // holds k of them, so an unbounded k (a corrupt model's) would fetch every training descriptor.
 const int kMaxKnn = 3 * kMaxLabelsPerKeypoint;
+// train() of an index trained apart keeps removed views' rows (skipped by every search) while they
+// are at most this share of its rows, rather than add every other view again. Where they are nearest
+// a query row is searched again: with 5% of 500,000 random rows removed, matching took 16% longer.
+const double kMaxRemovedShare = 0.05;
 // The widest descriptor a data file may claim, in elements (SIFT's are 128 wide).
 const int kMaxDescriptorCols = 1 << 16;
 
@@ -334,6 +338,11 @@ public:
     {
         if (kdTrees.empty() && growIndexInPlace())
             return;
+        if (!indexTraining_.empty() && !userMatcher_)
+        {
+            rebuildIndexTrainedApart();
+            return;
+        }
         std::vector<Mat> used;
         std::vector<int> usedViews;
         for (size_t v = 0; v < labels_.size(); v++)
@@ -390,23 +399,22 @@ public:
         trained_ = true;
     }
 
-    /** train() of an index trained apart that still holds every view it was given (none removed
-    since): the views that wait join it, as addViewFeatures() would have added them, and its
-    storage gives back its spare capacity; nothing is decoded or built again, so a database of
-    many views trains without the memory of its raw descriptors. False, with nothing done, when
-    the index must be built again. */
+    /** train() of an index trained apart: the views that wait join it, as addViewFeatures() would
+    have added them, and its storage gives back its spare capacity. The rows of views removed since
+    stay in it, skipped by every search, while they are at most kMaxRemovedShare of its rows; nothing
+    is decoded or built again, so a database of many views trains without the memory of its raw
+    descriptors. False, with nothing done, when the index must be built again. */
     bool growIndexInPlace()
     {
         if (!index_ || indexOutdated_ || indexTraining_.empty() || userMatcher_ || !index_->canAdd())
             return false;
-        int lastIndexed = -1;
-        for (size_t v = 0; v < labels_.size(); v++)
-            if (firstRow_[v] >= 0)
-            {
-                if (removed_[v])
-                    return false;
-                lastIndexed = (int)v;
-            }
+        int64 removedRows = 0;
+        for (size_t k = 0; k < matcherView_.size(); k++)
+            if (removed_[matcherView_[k]])
+                removedRows += viewStart_[k + 1] - viewStart_[k];
+        if (removedRows > kMaxRemovedShare * (viewStart_.empty() ? 0 : viewStart_.back()))
+            return false;
+        const int lastIndexed = matcherView_.empty() ? -1 : matcherView_.back();
         for (int v = 0; v < lastIndexed; v++)
             if (firstRow_[v] < 0 && !descriptors_[v].empty())
                 return false;  // the index keeps its views in increasing order
@@ -420,6 +428,37 @@ public:
         findOtherLabelDistances();
         trained_ = true;
         return true;
+    }
+
+    /** A new copy of the index trained apart, given every view that is not removed one at a time
+    (those the current index holds decoded from it), so that at most one view's raw descriptors
+    are held beside the two indexes. Until it is complete the database is as it was. */
+    void rebuildIndexTrainedApart()
+    {
+        std::unique_ptr<DescriptorIndex> fresh = trainedIndex();
+        std::vector<int> rows(labels_.size(), 0);
+        for (size_t v = 0; v < labels_.size(); v++)
+        {
+            const Mat d = getViewDescriptors((int)v);
+            if (d.empty())
+                continue;
+            fresh->add(d);
+            rows[v] = d.rows;
+        }
+        fresh->trim();
+        trained_ = false;
+        resetIndex();
+        index_ = std::move(fresh);
+        for (size_t v = 0; v < labels_.size(); v++)
+        {
+            descriptors_[v].release();
+            if (rows[v] > 0)
+                indexView((int)v, rows[v]);
+        }
+        for (size_t v = 0; v < labels_.size(); v++)
+            labelIds_.push_back(labelId(labels_[v]));
+        findOtherLabelDistances();
+        trained_ = true;
     }
 
     bool isTrained() const CV_OVERRIDE { return trained_; }

@@ -431,14 +431,24 @@ TEST(Recog3D_ViewDatabaseIndex, index_trained_apart_is_kept_and_only_added_to)
 }
 
 // Binary descriptors: "BFlat" is exact Hamming search, the default brute force's matches.
-// train() of an index trained apart adds the views that wait to it as it is; views removed
-// from it, or its parameters changed, build it again. Either way the matches are the exact ones
-// of the views there are, and the model reads back to the same matches.
+//! The views whose rows the FAISS index of `db`'s model holds.
+std::vector<int> viewsInIndex(const Ptr<ViewDatabase>& db)
+{
+    FileStorage fs(yamlOf(db), FileStorage::READ | FileStorage::MEMORY);
+    std::vector<int> views;
+    fs["indexData"]["views"] >> views;
+    return views;
+}
+
+// train() of an index trained apart adds the views that wait to it as it is, and keeps the rows
+// of a removed view while they are at most 5% of its rows; more removed, or its parameters
+// changed, build it again. Either way the matches are the exact ones of the views there are, and
+// the model reads back to the same matches.
 TEST(Recog3D_ViewDatabaseIndex, train_of_an_index_trained_apart_adds_the_views_that_wait)
 {
     if (!haveFaissEngine())
         return;
-    const RandomViews views;
+    const RandomViews views(20);  // 10,600 rows
     const Mat sample = genericSample();
     Ptr<ViewDatabase> flat = exactDatabaseOf(views), db = ViewDatabase::create();
     db->setIndex("IVF,Flat");
@@ -448,24 +458,45 @@ TEST(Recog3D_ViewDatabaseIndex, train_of_an_index_trained_apart_adds_the_views_t
     views.addTo(*db, 0, 2);  // in place
     ASSERT_TRUE(db->isTrained());
     db->setDistinctiveness(0.8);  // the next views wait for train()
-    views.addTo(*db, 2, 5);
+    views.addTo(*db, 2);
     ASSERT_FALSE(db->isTrained());
     db->setDistinctiveness(0);
     db->train();
     ASSERT_TRUE(db->isTrained());
     expectSameMatches(matchesOf(*flat, views.query), matchesOf(*db, views.query), 1e-2f, "views that waited");
-    for (int v = 0; v < 5; v++)
+    for (int v = 0; v < 20; v++)
         EXPECT_EQ(0., cv::norm(views.descriptors[v], db->getViewDescriptors(v), NORM_INF)) << "view " << v;
     Ptr<ViewDatabase> back = readYaml(yamlOf(db), ViewDatabase::create());
     back->train();
     expectSameMatches(matchesOf(*flat, views.query), matchesOf(*back, views.query), 1e-2f, "read back, trained");
 
+    std::vector<int> all, kept;
+    for (int v = 0; v < 20; v++)
+    {
+        all.push_back(v);
+        if (v != 1 && v != 19)
+            kept.push_back(v);
+    }
+    // View 1 holds 190 of the rows, 1.8%: they stay, skipped.
     flat->removeView(1);
     flat->train();
     db->removeView(1);
     db->train();
+    EXPECT_EQ(all, viewsInIndex(db));
     expectSameMatches(matchesOf(*flat, views.query), matchesOf(*db, views.query), 1e-2f, "a view removed");
     EXPECT_TRUE(db->getViewDescriptors(1).empty());
+    back = readYaml(yamlOf(db), ViewDatabase::create());
+    ASSERT_TRUE(back->isTrained());
+    expectSameMatches(matchesOf(*flat, views.query), matchesOf(*back, views.query), 1e-2f, "removed, read back");
+    // With view 19's 910 rows as well, 10.4% are removed: the index is built anew without them.
+    flat->removeView(19);
+    flat->train();
+    db->removeView(19);
+    db->train();
+    EXPECT_EQ(kept, viewsInIndex(db));
+    expectSameMatches(matchesOf(*flat, views.query), matchesOf(*db, views.query), 1e-2f, "two views removed");
+    for (int v : kept)
+        EXPECT_EQ(0., cv::norm(views.descriptors[v], db->getViewDescriptors(v), NORM_INF)) << "view " << v;
     db->setIndexParameters("nprobe=1");
     db->train();
     std::vector<DMatch> exact = matchesOf(*flat, views.query), oneList = matchesOf(*db, views.query);

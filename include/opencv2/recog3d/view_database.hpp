@@ -91,8 +91,8 @@ public:
                                         const String& label, Size imageSize) = 0;
     /** Builds the matcher index. Must be called after the last addView and before match(). With an
     index trained apart (trainIndex()) it adds the views that wait to that index instead, and
-    trims its lists' spare capacity; it builds it again only after a removal or a change of its
-    settings. */
+    trims its lists' spare capacity; it builds it again only once removed views hold more than 5%
+    of its rows, or after a change of its settings. */
     CV_WRAP virtual void train() = 0;
     //! True once train() ran on the current views.
     CV_WRAP virtual bool isTrained() const = 0;
@@ -181,7 +181,8 @@ public:
     still holds its descriptors and skips them, searching further where they were nearest, so
     the matches are those of a database without the view (for an exact index; an approximate
     one may differ a little), at some cost in time while many removed views remain; train()
-    leaves them out. With distinctiveness on, the training-side distances still count the
+    leaves them out (an index trained apart, see trainIndex(), keeps skipping them while they
+    hold at most 5% of its rows). With distinctiveness on, the training-side distances still count the
     removed views until train(). Removal persists (save(), read()). Throws for an index out of range;
     removing a removed view does nothing. */
     CV_WRAP virtual void removeView(int view) = 0;
@@ -231,9 +232,10 @@ public:
     lists, and a database trained on no views holds an empty index that addView() grows in
     place. train() then adds the views that wait (added while the database was not trained) to
     the index as it is and gives back its lists' spare capacity, without decoding the views it
-    holds; it builds the index again, from their decoded descriptors, only after removeView() or
-    removeLabel() of a view it holds, or after setIndexParameters(). An inverted file named without its list count takes it from the sample's rows (see
-    getIndex()); name the count for a database much larger than the sample.
+    holds. It builds the index again, adding the views that are not removed one at a time (decoded
+    from the index that holds them), only once removed views hold more than 5% of its rows, or
+    after setIndexParameters(). An inverted file named without its list count takes it from the
+    sample's rows (see getIndex()); name the count for a database much larger than the sample.
     @param descriptors one row per descriptor, CV_32F or CV_8U of the views' width; an empty
     matrix drops the training, and train() trains on the views again.
     Throws StsBadArg without a FAISS index (setIndex()), for NaN or Inf, another type or width
