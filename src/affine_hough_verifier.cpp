@@ -93,6 +93,14 @@ double logBinomialTail(int n, int k, double p)
     return maxTerm + std::log(sum);
 }
 
+// The parameters, as RECOG3D_PERSISTED_PARAMETERS takes them.
+#define RECOG3D_AFFINE_HOUGH_PARAMETERS(CHECKED, OWN)                                                        \
+    CHECKED(int, MinInliers, minInliers_, value >= 3, "an affinity needs at least 3 matches")                \
+    CHECKED(double, MinProbability, minProbability_, value >= 0 && value <= 1,                               \
+            "minProbability must be in [0, 1]")                                                              \
+    CHECKED(double, PriorProbability, prior_, value > 0 && value < 1, "priorProbability must be in (0, 1)")  \
+    CHECKED(int, MaxIterations, maxIterations_, value >= 1, "maxIterations must be at least 1")
+
 class AffineHoughVerifierImpl CV_FINAL : public AffineHoughVerifier
 {
 public:
@@ -167,28 +175,14 @@ public:
         return res;
     }
 
-    RECOG3D_PARAMETER(int, MinInliers, minInliers_, value >= 3, "an affinity needs at least 3 matches")
-    RECOG3D_PARAMETER(double, MinProbability, minProbability_, value >= 0 && value <= 1,
-                      "minProbability must be in [0, 1]")
-    RECOG3D_PARAMETER(double, PriorProbability, prior_, value > 0 && value < 1, "priorProbability must be in (0, 1)")
     Ptr<SimilarityHough> getHough() const CV_OVERRIDE { return hough_; }
     void setHough(const Ptr<SimilarityHough>& hough) CV_OVERRIDE
     {
         CV_Assert(!hough.empty());
         hough_ = hough;
     }
-    RECOG3D_PARAMETER(int, MaxIterations, maxIterations_, value >= 1, "maxIterations must be at least 1")
 
-    RECOG3D_PERSISTED_PARAMETERS(1)
-    //! Every parameter the model file holds, under its key, with its setter.
-    template <typename Self, typename Visit> static void forEachParameter(Self& self, Visit visit)
-    {
-        using I = AffineHoughVerifierImpl;
-        visit("minInliers", self.minInliers_, &I::setMinInliers);
-        visit("minProbability", self.minProbability_, &I::setMinProbability);
-        visit("priorProbability", self.prior_, &I::setPriorProbability);
-        visit("maxIterations", self.maxIterations_, &I::setMaxIterations);
-    }
+    RECOG3D_PERSISTED_PARAMETERS(RECOG3D_AFFINE_HOUGH_PARAMETERS, 1)
 
 private:
     /** Lowe's probability model for res.transform and res.numInliers: fills inlierFraction,

@@ -63,6 +63,23 @@ struct PoolEntry
     }
 };
 
+// The parameters, as RECOG3D_PERSISTED_PARAMETERS takes them.
+#define RECOG3D_HOMOGRAPHY_HOUGH_PARAMETERS(CHECKED, OWN)                                                    \
+    CHECKED(double, Sigma, sigma_, value > 0, "sigma must be positive")                                      \
+    CHECKED(double, InlierThreshold, threshold_, value > 0, "inlierThreshold must be positive")              \
+    CHECKED(double, ScaleTolerance, scaleTol_, value > 0, "scaleTolerance must be positive")                 \
+    CHECKED(double, OrientationTolerance, orientTol_, value >= 0,                                            \
+            "orientationTolerance must be >= 0 (0 disables the check)")                                      \
+    CHECKED(int, MinInliers, minInliers_, value >= 4, "a homography needs at least 4 inliers")               \
+    CHECKED(double, AcceptFraction, acceptFraction_, value >= 0 && value <= 1,                               \
+            "acceptFraction must be in [0, 1]")                                                              \
+    CHECKED(int, MaxIterations, maxIterations_, value >= 1, "maxIterations must be at least 1")              \
+    CHECKED(int, MaxFitIterations, maxFitIterations_, value >= 1, "maxFitIterations must be at least 1")     \
+    CHECKED(double, MaxScaleChange, maxScaleChange_, value >= 1, "maxScaleChange must be >= 1")              \
+    CHECKED(int, RestartSupport, restartSupport_, value >= 0,                                                \
+            "restartSupport must be >= 0 (0 disables the restarts)")                                         \
+    CHECKED(int, MinVisible, minVisible_, value >= 0, "minVisible must be >= 0")
+
 class HomographyHoughVerifierImpl CV_FINAL : public HomographyHoughVerifier
 {
 public:
@@ -171,39 +188,7 @@ public:
         return res;
     }
 
-    RECOG3D_PARAMETER(double, Sigma, sigma_, value > 0, "sigma must be positive")
-    RECOG3D_PARAMETER(double, InlierThreshold, threshold_, value > 0, "inlierThreshold must be positive")
-    RECOG3D_PARAMETER(double, ScaleTolerance, scaleTol_, value > 0, "scaleTolerance must be positive")
-    RECOG3D_PARAMETER(double, OrientationTolerance, orientTol_, value >= 0,
-                      "orientationTolerance must be >= 0 (0 disables the check)")
-    RECOG3D_PARAMETER(int, MinInliers, minInliers_, value >= 4, "a homography needs at least 4 inliers")
-    RECOG3D_PARAMETER(double, AcceptFraction, acceptFraction_, value >= 0 && value <= 1,
-                      "acceptFraction must be in [0, 1]")
-    RECOG3D_PARAMETER(int, MaxIterations, maxIterations_, value >= 1, "maxIterations must be at least 1")
-    RECOG3D_PARAMETER(int, MaxFitIterations, maxFitIterations_, value >= 1, "maxFitIterations must be at least 1")
-    RECOG3D_PARAMETER(double, MaxScaleChange, maxScaleChange_, value >= 1, "maxScaleChange must be >= 1")
-
-    RECOG3D_PARAMETER(int, MinVisible, minVisible_, value >= 0, "minVisible must be >= 0")
-    RECOG3D_PARAMETER(int, RestartSupport, restartSupport_, value >= 0,
-                      "restartSupport must be >= 0 (0 disables the restarts)")
-
-    RECOG3D_PERSISTED_PARAMETERS(1)
-    //! Every parameter the model file holds, under its key, with its setter.
-    template <typename Self, typename Visit> static void forEachParameter(Self& self, Visit visit)
-    {
-        using I = HomographyHoughVerifierImpl;
-        visit("sigma", self.sigma_, &I::setSigma);
-        visit("inlierThreshold", self.threshold_, &I::setInlierThreshold);
-        visit("scaleTolerance", self.scaleTol_, &I::setScaleTolerance);
-        visit("orientationTolerance", self.orientTol_, &I::setOrientationTolerance);
-        visit("minInliers", self.minInliers_, &I::setMinInliers);
-        visit("acceptFraction", self.acceptFraction_, &I::setAcceptFraction);
-        visit("maxIterations", self.maxIterations_, &I::setMaxIterations);
-        visit("maxFitIterations", self.maxFitIterations_, &I::setMaxFitIterations);
-        visit("maxScaleChange", self.maxScaleChange_, &I::setMaxScaleChange);
-        visit("restartSupport", self.restartSupport_, &I::setRestartSupport);
-        visit("minVisible", self.minVisible_, &I::setMinVisible);
-    }
+    RECOG3D_PERSISTED_PARAMETERS(RECOG3D_HOMOGRAPHY_HOUGH_PARAMETERS, 1)
 
 private:
     //! The caller's seed, or the least-squares similarity of the seed matches.

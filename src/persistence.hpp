@@ -9,6 +9,8 @@
 
 #include "precomp.hpp"
 
+#include <cctype>
+
 namespace cv {
 namespace recog3d {
 
@@ -141,28 +143,42 @@ check has one home, and read() reaches it by calling the setter. */
     Type get##Name() const CV_OVERRIDE { return member; }                                                   \
     void set##Name(Type value) CV_OVERRIDE { member = checkedValue(value, valid, rule); }
 
-/** write() and read() of an Algorithm whose parameters are listed once, by its
-`template <typename Self, typename Visit> static void forEachParameter(Self& self, Visit visit)`,
-which calls visit(key, self.member, &Impl::setter) for each. write() writes every member under
-its key after a format header of `version`. read() gives each key's value (the member's own
-when the key is missing) to the setter, so it checks what it reads as the setters do; it has
-the strong guarantee: it reads into a copy, which replaces the object only when every value
-is taken, and a throw leaves the object as it was. */
-#define RECOG3D_PERSISTED_PARAMETERS(version)                                                                \
+//! A parameter's key in a model file: its accessors' Name with a lower-case first letter.
+inline String parameterKey(const char* name)
+{
+    String key = name;
+    key[0] = (char)std::tolower((unsigned char)key[0]);
+    return key;
+}
+
+/** The parameters of an Algorithm, each in one place: `LIST(CHECKED, OWN)` is a macro that
+calls CHECKED(Type, Name, member, valid, rule) for each parameter whose getter and checked
+setter RECOG3D_PARAMETER defines, and OWN(Type, Name, member, setter) for each whose
+accessors the class writes itself (read() gives its value to `setter`). Defines the
+RECOG3D_PARAMETER accessors, and write() and read(): write() writes every member under its
+parameterKey() after a format header of `version`. read() gives each key's value (the
+member's own when the key is missing) to the setter, so it checks what it reads as the
+setters do; it has the strong guarantee: it reads into a copy, which replaces the object only
+when every value is taken, and a throw leaves the object as it was. */
+#define RECOG3D_PERSISTED_PARAMETERS(LIST, version)                                                          \
+    LIST(RECOG3D_PARAMETER, RECOG3D_OWN_ACCESSORS)                                                           \
     void write(FileStorage& fs) const CV_OVERRIDE                                                            \
     {                                                                                                        \
         writeFormatHeader(fs, getDefaultName(), version);                                                    \
-        forEachParameter(*this, [&fs](const char* key, const auto& value, auto) { fs << key << value; });     \
+        LIST(RECOG3D_WRITE_CHECKED, RECOG3D_WRITE_OWN)                                                       \
     }                                                                                                        \
     void read(const FileNode& fn) CV_OVERRIDE                                                                \
     {                                                                                                        \
         checkFormatHeader(fn, getDefaultName(), version);                                                    \
         auto next = *this;                                                                                   \
-        forEachParameter(next, [&fn, &next](const char* key, const auto& value, auto set) {                  \
-            (next.*set)(readOr(fn, key, value));                                                             \
-        });                                                                                                  \
+        LIST(RECOG3D_READ_CHECKED, RECOG3D_READ_OWN)                                                         \
         *this = next;                                                                                        \
     }
+#define RECOG3D_OWN_ACCESSORS(Type, Name, member, setter)
+#define RECOG3D_WRITE_OWN(Type, Name, member, setter) fs << parameterKey(#Name) << member;
+#define RECOG3D_WRITE_CHECKED(Type, Name, member, valid, rule) RECOG3D_WRITE_OWN(Type, Name, member, set##Name)
+#define RECOG3D_READ_OWN(Type, Name, member, setter) next.setter(readOr(fn, parameterKey(#Name).c_str(), next.member));
+#define RECOG3D_READ_CHECKED(Type, Name, member, valid, rule) RECOG3D_READ_OWN(Type, Name, member, set##Name)
 
 inline void writeMatx(FileStorage& fs, const char* key, const Matx33d& M)
 {

@@ -68,6 +68,16 @@ struct Kept
     }
 };
 
+// The parameters, as RECOG3D_PERSISTED_PARAMETERS takes them.
+#define RECOG3D_SIMILARITY_HOUGH_PARAMETERS(CHECKED, OWN)                                                    \
+    CHECKED(double, OrientationBin, orientationBin_,                                                         \
+            value > 0 && value <= 180 && std::abs(360. / value - cvRound(360. / value)) < 1e-9,              \
+            "orientationBin must divide 360 degrees")                                                        \
+    CHECKED(double, ScaleBin, scaleBin_, value > 1, "scaleBin must be > 1")                                  \
+    CHECKED(double, LocationBin, locationBin_, value > 0, "locationBin must be positive")                    \
+    CHECKED(int, MinVotes, minVotes_, value >= 1, "minVotes must be at least 1")                             \
+    CHECKED(int, MaxBinsPerView, maxBinsPerView_, value >= 1, "maxBinsPerView must be at least 1")
+
 class SimilarityHoughImpl CV_FINAL : public SimilarityHough
 {
 public:
@@ -96,26 +106,7 @@ public:
         }
     }
 
-    RECOG3D_PARAMETER(double, OrientationBin, orientationBin_,
-                      value > 0 && value <= 180 && std::abs(360. / value - cvRound(360. / value)) < 1e-9,
-                      "orientationBin must divide 360 degrees")
-    RECOG3D_PARAMETER(double, ScaleBin, scaleBin_, value > 1, "scaleBin must be > 1")
-    RECOG3D_PARAMETER(double, LocationBin, locationBin_, value > 0, "locationBin must be positive")
-    RECOG3D_PARAMETER(int, MinVotes, minVotes_, value >= 1, "minVotes must be at least 1")
-
-    RECOG3D_PARAMETER(int, MaxBinsPerView, maxBinsPerView_, value >= 1, "maxBinsPerView must be at least 1")
-
-    RECOG3D_PERSISTED_PARAMETERS(1)
-    //! Every parameter the model file holds, under its key, with its setter.
-    template <typename Self, typename Visit> static void forEachParameter(Self& self, Visit visit)
-    {
-        using I = SimilarityHoughImpl;
-        visit("orientationBin", self.orientationBin_, &I::setOrientationBin);
-        visit("scaleBin", self.scaleBin_, &I::setScaleBin);
-        visit("locationBin", self.locationBin_, &I::setLocationBin);
-        visit("minVotes", self.minVotes_, &I::setMinVotes);
-        visit("maxBinsPerView", self.maxBinsPerView_, &I::setMaxBinsPerView);
-    }
+    RECOG3D_PERSISTED_PARAMETERS(RECOG3D_SIMILARITY_HOUGH_PARAMETERS, 1)
 
 private:
     //! cluster() without its guarantee for `clusters` on exceptions.

@@ -54,6 +54,17 @@ void toPoints(InputArray in, std::vector<Point2d>& out)
         out[i] = Point2d(d.at<double>(i, 0), d.at<double>(i, 1));
 }
 
+// The parameters, as RECOG3D_PERSISTED_PARAMETERS takes them.
+#define RECOG3D_TWO_PLANE_PARAMETERS(CHECKED, OWN)                                                           \
+    OWN(bool, SecondPlaneSearch, secondPlaneSearch_, setSecondPlaneSearch)                                   \
+    CHECKED(double, MaxError, maxError_, value > 0, "maxError must be positive")                             \
+    CHECKED(double, MaxRelativeError, maxRelativeError_, value > 0, "maxRelativeError must be positive")     \
+    OWN(bool, RobustSecondSeed, robustSecondSeed_, setRobustSecondSeed)                                      \
+    CHECKED(double, MinEigenGap, minEigenGap_, value >= 0, "minEigenGap must be >= 0")                       \
+    CHECKED(int, MaxSecondClusters, maxSecondClusters_, value >= 0, "maxSecondClusters must be >= 0")        \
+    CHECKED(double, MaskRadius, maskRadius_, value >= 0, "maskRadius must be >= 0")                          \
+    OWN(int, PoseRefinement, poseRefinement_, setPoseRefinementOfModel)
+
 class TwoPlaneEpipolarConsistencyImpl CV_FINAL : public TwoPlaneEpipolarConsistency
 {
 public:
@@ -118,30 +129,12 @@ public:
         poseRefinement_ = method;
     }
 
-    RECOG3D_PARAMETER(double, MaxError, maxError_, value > 0, "maxError must be positive")
     bool getSecondPlaneSearch() const CV_OVERRIDE { return secondPlaneSearch_; }
     void setSecondPlaneSearch(bool on) CV_OVERRIDE { secondPlaneSearch_ = on; }
     bool getRobustSecondSeed() const CV_OVERRIDE { return robustSecondSeed_; }
     void setRobustSecondSeed(bool on) CV_OVERRIDE { robustSecondSeed_ = on; }
-    RECOG3D_PARAMETER(double, MaxRelativeError, maxRelativeError_, value > 0, "maxRelativeError must be positive")
-    RECOG3D_PARAMETER(double, MinEigenGap, minEigenGap_, value >= 0, "minEigenGap must be >= 0")
-    RECOG3D_PARAMETER(int, MaxSecondClusters, maxSecondClusters_, value >= 0, "maxSecondClusters must be >= 0")
-    RECOG3D_PARAMETER(double, MaskRadius, maskRadius_, value >= 0, "maskRadius must be >= 0")
 
-    RECOG3D_PERSISTED_PARAMETERS(kFormatVersion)
-    //! Every parameter the model file holds, under its key, with its setter.
-    template <typename Self, typename Visit> static void forEachParameter(Self& self, Visit visit)
-    {
-        using I = TwoPlaneEpipolarConsistencyImpl;
-        visit("secondPlaneSearch", self.secondPlaneSearch_, &I::setSecondPlaneSearch);
-        visit("maxError", self.maxError_, &I::setMaxError);
-        visit("maxRelativeError", self.maxRelativeError_, &I::setMaxRelativeError);
-        visit("robustSecondSeed", self.robustSecondSeed_, &I::setRobustSecondSeed);
-        visit("minEigenGap", self.minEigenGap_, &I::setMinEigenGap);
-        visit("maxSecondClusters", self.maxSecondClusters_, &I::setMaxSecondClusters);
-        visit("maskRadius", self.maskRadius_, &I::setMaskRadius);
-        visit("poseRefinement", self.poseRefinement_, &I::setPoseRefinementOfModel);
-    }
+    RECOG3D_PERSISTED_PARAMETERS(RECOG3D_TWO_PLANE_PARAMETERS, kFormatVersion)
 
 private:
     //! A model's pose refinement: one that this build lacks falls back to none, with a warning.
