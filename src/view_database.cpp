@@ -310,7 +310,7 @@ public:
         capFeatures(keypoints, desc, "addViewFeatures");
         checkViewFeatures(keypoints, desc, imageSize);
         desc = desc.clone();
-        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        std::unique_lock<ViewsMutex> lock = lockToChange();
         const int view = appendView(keypoints, desc, label, imageSize);
         if (desc.empty() || !trained_)
             return view;
@@ -325,9 +325,32 @@ public:
         return view;
     }
 
+    /** A new copy of an index trained apart is built under a shared lock, while queries go on
+    (it decodes and adds every view), and replaces the index only if nothing changed the
+    database meanwhile; after two such tries it is built under the lock alone. */
     void train() CV_OVERRIDE
     {
-        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        for (int attempt = 0; attempt < 2; attempt++)
+        {
+            std::unique_ptr<DescriptorIndex> fresh;
+            std::vector<int> rows;
+            uint64 seen = 0;
+            {
+                std::shared_lock<ViewsMutex> lock(*stateMutex_);
+                if (!rebuildsIndexTrainedApart())
+                    break;
+                seen = generation_;
+                fresh = indexTrainedApartOfTheViews(rows);
+            }
+            std::unique_lock<ViewsMutex> lock(*stateMutex_);
+            if (generation_ == seen)
+            {
+                generation_++;
+                takeIndexTrainedApart(std::move(fresh), rows);
+                return;
+            }
+        }
+        std::unique_lock<ViewsMutex> lock = lockToChange();
         build(std::vector<uchar>());
     }
 
@@ -340,7 +363,9 @@ public:
             return;
         if (!indexTraining_.empty() && !userMatcher_)
         {
-            rebuildIndexTrainedApart();
+            std::vector<int> rows;
+            std::unique_ptr<DescriptorIndex> fresh = indexTrainedApartOfTheViews(rows);
+            takeIndexTrainedApart(std::move(fresh), rows);
             return;
         }
         std::vector<Mat> used;
@@ -406,18 +431,8 @@ public:
     descriptors. False, with nothing done, when the index must be built again. */
     bool growIndexInPlace()
     {
-        if (!index_ || indexOutdated_ || indexTraining_.empty() || userMatcher_ || !index_->canAdd())
+        if (!indexGrowsInPlace())
             return false;
-        int64 removedRows = 0;
-        for (size_t k = 0; k < matcherView_.size(); k++)
-            if (removed_[matcherView_[k]])
-                removedRows += viewStart_[k + 1] - viewStart_[k];
-        if (removedRows > kMaxRemovedShare * (viewStart_.empty() ? 0 : viewStart_.back()))
-            return false;
-        const int lastIndexed = matcherView_.empty() ? -1 : matcherView_.back();
-        for (int v = 0; v < lastIndexed; v++)
-            if (firstRow_[v] < 0 && !descriptors_[v].empty())
-                return false;  // the index keeps its views in increasing order
         trained_ = false;  // until every view is in: a throw below leaves the database untrained
         for (size_t v = labelIds_.size(); v < labels_.size(); v++)
             labelIds_.push_back(labelId(labels_[v]));
@@ -430,13 +445,38 @@ public:
         return true;
     }
 
+    //! Whether growIndexInPlace() applies: an index trained apart that can take the views that wait.
+    bool indexGrowsInPlace() const
+    {
+        if (!index_ || indexOutdated_ || indexTraining_.empty() || userMatcher_ || !index_->canAdd())
+            return false;
+        int64 removedRows = 0;
+        for (size_t k = 0; k < matcherView_.size(); k++)
+            if (removed_[matcherView_[k]])
+                removedRows += viewStart_[k + 1] - viewStart_[k];
+        if (removedRows > kMaxRemovedShare * (viewStart_.empty() ? 0 : viewStart_.back()))
+            return false;
+        const int lastIndexed = matcherView_.empty() ? -1 : matcherView_.back();
+        for (int v = 0; v < lastIndexed; v++)
+            if (firstRow_[v] < 0 && !descriptors_[v].empty())
+                return false;  // the index keeps its views in increasing order
+        return true;
+    }
+
+    //! Whether train() builds a new copy of the index trained apart (a FAISS index, no matcher).
+    bool rebuildsIndexTrainedApart() const
+    {
+        return !indexTraining_.empty() && !userMatcher_ && !indexGrowsInPlace();
+    }
+
     /** A new copy of the index trained apart, given every view that is not removed one at a time
     (those the current index holds decoded from it), so that at most one view's raw descriptors
-    are held beside the two indexes. Until it is complete the database is as it was. */
-    void rebuildIndexTrainedApart()
+    are held beside the two indexes; `rows` is each view's row count in it. Reads the database
+    only, so a shared lock suffices. */
+    std::unique_ptr<DescriptorIndex> indexTrainedApartOfTheViews(std::vector<int>& rows) const
     {
         std::unique_ptr<DescriptorIndex> fresh = trainedIndex();
-        std::vector<int> rows(labels_.size(), 0);
+        rows.assign(labels_.size(), 0);
         for (size_t v = 0; v < labels_.size(); v++)
         {
             const Mat d = getViewDescriptors((int)v);
@@ -446,6 +486,12 @@ public:
             rows[v] = d.rows;
         }
         fresh->trim();
+        return fresh;
+    }
+
+    //! The database on `fresh`, from indexTrainedApartOfTheViews() of the views as they are.
+    void takeIndexTrainedApart(std::unique_ptr<DescriptorIndex> fresh, const std::vector<int>& rows)
+    {
         trained_ = false;
         resetIndex();
         index_ = std::move(fresh);
@@ -465,7 +511,7 @@ public:
 
     void clear() CV_OVERRIDE
     {
-        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        std::unique_lock<ViewsMutex> lock = lockToChange();
         keypoints_.clear();
         descriptors_.clear();
         labels_.clear();
@@ -482,13 +528,13 @@ public:
 
     void removeView(int view) CV_OVERRIDE
     {
-        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        std::unique_lock<ViewsMutex> lock = lockToChange();
         markRemoved(checkView(view));
     }
 
     int removeLabel(const String& label) CV_OVERRIDE
     {
-        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        std::unique_lock<ViewsMutex> lock = lockToChange();
         int removed = 0;
         for (size_t v = 0; v < labels_.size(); v++)
             if (labels_[v] == label && !removed_[v])
@@ -507,7 +553,7 @@ public:
         if (!description.empty() && !haveFaiss())
             CV_Error(Error::StsNotImplemented, "ViewDatabase::setIndex: this build has no FAISS (libfaiss-dev, "
                                                "RECOG3D_WITH_FAISS); only the default index (\"\") is available");
-        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        std::unique_lock<ViewsMutex> lock = lockToChange();
         if (description != indexDescription_)
             setIndexTraining(std::vector<uchar>(), -1, 0);
         indexDescription_ = description;
@@ -519,7 +565,7 @@ public:
         const Mat sample = descriptors.getMat();
         if (sample.empty())
         {
-            std::unique_lock<ViewsMutex> lock(*stateMutex_);
+            std::unique_lock<ViewsMutex> lock = lockToChange();
             setIndexTraining(std::vector<uchar>(), -1, 0);
             trained_ = false;
             return;
@@ -543,7 +589,7 @@ public:
         // Trained without the lock (minutes for a large inverted file): queries go on meanwhile.
         const std::vector<uchar> bytes = createFaissIndex(indexDescription_, indexParameters_, sample.type(),
                                                           sample.cols, sample)->serialize();
-        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        std::unique_lock<ViewsMutex> lock = lockToChange();
         checkWidth();  // again: views may have come meanwhile
         setIndexTraining(bytes, sample.type(), sample.cols);
         trained_ = false;
@@ -867,7 +913,8 @@ public:
             if (!next.keypoints_[v].empty() && next.descriptors_[v].empty() && next.firstRow_[v] < 0)
                 CV_Error_(Error::StsParseError, ("ViewDatabase::read: view %d has keypoints but no descriptors", v));
         next.stateMutex_ = stateMutex_;  // a query waiting on this database's lock keeps it
-        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        std::unique_lock<ViewsMutex> lock = lockToChange();
+        next.generation_ = generation_;
         *this = std::move(next);
     }
 
@@ -1274,6 +1321,14 @@ private:
         otherLabelDistance_.swap(distance);
     }
 
+    //! The database's lock, held alone to change it: the change is counted (generation_).
+    std::unique_lock<ViewsMutex> lockToChange()
+    {
+        std::unique_lock<ViewsMutex> lock(*stateMutex_);
+        generation_++;
+        return lock;
+    }
+
     //! removeView() under the caller's lock.
     void markRemoved(int view)
     {
@@ -1328,6 +1383,7 @@ private:
     int trainingCols_ = 0;
     int maxKeypoints_ = 100000;
     bool indexOutdated_ = false;  // setIndex(), setIndexParameters() or a training since index_ was made
+    uint64 generation_ = 0;       // the changes made under lockToChange()
     bool trained_;
 };
 

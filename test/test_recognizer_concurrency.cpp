@@ -198,24 +198,14 @@ TEST(Recog3D_HoughRecognizer, concurrent_queries_with_every_matcher_kind)
     EXPECT_EQ(0, active->load());
 }
 
-// With a FAISS index, views are added and removed while other threads query: each query
-// sees the database before or after each change, never in between, so every query finds the
-// object trained first, and only the objects that exist. The query threads run on until the
-// writer's rounds are over; after each change the writer waits for one more query (10 s at
-// most), so that the changes and the queries interleave.
-TEST(Recog3D_HoughRecognizer, concurrent_adds_and_removals_while_querying)
+/** Views are added and removed while 3 other threads query `rec` (on a FAISS index): each query
+sees the database before or after each change, never in between, so every query finds the
+object trained first, and only the objects that exist. The query threads run on until the
+writer's rounds are over; after each change the writer waits for one more query (10 s at most),
+so that the changes and the queries interleave. With `trainAfterRemoval`, each removal is
+followed by train(). */
+void addAndRemoveWhileQuerying(const Ptr<HoughRecognizer>& rec, bool trainAfterRemoval)
 {
-    const TestThreads threadsForTheTest;
-    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
-    try
-    {
-        rec->getDatabase()->setIndex("Flat");
-    }
-    catch (const cv::Exception& e)  // a build without FAISS: the kd-tree is rebuilt by train()
-    {
-        EXPECT_EQ(Error::StsNotImplemented, e.code);
-        return;
-    }
     const Mat first = noiseImage(Size(240, 180), 71), second = noiseImage(Size(200, 200), 72);
     Mat query = texturedImage(Size(800, 600), 73);
     pasteWarped(query, first, Matx33d(0.9, 0.1, 40, -0.05, 0.95, 100, 3e-4, 1e-4, 1));
@@ -265,6 +255,8 @@ TEST(Recog3D_HoughRecognizer, concurrent_adds_and_removals_while_querying)
         rec->addViewFeatures(secondKps, secondDesc, "second", second.size());
         oneMoreQuery();
         EXPECT_EQ(1, rec->getDatabase()->removeLabel("second"));
+        if (trainAfterRemoval)
+            rec->train();
         oneMoreQuery();
     }
     done = true;
@@ -279,6 +271,50 @@ TEST(Recog3D_HoughRecognizer, concurrent_adds_and_removals_while_querying)
     rec->recognizeFeatures(queryKps, queryDesc, query.size(), dets);
     ASSERT_EQ(1u, dets.size());
     EXPECT_EQ("first", dets[0].label);
+}
+
+//! A FAISS index; false (after checking the refusal) in a build without FAISS.
+bool setFaissIndex(const Ptr<HoughRecognizer>& rec, const String& description)
+{
+    try
+    {
+        rec->getDatabase()->setIndex(description);
+        return true;
+    }
+    catch (const cv::Exception& e)  // a build without FAISS: the kd-tree is rebuilt by train()
+    {
+        EXPECT_EQ(Error::StsNotImplemented, e.code);
+        return false;
+    }
+}
+
+TEST(Recog3D_HoughRecognizer, concurrent_adds_and_removals_while_querying)
+{
+    const TestThreads threadsForTheTest;
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    if (setFaissIndex(rec, "Flat"))
+        addAndRemoveWhileQuerying(rec, false);
+}
+
+// An index trained apart keeps a removed view's rows up to 5% of its rows; the second object is
+// about half of them, so each train() after its removal builds a new copy of the index, under a
+// shared lock while the queries go on, and takes it under the lock alone.
+TEST(Recog3D_HoughRecognizer, concurrent_rebuilds_of_an_index_trained_apart_while_querying)
+{
+    const TestThreads threadsForTheTest;
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    if (!setFaissIndex(rec, "IVF,Flat"))
+        return;
+    rec->getDatabase()->setIndexParameters("nprobe=64");  // every list: exact
+    Mat sample(4000, 128, CV_32F);
+    RNG(7).fill(sample, RNG::UNIFORM, 0, 60);
+    rec->getDatabase()->trainIndex(sample);
+    addAndRemoveWhileQuerying(rec, true);
+    EXPECT_EQ("IVF64,Flat", rec->getDatabase()->getBuiltIndex());
+    FileStorage model(yamlOf(rec->getDatabase()), FileStorage::READ | FileStorage::MEMORY);
+    std::vector<int> indexed;
+    model["indexData"]["views"] >> indexed;
+    EXPECT_EQ(std::vector<int>({ 0 }), indexed) << "the removed views' rows are gone from the index";
 }
 
 }} // namespace

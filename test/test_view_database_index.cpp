@@ -477,24 +477,24 @@ TEST(Recog3D_ViewDatabaseIndex, train_of_an_index_trained_apart_adds_the_views_t
         if (v != 1 && v != 19)
             kept.push_back(v);
     }
+    //! Removes `view` from both databases and trains them: the same matches, `indexed` in the index.
+    const auto removeAndTrain = [&](int view, const std::vector<int>& indexed, const char* what) {
+        for (const Ptr<ViewDatabase>& d : { flat, db })
+        {
+            d->removeView(view);
+            d->train();
+        }
+        EXPECT_EQ(indexed, viewsInIndex(db)) << what;
+        expectSameMatches(matchesOf(*flat, views.query), matchesOf(*db, views.query), 1e-2f, what);
+    };
     // View 1 holds 190 of the rows, 1.8%: they stay, skipped.
-    flat->removeView(1);
-    flat->train();
-    db->removeView(1);
-    db->train();
-    EXPECT_EQ(all, viewsInIndex(db));
-    expectSameMatches(matchesOf(*flat, views.query), matchesOf(*db, views.query), 1e-2f, "a view removed");
+    removeAndTrain(1, all, "a view removed");
     EXPECT_TRUE(db->getViewDescriptors(1).empty());
     back = readYaml(yamlOf(db), ViewDatabase::create());
     ASSERT_TRUE(back->isTrained());
     expectSameMatches(matchesOf(*flat, views.query), matchesOf(*back, views.query), 1e-2f, "removed, read back");
     // With view 19's 910 rows as well, 10.4% are removed: the index is built anew without them.
-    flat->removeView(19);
-    flat->train();
-    db->removeView(19);
-    db->train();
-    EXPECT_EQ(kept, viewsInIndex(db));
-    expectSameMatches(matchesOf(*flat, views.query), matchesOf(*db, views.query), 1e-2f, "two views removed");
+    removeAndTrain(19, kept, "two views removed");
     for (int v : kept)
         EXPECT_EQ(0., cv::norm(views.descriptors[v], db->getViewDescriptors(v), NORM_INF)) << "view " << v;
     db->setIndexParameters("nprobe=1");

@@ -92,7 +92,7 @@ public:
     /** Builds the matcher index. Must be called after the last addView and before match(). With an
     index trained apart (trainIndex()) it adds the views that wait to that index instead, and
     trims its lists' spare capacity; it builds it again only once removed views hold more than 5%
-    of its rows, or after a change of its settings. */
+    of its rows, or after a change of its settings, and builds that copy while queries go on. */
     CV_WRAP virtual void train() = 0;
     //! True once train() ran on the current views.
     CV_WRAP virtual bool isTrained() const = 0;
