@@ -177,14 +177,14 @@ public:
 
     /** @brief Removes a view: its matches stop at once, without train().
     The view keeps its index (view indices stay stable), its label and size; its keypoints are
-    dropped and getViewDescriptors() returns an empty matrix. Until the next train() the index
-    still holds its descriptors and skips them, searching further where they were nearest, so
-    the matches are those of a database without the view (for an exact index; an approximate
-    one may differ a little), at some cost in time while many removed views remain; train()
-    leaves them out (an index trained apart, see trainIndex(), keeps skipping them while they
-    hold at most 5% of its rows). With distinctiveness on, the training-side distances still count the
-    removed views until train(). Removal persists (save(), read()). Throws for an index out of range;
-    removing a removed view does nothing. */
+    dropped and getViewDescriptors() returns an empty matrix. Until the next train() the index still
+    holds its descriptors and skips them, searching further where they were nearest, so the matches
+    are those of a database without the view (for an exact index; an approximate one may differ a
+    little), at some cost in time while many removed views remain; train() leaves them out (an index
+    trained apart, see trainIndex(), keeps skipping them while they hold at most 5% of its rows).
+    With distinctiveness on, the training-side distances still count the removed views until
+    train(). Removal persists (save(), read()). Throws for an index out of range; removing a removed
+    view does nothing. */
     CV_WRAP virtual void removeView(int view) = 0;
     //! Removes every view of a label (see removeView()); returns how many were removed (0: none had it).
     CV_WRAP virtual int removeLabel(const String& label) = 0;
