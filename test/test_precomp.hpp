@@ -59,6 +59,25 @@ inline std::string docImage(const std::string& name)
     return std::string();
 }
 
+/** Sets the FAISS index `description` on `db` and returns true; in a build without FAISS checks
+that it is refused as documented (StsNotImplemented, the default index kept and still settable)
+and returns false. */
+inline bool setFaissIndex(cv::ViewDatabase& db, const cv::String& description)
+{
+    try
+    {
+        db.setIndex(description);
+        return true;
+    }
+    catch (const cv::Exception& e)
+    {
+        EXPECT_EQ(cv::Error::StsNotImplemented, e.code);
+        EXPECT_EQ("", db.getIndex());
+        db.setIndex("");
+        return false;
+    }
+}
+
 //! What from->write() stores, as in-memory YAML text.
 template <typename T> inline std::string yamlOf(const cv::Ptr<T>& from)
 {

@@ -176,16 +176,10 @@ TEST(Recog3D_HoughRecognizer, concurrent_queries_with_every_matcher_kind)
     };
     for (const auto& kind : kinds)
     {
+        SCOPED_TRACE(kind.what);
         Ptr<HoughRecognizer> rec = HoughRecognizer::create(kind.features, kind.matcher);
-        try
-        {
-            rec->getDatabase()->setIndex(kind.index);
-        }
-        catch (const cv::Exception& e)  // a build without FAISS
-        {
-            EXPECT_EQ(Error::StsNotImplemented, e.code) << kind.what;
+        if (!setFaissIndex(*rec->getDatabase(), kind.index))  // a build without FAISS
             continue;
-        }
         rec->addView(box, "box");
         rec->train();
         std::vector<Detection> dets;
@@ -273,26 +267,11 @@ void addAndRemoveWhileQuerying(const Ptr<HoughRecognizer>& rec, bool trainAfterR
     EXPECT_EQ("first", dets[0].label);
 }
 
-//! A FAISS index; false (after checking the refusal) in a build without FAISS.
-bool setFaissIndex(const Ptr<HoughRecognizer>& rec, const String& description)
-{
-    try
-    {
-        rec->getDatabase()->setIndex(description);
-        return true;
-    }
-    catch (const cv::Exception& e)  // a build without FAISS: the kd-tree is rebuilt by train()
-    {
-        EXPECT_EQ(Error::StsNotImplemented, e.code);
-        return false;
-    }
-}
-
 TEST(Recog3D_HoughRecognizer, concurrent_adds_and_removals_while_querying)
 {
     const TestThreads threadsForTheTest;
     Ptr<HoughRecognizer> rec = HoughRecognizer::create();
-    if (setFaissIndex(rec, "Flat"))
+    if (setFaissIndex(*rec->getDatabase(), "Flat"))
         addAndRemoveWhileQuerying(rec, false);
 }
 
@@ -303,7 +282,7 @@ TEST(Recog3D_HoughRecognizer, concurrent_rebuilds_of_an_index_trained_apart_whil
 {
     const TestThreads threadsForTheTest;
     Ptr<HoughRecognizer> rec = HoughRecognizer::create();
-    if (!setFaissIndex(rec, "IVF,Flat"))
+    if (!setFaissIndex(*rec->getDatabase(), "IVF,Flat"))
         return;
     rec->getDatabase()->setIndexParameters("nprobe=64");  // every list: exact
     Mat sample(4000, 128, CV_32F);

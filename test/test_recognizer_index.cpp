@@ -54,16 +54,7 @@ std::vector<String> labelsOf(std::vector<Detection> dets)
 
 bool faissRefusedUnlessBuilt()
 {
-    try
-    {
-        ViewDatabase::create()->setIndex("Flat");
-        return true;
-    }
-    catch (const cv::Exception& e)
-    {
-        EXPECT_EQ(Error::StsNotImplemented, e.code);
-        return false;
-    }
+    return setFaissIndex(*ViewDatabase::create(), "Flat");
 }
 
 // FAISS's exact index gives the detections of brute-force search; a graph index the labels.

@@ -13,19 +13,7 @@ using namespace recog3d_test;
 //! True when this build has FAISS; else checks that a FAISS engine is refused as documented.
 bool haveFaissEngine()
 {
-    Ptr<ViewDatabase> db = ViewDatabase::create();
-    try
-    {
-        db->setIndex("Flat");
-        return true;
-    }
-    catch (const cv::Exception& e)
-    {
-        EXPECT_EQ(Error::StsNotImplemented, e.code);
-        EXPECT_EQ("", db->getIndex());
-        db->setIndex("");
-        return false;
-    }
+    return setFaissIndex(*ViewDatabase::create(), "Flat");
 }
 
 //! Five views of random float descriptors (labels A, A, A, B, B) and queries: noisy copies
