@@ -13,7 +13,9 @@
 # also times save(), load() and adding a view (--model-file; the model is deleted after the run).
 # RECOG3D_SCALE_INDEX_TRAINING=coco256 trains each FAISS index once on the descriptors of the 256 whole
 # COCO photos (--index-training) instead of on the views' (runs named <set>-<n>-<index>-coco256).
-# RECOG3D_SCALE_SETS (default "grocery-dev scenes3d-dev") is the sets run.
+# RECOG3D_SCALE_SETS (default "grocery-dev scenes3d-dev") is the sets run. The features of the distractor
+# and index training images, and each index trained apart, are cached in out/features (--feature-cache;
+# delete it to extract and train again).
 #   RECOG3D_SCALE_INDEXES="Flat HNSW32@efSearch=64" bash scripts/scale.sh 0
 #   RECOG3D_SCALE_LABELS=2 bash scripts/scale.sh
 #   bash scripts/scale.sh              # 1000 and 10000 distractors
@@ -61,8 +63,8 @@ for set in "${sets[@]}"; do
       [ "$model" = 0 ] || { mkdir -p "$out/$run.model"; saving+=(--model-file="$out/$run.model/model.yml"); }
       /usr/bin/time -v "$root/build/bin/example_recog3d_evaluate" --dataset="$data/recognition/$set" \
         --out="$out/$run" --index="$engine" --index-parameters="$parameters" \
-        --labels-per-keypoint="$labels" "${extra[@]}" "${saving[@]}" >"$out/$run.log" \
-        2>"$out/$run.err"
+        --labels-per-keypoint="$labels" --feature-cache="$root/out/features" "${extra[@]}" "${saving[@]}" \
+        >"$out/$run.log" 2>"$out/$run.err"
       rm -rf "$out/$run.model"
     done
   done

@@ -29,8 +29,9 @@ def record(folder, run):
     index = " ".join(filter(None, [s.get("built_index") or s.get("index") or "kdtree", s.get("index_parameters", "")]))
     apart = s.get("index_training", {})
     if apart.get("images", 0) > 0:
+        trained = "read from the cache" if apart.get("cached") else f"{apart['train_ms'] / 1000:.0f} s"
         index += (f", trained apart on {apart['images']} photos ({apart['descriptors'] / 1e6:.2f}M "
-                  f"descriptors, {apart['train_ms'] / 1000:.0f} s)")
+                  f"descriptors, {trained})")
     m, t, db = s["methods"], s["timing"], s.get("database", {})
     model = s.get("model", {})
     name, n = re.match(r"(.+?)-(\d+)-", run).groups()
@@ -126,7 +127,9 @@ def main(folder, out, sizes):
              "shown, else FAISS's defaults "
              "(HNSW: efSearch 16). An index trained apart was trained once, before the views were added, on the "
              "descriptors of the 256 whole COCO photos (`--index-training`, ViewDatabase::trainIndex(); "
-             "RECOG3D_SCALE_INDEX_TRAINING=coco256), in the time shown; train s is then adding the views to it. "
+             "RECOG3D_SCALE_INDEX_TRAINING=coco256), in the time shown, or read from the index an earlier run "
+             "trained on the same descriptors (`--feature-cache`, which also keeps the distractor and training "
+             "images' features); train s is then adding the views to it. "
              "Without it an index is trained on the views' descriptors at train() "
              "(in train s). Labels is the matches kept per query keypoint (`--labels-per-keypoint`, "
              "ViewDatabase::setLabelsPerKeypoint; 1, the default, is Lowe's ratio test). The rows come from "

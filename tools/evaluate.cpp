@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/core/utils/filesystem.hpp>
 
+#include "feature_cache.hpp"
 #include "recognition_figures.hpp"
 #include "tool_common.hpp"
 
@@ -46,7 +47,9 @@ const char* kKeys =
     "they are added (train_ms: their additions) }"
     "{labels-per-keypoint | 0 | matches kept per query keypoint (ViewDatabase::setLabelsPerKeypoint; 0: default) }"
     "{knn            | 0    | neighbours fetched per query keypoint (ViewDatabase::setKnn; 0: default) }"
-    "{model-file     |      | also time save() to this file, load() and one more view (summary.json: model) }";
+    "{model-file     |      | also time save() to this file, load() and one more view (summary.json: model) }"
+    "{feature-cache  |      | a folder for the features of the distractor and index training images: read from "
+    "there when it holds them for the same image bytes and detector settings, else extracted and written there }";
 
 const char* kDefinitions =
     "Every method gives each test image its best detection (label, view, score; higher = more\n"
@@ -502,7 +505,7 @@ bool parseMethods(const std::string& list, std::vector<std::string>& out)
 //! The command line, checked.
 struct Options
 {
-    std::string dataset, outDir, distractors, index, indexParameters, indexTraining, modelFile;
+    std::string dataset, outDir, distractors, index, indexParameters, indexTraining, modelFile, featureCache;
     std::string builtIndex;  // the index as train() built it (ViewDatabase::getBuiltIndex())
     int threads = -1, labelsPerKeypoint = 0, knn = 0, limit = 0, folds = 5, peerMinInliers = 10, resamples = 1000;
     double costRatio = 1, acceptFraction = -1, ambiguityRatio = -1, distinctiveness = -1;
@@ -531,6 +534,7 @@ int parseOptions(int argc, char** argv, Options& o)
     o.indexParameters = parser.get<std::string>("index-parameters");
     o.indexTraining = parser.get<std::string>("index-training");
     o.modelFile = parser.get<std::string>("model-file");
+    o.featureCache = parser.get<std::string>("feature-cache");
     o.labelsPerKeypoint = parser.get<int>("labels-per-keypoint");
     o.knn = parser.get<int>("knn");
     o.folds = parser.get<int>("folds");
@@ -663,6 +667,8 @@ struct Prepared
     std::vector<Features> trainF, testF;
     std::vector<double> extractMs, matchMs;  // extractMs: the training views', then the test images'
     double distractorExtractMs = 0;          // all distractor views, summed over threads
+    int cachedFeatures = 0;                  // distractor and index training images read from --feature-cache
+    bool cachedIndex = false;                // the index trained apart, read from --feature-cache
     // HoughRecognizer::train() on the extracted features; with --index-training, the views' additions to
     // the trained index (and a train() that they left to do, none unless a view made the database untrained).
     double trainMs = 0;
@@ -714,11 +720,14 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
     Prepared p;
     const cv::Ptr<cv::ViewDatabase> db = rec->getDatabase();
     const double heapBefore = heapInUse();
+    FeatureCache cache(o.featureCache, db);
     if (!t.indexTraining.empty())
     {
         std::vector<Features> f(t.indexTraining.size());
         double t0 = nowMs();
-        runParallel("index training images", (int)f.size(), [&](int i) { f[i] = extract(db, t.indexTraining[i]); });
+        runParallel("index training images", (int)f.size(), [&](int i) {
+            cache.get(db, t.indexTraining[i], f[i].keypoints, f[i].descriptors, f[i].size);
+        });
         p.indexTrainingExtractMs = nowMs() - t0;
         std::vector<cv::Mat> rows;
         for (const Features& one : f)
@@ -730,7 +739,13 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
         std::vector<Features>().swap(f);
         std::vector<cv::Mat>().swap(rows);
         t0 = nowMs();
-        db->trainIndex(sample);
+        const std::string trained = cache.trainedIndexPath(db, sample);
+        p.cachedIndex = FeatureCache::readTrainedIndex(trained, db);
+        if (!p.cachedIndex)
+        {
+            db->trainIndex(sample);
+            FeatureCache::writeTrainedIndex(trained, db);
+        }
         p.indexTrainingMs = nowMs() - t0;
         p.indexTrainingRows = sample.rows;
         rec->train();  // on no views: each view below joins the trained index in place, none is held raw
@@ -759,7 +774,7 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
         std::vector<double> ms(n);
         runParallel("distractor views", n, [&](int i) {
             const double t0 = nowMs();
-            f[i] = extract(db, t.distractors[first + i].at("image"));
+            cache.get(db, t.distractors[first + i].at("image"), f[i].keypoints, f[i].descriptors, f[i].size);
             ms[i] = nowMs() - t0;
         });
         t0 = nowMs();
@@ -774,6 +789,7 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
     t0 = nowMs();
     rec->train();
     p.trainMs = nowMs() - t0 + (t.indexTraining.empty() ? 0. : addMs);
+    p.cachedFeatures = cache.hits();
     if (heapBefore >= 0)
         p.databaseBytes = heapInUse() - heapBefore;
     for (const std::vector<cv::KeyPoint>& kps : db->viewKeypoints())
@@ -1257,7 +1273,8 @@ void writeOutputs(const Options& o, const TestSet& t, const Folds& folds, const 
        << ", \"extract_ms_per_query\": " << jsonNumber(queryExtractSum / t.nTest)
        << ", \"match_ms_per_query\": " << jsonNumber(matchSum / t.nTest) << ", \"train_ms\": " << jsonNumber(p.trainMs)
        << ", \"distractor_extract_ms_per_view\": "
-       << jsonNumber(t.distractors.empty() ? 0. : p.distractorExtractMs / t.distractors.size()) << "},\n";
+       << jsonNumber(t.distractors.empty() ? 0. : p.distractorExtractMs / t.distractors.size())
+       << ", \"cached_features\": " << p.cachedFeatures << "},\n";
     const double views = (double)(t.train.size() + t.distractors.size());
     js << "  \"database\": {\"keypoints\": " << jsonNumber(p.databaseKeypoints) << ", \"heap_bytes\": "
        << jsonNumber(p.databaseBytes) << ", \"heap_bytes_per_view\": "
@@ -1266,7 +1283,8 @@ void writeOutputs(const Options& o, const TestSet& t, const Folds& folds, const 
        << jsonNumber(p.databaseBytes < 0 ? -1. : p.databaseBytes / std::max(p.databaseKeypoints, 1.)) << "},\n";
     js << "  \"index_training\": {\"images\": " << t.indexTraining.size() << ", \"descriptors\": "
        << jsonNumber(p.indexTrainingRows) << ", \"extract_ms\": " << jsonNumber(p.indexTrainingExtractMs)
-       << ", \"train_ms\": " << jsonNumber(p.indexTrainingMs) << "},\n";
+       << ", \"train_ms\": " << jsonNumber(p.indexTrainingMs)
+       << ", \"cached\": " << (p.cachedIndex ? "true" : "false") << "},\n";
     js << "  \"model\": {\"save_ms\": " << jsonNumber(p.saveMs) << ", \"bytes\": " << (long long)p.modelBytes
        << ", \"load_ms\": " << jsonNumber(p.loadMs) << ", \"add_view_ms\": " << jsonNumber(p.addViewMs)
        << ", \"add_view_needs_train\": " << (p.addViewNeedsTrain ? "true" : "false") << "},\n";
@@ -1396,6 +1414,7 @@ int main(int argc, char** argv)
         rec->getTwoPlane()->setSecondPlaneSearch(o.secondPlane);
         const Prepared p = prepare(o, t, rec);
         o.builtIndex = rec->getDatabase()->getBuiltIndex();
+        o.indexParameters = rec->getDatabase()->getIndexParameters();  // as searched: a cached index keeps the run's
         const Folds folds = makeFolds(t.truth, o.folds);
         if (folds.k == 0)
             std::cerr << t.nPos << " positive test image(s): too few to calibrate on other folds; every image is "

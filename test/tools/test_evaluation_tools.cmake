@@ -107,6 +107,37 @@ if(rc EQUAL 0 OR NOT err MATCHES "not a label of the dataset")
   message(FATAL_ERROR "a distractor labelled like the set: exit ${rc}, '${err}'")
 endif()
 
+# --feature-cache: the first run writes the distractors' features (one file each), the second
+# reads them, and a damaged file is extracted again; every run gives the detections of the run
+# without the cache.
+file(REMOVE_RECURSE "${WORK}/features")
+file(READ "${WORK}/eval_distractors/detections.csv" uncached)
+foreach(pass written read damaged)
+  if(pass STREQUAL "damaged")
+    file(GLOB cached "${WORK}/features/*.features")
+    list(GET cached 0 one)
+    file(WRITE "${one}" "recog3d features 1\ncut short")
+  endif()
+  run("${BIN}/example_recog3d_evaluate" --dataset=${WORK}/set --out=${WORK}/eval_cache_${pass}
+      --distractors=${WORK}/distractors/views.csv --methods=lowe,homography --resamples=50
+      --feature-cache=${WORK}/features)
+  file(READ "${WORK}/eval_cache_${pass}/summary.json" js)
+  string(JSON hits GET "${js}" timing cached_features)
+  file(GLOB cached "${WORK}/features/*.features")
+  list(LENGTH cached files)
+  file(READ "${WORK}/eval_cache_${pass}/detections.csv" detections)
+  set(want 0)
+  if(pass STREQUAL "read")
+    set(want 2)
+  elseif(pass STREQUAL "damaged")
+    set(want 1)
+  endif()
+  if(NOT hits EQUAL want OR NOT files EQUAL 2 OR NOT detections STREQUAL uncached)
+    message(FATAL_ERROR "--feature-cache, ${pass}: ${hits} cached (want ${want}), ${files} files, detections "
+                        "equal to the run without the cache: ${detections} / ${uncached}")
+  endif()
+endforeach()
+
 # --index-training trains a FAISS index on other images' descriptors (a build without FAISS refuses
 # the index); a test image among them is refused.
 file(WRITE "${WORK}/distractors/training.csv" "image\nbaboon.jpg\nfruits.jpg\n")
@@ -125,6 +156,30 @@ if(rc EQUAL 0)
      OR NOT acc EQUAL 1)
     message(FATAL_ERROR "--index-training: ${images} images, ${rows} descriptors, ${tms} ms, built ${built}, "
                         "lowe accuracy ${acc}")
+  endif()
+  # With --feature-cache the index trained in the first run is read back in the next ones, which
+  # give the first run's detections and search with their own parameters.
+  foreach(pass trained read nprobe1)
+    set(parameters nprobe=4)
+    set(want ON)
+    if(pass STREQUAL "trained")
+      set(want OFF)
+    elseif(pass STREQUAL "nprobe1")
+      set(parameters nprobe=1)
+    endif()
+    run("${BIN}/example_recog3d_evaluate" --dataset=${WORK}/set --out=${WORK}/eval_training_${pass}
+        --index=IVF4,Flat --index-parameters=${parameters} --methods=lowe --resamples=0
+        --index-training=${WORK}/distractors/training.csv --feature-cache=${WORK}/features)
+    file(READ "${WORK}/eval_training_${pass}/summary.json" js)
+    string(JSON cached GET "${js}" index_training cached)
+    string(JSON searched GET "${js}" index_parameters)
+    file(READ "${WORK}/eval_training_${pass}/detections.csv" detections_${pass})
+    if(NOT cached STREQUAL want OR NOT searched STREQUAL parameters)
+      message(FATAL_ERROR "--index-training with --feature-cache, ${pass}: cached ${cached}, parameters ${searched}")
+    endif()
+  endforeach()
+  if(NOT detections_read STREQUAL detections_trained)
+    message(FATAL_ERROR "the index read from the cache: ${detections_read}, trained: ${detections_trained}")
   endif()
 elseif(NOT err MATCHES "no FAISS")
   message(FATAL_ERROR "--index-training: exit ${rc}, '${err}'")
