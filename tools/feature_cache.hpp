@@ -80,14 +80,24 @@ public:
     }
 
     /** Reads the database at `path` (writeTrainedIndex()) into `db` and gives it back its search
-    parameters; false, leaving `db` as it was, when there is no such file. */
+    parameters; false, leaving `db` as it was (read() has the strong guarantee), when there is no
+    such file or it does not read, so that a damaged one is trained and written again. */
     static bool readTrainedIndex(const std::string& path, const cv::Ptr<cv::ViewDatabase>& db)
     {
         if (path.empty() || !cv::utils::fs::exists(path))
             return false;
         const cv::String parameters = db->getIndexParameters();
-        cv::FileStorage fs(path, cv::FileStorage::READ);
-        db->read(fs["database"]);
+        try
+        {
+            cv::FileStorage fs(path, cv::FileStorage::READ);
+            db->read(fs["database"]);
+        }
+        catch (const cv::Exception& e)
+        {
+            std::cerr << "the cached index " << path << " does not read (" << e.what() << "); training again"
+                      << std::endl;
+            return false;
+        }
         db->setIndexParameters(parameters);
         return true;
     }

@@ -158,14 +158,23 @@ if(rc EQUAL 0)
                         "lowe accuracy ${acc}")
   endif()
   # With --feature-cache the index trained in the first run is read back in the next ones, which
-  # give the first run's detections and search with their own parameters.
-  foreach(pass trained read nprobe1)
+  # give the first run's detections and search with their own parameters; a damaged one is trained
+  # again.
+  foreach(pass trained read nprobe1 damaged)
     set(parameters nprobe=4)
     set(want ON)
     if(pass STREQUAL "trained")
       set(want OFF)
     elseif(pass STREQUAL "nprobe1")
       set(parameters nprobe=1)
+    elseif(pass STREQUAL "damaged")
+      set(want OFF)
+      file(GLOB indexes "${WORK}/features/*.index.yml")
+      list(LENGTH indexes nindexes)
+      if(NOT nindexes EQUAL 1)
+        message(FATAL_ERROR "--feature-cache: ${nindexes} cached indexes, want 1")
+      endif()
+      file(WRITE "${indexes}" "%YAML:1.0\ndatabase: 7\n")
     endif()
     run("${BIN}/example_recog3d_evaluate" --dataset=${WORK}/set --out=${WORK}/eval_training_${pass}
         --index=IVF4,Flat --index-parameters=${parameters} --methods=lowe --resamples=0
@@ -178,8 +187,9 @@ if(rc EQUAL 0)
       message(FATAL_ERROR "--index-training with --feature-cache, ${pass}: cached ${cached}, parameters ${searched}")
     endif()
   endforeach()
-  if(NOT detections_read STREQUAL detections_trained)
-    message(FATAL_ERROR "the index read from the cache: ${detections_read}, trained: ${detections_trained}")
+  if(NOT detections_read STREQUAL detections_trained OR NOT detections_damaged STREQUAL detections_trained)
+    message(FATAL_ERROR "the index read from the cache: ${detections_read}, trained: ${detections_trained}, "
+                        "trained again: ${detections_damaged}")
   endif()
 elseif(NOT err MATCHES "no FAISS")
   message(FATAL_ERROR "--index-training: exit ${rc}, '${err}'")
