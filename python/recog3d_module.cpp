@@ -360,11 +360,13 @@ void bindRecognizer(py::module_& m)
             "detector: 'SIFT' (default), 'ORB' (1500 features), 'AKAZE' or 'BRISK'; method: a RECOG3D_* value")
         .def_static(
             "load",
-            [](const std::string& path, const std::string& detector) {
-                return std::shared_ptr<HoughRecognizer>(HoughRecognizer::load(path, detectorNamed(detector)));
+            [](const std::string& path, const std::string& detector, bool mapIndex) {
+                return std::shared_ptr<HoughRecognizer>(HoughRecognizer::load(
+                    path, detectorNamed(detector), cv::Ptr<cv::DescriptorMatcher>(), "", mapIndex));
             },
-            py::arg("path"), py::arg("detector") = "",
-            "A model saved with save() (here or in C++); detector: as in create(), '' for the model's own")
+            py::arg("path"), py::arg("detector") = "", py::arg("map_index") = false,
+            "A model saved with save() (here or in C++); detector: as in create(), '' for the model's own; "
+            "map_index: memory-map a FAISS inverted file's lists (C++ load(), mapIndex)")
         .def(
             "addView",
             [](HoughRecognizer& r, const py::object& image, const std::string& label) {
@@ -468,6 +470,7 @@ void bindRecognizer(py::module_& m)
             },
             py::arg("descriptors"), "ViewDatabase::trainIndex(): train the FAISS index once, apart from the views")
         .def("isIndexTrainedApart", [](const HoughRecognizer& r) { return r.getDatabase()->isIndexTrainedApart(); })
+        .def("isIndexMapped", [](const HoughRecognizer& r) { return r.getDatabase()->isIndexMapped(); })
         .def("getLabelsPerKeypoint", [](const HoughRecognizer& r) { return r.getDatabase()->getLabelsPerKeypoint(); })
         .def(
             "setLabelsPerKeypoint", [](HoughRecognizer& r, int n) { r.getDatabase()->setLabelsPerKeypoint(n); },

@@ -38,6 +38,8 @@ public:
     /** The engine's own serialisation: a FAISS index whole, the kd-tree's trees without the
     descriptors they index (empty: the engine is rebuilt from the views instead). */
     virtual std::vector<uchar> serialize() const = 0;
+    //! Whether the index's lists are memory-mapped from a file (mapFaissIndex()), not held in memory.
+    virtual bool mapped() const { return false; }
 };
 
 /** Calls `search(begin, end)` on blocks of 32 of the rows [0, rows) under cv::parallel_for_
@@ -77,6 +79,19 @@ std::unique_ptr<DescriptorIndex> createFaissIndex(const String& description, con
 //! not a FAISS index of `type` and `cols`.
 std::unique_ptr<DescriptorIndex> readFaissIndex(std::vector<uchar> bytes, const String& description,
                                                 const String& searchParameters, int type, int cols);
+
+/** The rows of the index that readFaissIndex() would read from `bytes`, without the tables that
+only its search needs (an IVF-PQ index's precomputed distance tables, nlist x 256 floats per
+code byte: 268 MB for IVF8192,PQ32). */
+int faissIndexRows(const std::vector<uchar>& bytes, int type, int cols);
+
+/** readFaissIndex() of the index that fills the file `path` from byte `offset` to its end, with
+an inverted file's lists memory-mapped read-only (faiss::IO_FLAG_MMAP) rather than read: they
+are neither read nor checked until searched. The first add() copies them into memory; serialize()
+gives the bytes they were read from. Other indexes are read whole. Throws as readFaissIndex(),
+and when the file holds more than the index. */
+std::unique_ptr<DescriptorIndex> mapFaissIndex(const String& path, size_t offset, const String& description,
+                                               const String& searchParameters, int type, int cols);
 
 /** ViewDatabase::write(), with the views' keypoints and descriptors and the kd-tree's trees or a
 FAISS index in the data file `dataPath` instead of inside `fs` (when that is not empty); the
@@ -119,8 +134,9 @@ std::shared_lock<ViewsMutex> lockForQuery(const ViewDatabase& db);
 void matchLocked(const ViewDatabase& db, InputArray queryDescriptors, std::vector<DMatch>& matches);
 
 /** ViewDatabase::read(), with the name of a data file resolved against `modelDir` ("" or a
-folder ending in a separator). */
-void readDatabase(ViewDatabase& db, const FileNode& fn, const String& modelDir);
+folder ending in a separator), and with `mapIndex` a FAISS index in the data file mapped
+(HoughRecognizer::load()). */
+void readDatabase(ViewDatabase& db, const FileNode& fn, const String& modelDir, bool mapIndex);
 
 } // namespace recog3d
 } // namespace cv

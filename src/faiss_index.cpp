@@ -20,12 +20,14 @@
 #include <faiss/index_factory.h>
 #include <faiss/index_io.h>
 #include <faiss/invlists/InvertedLists.h>
+#include <faiss/invlists/OnDiskInvertedLists.h>
 #ifdef _OPENMP
 #include <omp.h>
 #endif
 #endif
 
 #include <cctype>
+#include <cstdio>
 #include <sstream>
 
 namespace cv {
@@ -118,10 +120,14 @@ public:
     /** `description` is the factory string asked for; an inverted file it names without a count
     is described with the count of the index given. */
     FaissIndex(faiss::Index* floats, faiss::IndexBinary* binary, const String& description,
-               const String& searchParameters, int cols)
-        : floats_(floats), binary_(binary), cols_(cols)
+               const String& searchParameters, int cols, size_t mappedFrom = 0)
+        : floats_(floats), binary_(binary), cols_(cols), mappedFrom_(mappedFrom)
     {
         description_ = withListCount(description, invertedLists() ? (int)invertedLists()->nlist : 0);
+        // A mapped index's pages come in as the search touches them; FAISS's prefetch would start
+        // threads of its own at each search, beside the blocks of forRowBlocks().
+        if (faiss::OnDiskInvertedLists* lists = mappedLists())
+            lists->prefetch_nthread = 0;
         if (searchParameters.empty())
             return;
         if (floats_)
@@ -140,6 +146,7 @@ public:
     {
         const Mat rows = rowsIn.isContinuous() ? rowsIn : rowsIn.clone();
         const bool doubles = rows.rows >= this->rows();
+        unmap();
         callFaiss("add", [&] {
             if (floats_)
                 floats_->add(rows.rows, rows.ptr<float>());
@@ -194,8 +201,14 @@ public:
         return rows;
     }
 
+    bool mapped() const CV_OVERRIDE { return mappedLists() != nullptr; }
+
+    /** A mapped index is as read (add() copies it into memory first): the bytes it was read
+    from, which the mapping holds from `mappedFrom_` to the end of its file. */
     std::vector<uchar> serialize() const CV_OVERRIDE
     {
+        if (const faiss::OnDiskInvertedLists* lists = mappedLists())
+            return std::vector<uchar>(lists->ptr + mappedFrom_, lists->ptr + lists->totsize);
         faiss::VectorIOWriter writer;
         callFaiss("write", [&] {
             if (floats_)
@@ -217,6 +230,29 @@ private:
         }
         faiss::IndexBinaryIVF* ivf = dynamic_cast<faiss::IndexBinaryIVF*>(binary_.get());
         return ivf ? ivf->invlists : nullptr;
+    }
+
+    //! The lists of an inverted file read with IO_FLAG_MMAP (mapIndex()); null for an index in memory.
+    faiss::OnDiskInvertedLists* mappedLists() const
+    {
+        return dynamic_cast<faiss::OnDiskInvertedLists*>(invertedLists());
+    }
+
+    //! Replaces mapped lists (read-only) by a copy of them in memory, which add() can grow.
+    void unmap()
+    {
+        const faiss::OnDiskInvertedLists* lists = mappedLists();
+        if (!lists)
+            return;
+        std::unique_ptr<faiss::ArrayInvertedLists> copy(new faiss::ArrayInvertedLists(lists->nlist, lists->code_size));
+        callFaiss("copying the mapped lists", [&] {
+            for (size_t list = 0; list < lists->nlist; list++)
+                copy->add_entries(list, lists->list_size(list), lists->get_ids(list), lists->get_codes(list));
+        });
+        if (floats_)
+            faiss::ivflib::try_extract_index_ivf(floats_.get())->replace_invlists(copy.release(), true);
+        else
+            dynamic_cast<faiss::IndexBinaryIVF*>(binary_.get())->replace_invlists(copy.release(), true);
     }
 
     //! Limits the OpenMP regions this thread starts to one thread, while it lives.
@@ -249,15 +285,23 @@ private:
             });
             hamming.convertTo(distances, CV_32F);
         }
+        const faiss::Index::idx_t total = rows();
         for (int i = 0; i < indices.rows; i++)
             for (int j = 0; j < k; j++)
-                indices.at<int>(i, j) = (int)labels[(size_t)i * k + j];
+            {
+                const faiss::Index::idx_t row = labels[(size_t)i * k + j];
+                if (row < -1 || row >= total)  // a mapped index's lists are not checksummed
+                    CV_Error_(Error::StsError, ("ViewDatabase::match: the FAISS index gave row %lld of %lld (a damaged "
+                                                "index)", (long long)row, (long long)total));
+                indices.at<int>(i, j) = (int)row;
+            }
     }
 
     std::unique_ptr<faiss::Index> floats_;
     std::unique_ptr<faiss::IndexBinary> binary_;
     String description_;  // the factory string it was built from, with its list count
     int cols_;
+    size_t mappedFrom_;   // mapped: where the index starts in its file
 };
 
 void checkType(int type)
@@ -294,26 +338,68 @@ std::unique_ptr<DescriptorIndex> createFaissIndex(const String& descriptionIn, c
     return std::unique_ptr<DescriptorIndex>(new FaissIndex(0, index.release(), description, searchParameters, cols));
 }
 
+namespace {
+
 std::unique_ptr<DescriptorIndex> readFaissIndex(std::vector<uchar> bytes, const String& description,
-                                                const String& searchParameters, int type, int cols)
+                                                const String& searchParameters, int type, int cols, int flags)
 {
     checkType(type);
     faiss::VectorIOReader reader;
     reader.data.swap(bytes);
     if (type == CV_32F)
     {
-        std::unique_ptr<faiss::Index> index(callFaiss("read", [&] { return faiss::read_index(&reader); }));
+        std::unique_ptr<faiss::Index> index(callFaiss("read", [&] { return faiss::read_index(&reader, flags); }));
         if (index->d != cols)
             CV_Error_(Error::StsParseError, ("ViewDatabase: the stored FAISS index has %d dimensions, the views %d",
                                              (int)index->d, cols));
         return std::unique_ptr<DescriptorIndex>(
             new FaissIndex(index.release(), 0, description, searchParameters, cols));
     }
-    std::unique_ptr<faiss::IndexBinary> index(callFaiss("read", [&] { return faiss::read_index_binary(&reader); }));
+    std::unique_ptr<faiss::IndexBinary> index(
+        callFaiss("read", [&] { return faiss::read_index_binary(&reader, flags); }));
     if (index->d != cols * 8)
         CV_Error_(Error::StsParseError, ("ViewDatabase: the stored FAISS index has %d bits, the views %d",
                                          (int)index->d, cols * 8));
     return std::unique_ptr<DescriptorIndex>(new FaissIndex(0, index.release(), description, searchParameters, cols));
+}
+
+} // namespace
+
+std::unique_ptr<DescriptorIndex> readFaissIndex(std::vector<uchar> bytes, const String& description,
+                                                const String& searchParameters, int type, int cols)
+{
+    return readFaissIndex(std::move(bytes), description, searchParameters, type, cols, 0);
+}
+
+int faissIndexRows(const std::vector<uchar>& bytes, int type, int cols)
+{
+    return readFaissIndex(bytes, String(), String(), type, cols, faiss::IO_FLAG_SKIP_PRECOMPUTE_TABLE)->rows();
+}
+
+std::unique_ptr<DescriptorIndex> mapFaissIndex(const String& path, size_t offset, const String& description,
+                                               const String& searchParameters, int type, int cols)
+{
+    checkType(type);
+    std::unique_ptr<FILE, int (*)(FILE*)> file(std::fopen(path.c_str(), "rb"), std::fclose);
+    if (!file || std::fseek(file.get(), (long)offset, SEEK_SET) != 0)
+        CV_Error_(Error::StsParseError, ("ViewDatabase: cannot open %s to map its index", path.c_str()));
+    faiss::FileIOReader reader(file.get());
+    reader.name = path;
+    std::unique_ptr<faiss::Index> floats;
+    std::unique_ptr<faiss::IndexBinary> binary;
+    if (type == CV_32F)
+        floats.reset(callFaiss("read", [&] { return faiss::read_index(&reader, faiss::IO_FLAG_MMAP); }));
+    else
+        binary.reset(callFaiss("read", [&] { return faiss::read_index_binary(&reader, faiss::IO_FLAG_MMAP); }));
+    const long end = std::ftell(file.get());
+    if (std::fseek(file.get(), 0, SEEK_END) != 0 || std::ftell(file.get()) != end)
+        CV_Error_(Error::StsParseError, ("ViewDatabase: %s holds more than its index", path.c_str()));
+    const int dims = (int)(floats ? floats->d : binary->d), expected = floats ? cols : cols * 8;
+    if (dims != expected)
+        CV_Error_(Error::StsParseError, ("ViewDatabase: the stored FAISS index has %d dimensions, the views %d", dims,
+                                         expected));
+    return std::unique_ptr<DescriptorIndex>(
+        new FaissIndex(floats.release(), binary.release(), description, searchParameters, cols, offset));
 }
 
 #else
@@ -329,6 +415,18 @@ std::unique_ptr<DescriptorIndex> createFaissIndex(const String&, const String&, 
 }
 
 std::unique_ptr<DescriptorIndex> readFaissIndex(std::vector<uchar>, const String&, const String&, int, int)
+{
+    CV_Error(Error::StsNotImplemented, "ViewDatabase: the model holds a FAISS index and this build has no FAISS "
+                                       "(libfaiss-dev, RECOG3D_WITH_FAISS)");
+}
+
+int faissIndexRows(const std::vector<uchar>&, int, int)
+{
+    CV_Error(Error::StsNotImplemented, "ViewDatabase: the model holds a FAISS index and this build has no FAISS "
+                                       "(libfaiss-dev, RECOG3D_WITH_FAISS)");
+}
+
+std::unique_ptr<DescriptorIndex> mapFaissIndex(const String&, size_t, const String&, const String&, int, int)
 {
     CV_Error(Error::StsNotImplemented, "ViewDatabase: the model holds a FAISS index and this build has no FAISS "
                                        "(libfaiss-dev, RECOG3D_WITH_FAISS)");

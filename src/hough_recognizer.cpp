@@ -455,10 +455,10 @@ public:
 
     //! Validates the whole node (the children on fresh instances) before anything changes: on a
     //! throw the recognizer is as it was, unless training the read database fails.
-    void read(const FileNode& fn) CV_OVERRIDE { readModel(fn, String()); }
+    void read(const FileNode& fn) CV_OVERRIDE { readModel(fn, String(), false); }
 
-    //! read(), with the database's data file resolved against `modelDir`; see load().
-    void readModel(const FileNode& fn, const String& modelDir)
+    //! read(), with the database's data file resolved against `modelDir` and its index mapped or not; see load().
+    void readModel(const FileNode& fn, const String& modelDir, bool mapIndex)
     {
         checkFormatHeader(fn, getDefaultName(), kRecognizerFormatVersion);
         const OperatingPoint operating = readOperatingPoint(fn);
@@ -478,7 +478,7 @@ public:
         readChild(fn, "affine", check.affine_);
         readChild(fn, "homography", check.homography_);
         readChild(fn, "twoPlane", check.twoPlane_);
-        readDatabase(*db_, dbNode, modelDir);
+        readDatabase(*db_, dbNode, modelDir, mapIndex);
         if (!db_->isTrained())  // a stored FAISS index is read trained
             db_->train();
         // Validated above: these cannot throw.
@@ -1020,7 +1020,7 @@ String folderOf(const String& path)
 
 Ptr<HoughRecognizer> readModel(const String& source, int flags, const Ptr<Feature2D>& features,
                                const Ptr<DescriptorMatcher>& matcher, const String& nodeName, const String& what,
-                               const String& modelDir)
+                               const String& modelDir, bool mapIndex)
 {
     Ptr<HoughRecognizerImpl> rec = makePtr<HoughRecognizerImpl>(features, matcher);
     try
@@ -1031,7 +1031,7 @@ Ptr<HoughRecognizer> readModel(const String& source, int flags, const Ptr<Featur
         const FileNode fn = nodeName.empty() ? fs.getFirstTopLevelNode() : fs[nodeName];
         if (fn.empty())
             CV_Error(Error::StsParseError, what + ": no model node" + (nodeName.empty() ? String() : " '" + nodeName + "'"));
-        rec->readModel(fn, modelDir);
+        rec->readModel(fn, modelDir, mapIndex);
     }
     catch (const cv::Exception&)
     {
@@ -1104,10 +1104,11 @@ RecognitionRates recognitionRates(const std::vector<String>& reported, const std
 }
 
 Ptr<HoughRecognizer> HoughRecognizer::load(const String& filepath, const Ptr<Feature2D>& features,
-                                           const Ptr<DescriptorMatcher>& matcher, const String& nodeName)
+                                           const Ptr<DescriptorMatcher>& matcher, const String& nodeName,
+                                           bool mapIndex)
 {
     return readModel(filepath, FileStorage::READ, features, matcher, nodeName, "HoughRecognizer::load(" + filepath + ")",
-                     folderOf(filepath));
+                     folderOf(filepath), mapIndex);
 }
 
 void HoughRecognizer::save(const String& filename) const
@@ -1184,7 +1185,7 @@ Ptr<HoughRecognizer> HoughRecognizer::loadFromString(const String& model, const 
                                                      const Ptr<DescriptorMatcher>& matcher, const String& nodeName)
 {
     return readModel(model, FileStorage::READ | FileStorage::MEMORY, features, matcher, nodeName,
-                     "HoughRecognizer::loadFromString", String());
+                     "HoughRecognizer::loadFromString", String(), false);
 }
 
 Ptr<HoughRecognizer> HoughRecognizer::create(const Ptr<Feature2D>& features, const Ptr<DescriptorMatcher>& matcher)

@@ -159,6 +159,8 @@ public:
     }
     //! Adds a count that the model states to the checksum, so that the model must state it again.
     void bind(int value) { sum_.add(&value, sizeof(value)); }
+    //! The checksum of what was written so far.
+    String sum() const { return sum_.hex(); }
     //! Closes the file and returns its checksum; a failed or short write throws.
     String finish()
     {
@@ -185,7 +187,12 @@ private:
 class DataReader
 {
 public:
-    explicit DataReader(const String& path) : path_(path), in_(openDataFile(path, kDataFileMagic, left_)) {}
+    explicit DataReader(const String& path)
+        : path_(path), in_(openDataFile(path, kDataFileMagic, left_)), end_(std::strlen(kDataFileMagic) + left_)
+    {
+    }
+    //! Where the next byte is, from the start of the file.
+    size_t offset() const { return end_ - left_; }
     //! Throws unless `n` more bytes are there.
     void check(size_t n) const
     {
@@ -208,10 +215,11 @@ public:
         read(bytes.data(), bytes.size());
         return bytes;
     }
-    //! Throws unless everything was read and its checksum is `expected`.
-    void verify(const String& expected) const
+    /** Throws unless everything was read and its checksum is `expected`; with `rest` true,
+    unless what was read so far has that checksum. */
+    void verify(const String& expected, bool rest = false) const
     {
-        if (left_ != 0 || sum_.hex() != expected)
+        if ((left_ != 0 && !rest) || sum_.hex() != expected)
             CV_Error_(Error::StsParseError, ("ViewDatabase::read: the data file %s does not match its model's "
                                              "checksum (a damaged or foreign file)", path_.c_str()));
     }
@@ -220,6 +228,7 @@ private:
     String path_;
     size_t left_ = 0;
     std::ifstream in_;
+    size_t end_;
     Checksum sum_;
 };
 
@@ -595,6 +604,11 @@ public:
         trained_ = false;
     }
     bool isIndexTrainedApart() const CV_OVERRIDE { return !indexTraining_.empty(); }
+    bool isIndexMapped() const CV_OVERRIDE
+    {
+        std::shared_lock<ViewsMutex> lock(*stateMutex_);
+        return index_ && index_->mapped();
+    }
     String getBuiltIndex() const CV_OVERRIDE
     {
         std::shared_lock<ViewsMutex> lock(*stateMutex_);
@@ -803,6 +817,9 @@ public:
             const std::vector<uchar> trees = index_->serialize();
             data->write(trees.data(), trees.size());
         }
+        // What precedes a FAISS index in the data file, for a load() that maps the index (not
+        // read, so not checksummed).
+        const String viewsSum = data ? data->sum() : String();
         if (!bytes.empty())
         {
             fs << "indexData" << "{" << "trained" << (int)trained_ << "type" << descType_ << "cols" << descCols_;
@@ -817,16 +834,19 @@ public:
             return;
         // The name beside the model, and the whole path for a read() that does not know the model's folder.
         fs << "data" << "{" << "file" << dataName << "type" << descType_ << "cols" << descCols_ << "kdTrees"
-           << (int)kdTrees << "checksum" << data->finish() << "path" << utils::fs::canonical(dataPath) << "}";
+           << (int)kdTrees << "checksum" << data->finish() << "viewsChecksum" << viewsSum << "path"
+           << utils::fs::canonical(dataPath) << "}";
     }
 
     /** Validates everything into a new database first and takes its contents only then, so a
     throw leaves this one as it was. The detector is the caller's when one was given (create(),
     setFeature2D()), and a model of another detector is refused; else it is the model's. */
-    void read(const FileNode& fn) CV_OVERRIDE { readModel(fn, String()); }
+    void read(const FileNode& fn) CV_OVERRIDE { readModel(fn, String(), false); }
 
-    //! read(), with a data or index file's name resolved against `modelDir` ("" or ending in a separator).
-    void readModel(const FileNode& fn, const String& modelDir)
+    /** read(), with a data or index file's name resolved against `modelDir` ("" or ending in a
+    separator); with `mapIndex`, a FAISS index in the data file is mapped (mapFaissIndex()) when
+    the model states the checksum of what precedes it, and read whole otherwise. */
+    void readModel(const FileNode& fn, const String& modelDir, bool mapIndex)
     {
         checkFormatHeader(fn, getDefaultName(), kDatabaseFormatVersion);
         ViewDatabaseImpl next(readFeatures(fn), userMatcher_, ratio_, knn_);
@@ -844,9 +864,10 @@ public:
         const FileNode dataNode = fn["data"];
         std::unique_ptr<DataReader> data;
         int dataType = -1, dataCols = 0, kdTrees = 0;
+        String file;
         if (!dataNode.empty())
         {
-            String file = modelDir + readOr(dataNode, "file", String());
+            file = modelDir + readOr(dataNode, "file", String());
             const String path = readOr(dataNode, "path", String());
             if (modelDir.empty() && !path.empty() && !utils::fs::exists(file))
                 file = path;
@@ -893,13 +914,18 @@ public:
         if (!training.empty())
             next.readIndexTraining(training, data.get());
         std::vector<uchar> indexBytes;
+        const String viewsSum = readOr(dataNode, "viewsChecksum", String());
+        const bool map = data && mapIndex && !fn["indexData"].empty() && !viewsSum.empty();
+        size_t mapFrom = 0;
         if (data)
         {
             data->bind(dataType);
             data->bind(dataCols);
             data->bind(kdTrees);
-            indexBytes = data->rest();
-            data->verify(readOr(dataNode, "checksum", String()));
+            mapFrom = data->offset();
+            if (!map)
+                indexBytes = data->rest();
+            data->verify(map ? viewsSum : readOr(dataNode, "checksum", String()), map);
         }
         if (kdTrees)
         {
@@ -908,7 +934,7 @@ public:
             next.build(indexBytes);
         }
         else
-            next.readIndex(fn["indexData"], modelDir, data ? &indexBytes : nullptr);
+            next.readIndex(fn["indexData"], modelDir, data ? &indexBytes : nullptr, map ? file : String(), mapFrom);
         for (int v = 0; v < next.getNumViews(); v++)
             if (!next.keypoints_[v].empty() && next.descriptors_[v].empty() && next.firstRow_[v] < 0)
                 CV_Error_(Error::StsParseError, ("ViewDatabase::read: view %d has keypoints but no descriptors", v));
@@ -999,9 +1025,11 @@ private:
     }
 
     /** The FAISS index of a model (its "indexData" node, or the file it names, or the rest of
-    the model's data file, `dataBytes`), checked against the views read before it: the
-    checksum, the engine's type and width, and each indexed view's row count. */
-    void readIndex(const FileNode& node, const String& modelDir, std::vector<uchar>* dataBytes)
+    the model's data file, `dataBytes`, or mapped from `mapFile` at `mapFrom`), checked against
+    the views read before it: the checksum, the engine's type and width, and each indexed view's
+    row count. */
+    void readIndex(const FileNode& node, const String& modelDir, std::vector<uchar>* dataBytes, const String& mapFile,
+                   size_t mapFrom)
     {
         if (node.empty())
         {
@@ -1020,7 +1048,7 @@ private:
         readRequired(node, "starts", starts);
         const String file = readOr(node, "file", String());
         std::vector<uchar> bytes;
-        if (dataBytes)  // the data file's checksum covered it
+        if (dataBytes)  // the data file's checksum covered it (or, mapped, the index is not read: none)
             bytes.swap(*dataBytes);
         else if (file.empty())
             bytes = readBytes(node, nullptr);
@@ -1047,8 +1075,9 @@ private:
                 !descriptors_[v].empty() || (!removed_[v] && starts[k + 1] - starts[k] != (int)keypoints_[v].size()))
                 CV_Error_(Error::StsParseError, ("ViewDatabase::read: the index does not hold view %d's keypoints", v));
         }
-        std::unique_ptr<DescriptorIndex> index = readFaissIndex(std::move(bytes), indexDescription_, indexParameters_,
-                                                                   type, cols);
+        std::unique_ptr<DescriptorIndex> index =
+            mapFile.empty() ? readFaissIndex(std::move(bytes), indexDescription_, indexParameters_, type, cols)
+                            : mapFaissIndex(mapFile, mapFrom, indexDescription_, indexParameters_, type, cols);
         if (index->rows() != starts.back())
             CV_Error_(Error::StsParseError, ("ViewDatabase::read: the index holds %d descriptors, its views %d",
                                              index->rows(), starts.back()));
@@ -1078,7 +1107,7 @@ private:
             (descType_ >= 0 && (type != descType_ || cols != descCols_)))
             CV_Error(Error::StsParseError, "ViewDatabase::read: the index trained apart is malformed or does not fit "
                                            "the model's views");
-        if (readFaissIndex(bytes, indexDescription_, indexParameters_, type, cols)->rows() != 0)
+        if (faissIndexRows(bytes, type, cols) != 0)
             CV_Error(Error::StsParseError, "ViewDatabase::read: the index trained apart holds descriptors");
         setIndexTraining(std::move(bytes), type, cols);
     }
@@ -1415,11 +1444,11 @@ void matchLocked(const ViewDatabase& db, InputArray queryDescriptors, std::vecto
         db.match(queryDescriptors, matches);
 }
 
-void readDatabase(ViewDatabase& db, const FileNode& fn, const String& modelDir)
+void readDatabase(ViewDatabase& db, const FileNode& fn, const String& modelDir, bool mapIndex)
 {
     ViewDatabaseImpl* impl = dynamic_cast<ViewDatabaseImpl*>(&db);
     if (impl)
-        impl->readModel(fn, modelDir);
+        impl->readModel(fn, modelDir, mapIndex);
     else
         db.read(fn);
 }

@@ -252,6 +252,79 @@ TEST(Recog3D_HoughRecognizer, model_keeps_its_views_and_index_beside_it)
     }
 }
 
+// load() with mapIndex maps an inverted file's lists from the data file: the detections of the
+// model read whole; saved again, it writes the bytes it maps; a view added copies the lists into
+// memory. A damaged views part is refused, damaged lists give a cv::Exception, a cut file too,
+// and a model without the checksum of its views part is read whole.
+TEST(Recog3D_HoughRecognizer, saved_inverted_file_loads_memory_mapped)
+{
+    if (!faissRefusedUnlessBuilt())
+        return;
+    const TwoObjects scene;
+    Ptr<HoughRecognizer> rec = HoughRecognizer::create();
+    rec->getDatabase()->setIndex("IVF4,Flat");
+    rec->getDatabase()->setIndexParameters("nprobe=4");  // every list: exact
+    rec->addView(scene.objects[0], "first");
+    rec->addView(scene.distractor, "distractor");
+    rec->addView(scene.objects[1], "second");
+    rec->train();
+    std::vector<Detection> expected, got;
+    rec->recognize(scene.query, expected);
+    ASSERT_EQ(2u, expected.size());
+    const std::string path = cv::tempfile(".yml"), again = cv::tempfile(".yml");
+    rec->save(path);
+    EXPECT_FALSE(HoughRecognizer::load(path)->getDatabase()->isIndexMapped());
+    Ptr<HoughRecognizer> mapped = HoughRecognizer::load(path, Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), "", true);
+    ASSERT_TRUE(mapped->getDatabase()->isIndexMapped());
+    mapped->recognize(scene.query, got);
+    expectSameDetections(expected, got, "mapped");
+    mapped->save(again);
+    Ptr<HoughRecognizer> reread = HoughRecognizer::load(again);
+    EXPECT_FALSE(reread->getDatabase()->isIndexMapped());
+    reread->recognize(scene.query, got);
+    expectSameDetections(expected, got, "saved from the mapping");
+    mapped->addView(scene.distractor, "distractor again");
+    EXPECT_FALSE(mapped->getDatabase()->isIndexMapped());
+    EXPECT_TRUE(mapped->getDatabase()->isTrained());
+    mapped->recognize(scene.query, got);
+    EXPECT_EQ(labelsOf(expected), labelsOf(got));
+    mapped.release();
+    // Damage: a byte of the first view's keypoints, then the last bytes of the last list (its ids).
+    const String data = dataFilesOf(path)[0];
+    const std::string text = fileText(data);
+    const auto rewrite = [&](size_t at, size_t n, char c) {
+        std::string damaged = text;
+        damaged.replace(at, n, std::string(n, c));
+        std::ofstream(data, std::ios::binary | std::ios::trunc) << damaged;
+    };
+    rewrite(100, 1, (char)(text[100] ^ 0x5a));
+    EXPECT_THROW(HoughRecognizer::load(path, Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), "", true), cv::Exception);
+    rewrite(text.size() - 64, 64, (char)0x7f);
+    Ptr<HoughRecognizer> damaged = HoughRecognizer::load(path, Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), "", true);
+    EXPECT_THROW(damaged->recognize(scene.query, got), cv::Exception);
+    damaged.release();
+    std::ofstream(data, std::ios::binary | std::ios::trunc) << text.substr(0, text.size() - 100);
+    EXPECT_THROW(HoughRecognizer::load(path, Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), "", true), cv::Exception);
+    std::ofstream(data, std::ios::binary | std::ios::trunc) << text;
+    // Without the views part's checksum (as a model written before it): read whole.
+    std::string model = fileText(path);
+    const size_t key = model.find("viewsChecksum:");
+    ASSERT_NE(std::string::npos, key);
+    const size_t line = model.rfind('\n', key) + 1;
+    model.erase(line, model.find('\n', key) + 1 - line);
+    std::ofstream(path, std::ios::trunc) << model;
+    Ptr<HoughRecognizer> whole = HoughRecognizer::load(path, Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), "", true);
+    EXPECT_FALSE(whole->getDatabase()->isIndexMapped());
+    whole->recognize(scene.query, got);
+    expectSameDetections(expected, got, "read whole");
+    for (const std::string& p : { path, again })
+    {
+        for (const String& f : dataFilesOf(p))
+            std::remove(f.c_str());
+        std::remove(p.c_str());
+    }
+}
+
 // The kd-tree's trees are saved in the data file when they index exactly the views saved, and
 // load() reads them instead of building them; after a view is removed they are not saved, and
 // load() builds the trees again. Either way the loaded database matches as the saved one does

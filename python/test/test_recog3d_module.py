@@ -211,6 +211,12 @@ class ModuleTest(unittest.TestCase):
         self.assertEqual("box", rec.recognize(grey("box_in_scene.png"))[0].label)
         with self.assertRaises(recog3d.error):
             rec.trainIndex(np.ascontiguousarray(sample[:, :64]))
+        path = os.path.join(tempfile.mkdtemp(), "m.yml")
+        rec.save(path)
+        mapped = recog3d.HoughRecognizer.load(path, map_index=True)  # the inverted file's lists mapped
+        self.assertTrue(mapped.isIndexMapped())
+        self.assertFalse(recog3d.HoughRecognizer.load(path).isIndexMapped())
+        self.assertEqual("box", mapped.recognize(grey("box_in_scene.png"))[0].label)
 
     def test_labels_per_keypoint(self):
         needs("box.png", "box_in_scene.png")

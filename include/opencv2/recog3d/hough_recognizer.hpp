@@ -180,10 +180,22 @@ public:
     @param features detector/extractor for queries, kept as given (empty: the model's detector,
     with its stored parameters or the defaults).
     @param matcher descriptor matcher, as in create().
-    @param nodeName the model's node (empty: the first top-level node, as save() writes it). */
+    @param nodeName the model's node (empty: the first top-level node, as save() writes it).
+    @param mapIndex false (the default): the data file is read into memory whole and checked
+    against its checksum. true: the lists of a FAISS inverted file (an "IVF" index, float or
+    binary) are memory-mapped read-only from the data file instead, so that load() reads only
+    the views' keypoints (and the index's coarse quantiser), and processes that load the same
+    model share the lists' pages, which come in as queries touch them. The rest of the data file
+    is checked against its checksum as before; the mapped bytes are checked for their structure
+    only (a damaged list gives other neighbours, or a cv::Exception from match(), never a crash).
+    The data file must stay as it is while mapped: save() writes a new one and only unlinks
+    the previous, which a mapping outlives. The first view added copies the lists into memory
+    (addView() then takes seconds for a large index), and save() copies the mapped bytes as they
+    are. Other engines, and models saved without the checksum this needs, are read whole;
+    ViewDatabase::isIndexMapped() tells. */
     CV_WRAP static Ptr<HoughRecognizer> load(const String& filepath, const Ptr<Feature2D>& features = Ptr<Feature2D>(),
                                              const Ptr<DescriptorMatcher>& matcher = Ptr<DescriptorMatcher>(),
-                                             const String& nodeName = String());
+                                             const String& nodeName = String(), bool mapIndex = false);
     /** @brief Saves the recognizer (the format follows the extension, as in Algorithm::save()),
     atomically: the model is written to a file beside `filename`, read back, and only then
     renamed over it, so a save that fails part-way (an exception from a stage's write(), an

@@ -244,6 +244,9 @@ public:
     CV_WRAP virtual void trainIndex(InputArray descriptors) = 0;
     //! True while the FAISS index is trained apart from the views (trainIndex()).
     CV_WRAP virtual bool isIndexTrainedApart() const = 0;
+    /** True while the FAISS index's lists are memory-mapped from the model's data file
+    (HoughRecognizer::load() with mapIndex), until a view added copies them into memory. */
+    CV_WRAP virtual bool isIndexMapped() const = 0;
     /** Search parameters of a FAISS index, in FAISS's ParameterSpace syntax: comma-separated
     name=value pairs, e.g. "efSearch=64" (HNSW) or "nprobe=16" (IVF); empty: FAISS's defaults.
     Binary indexes take efSearch and nprobe. Stored with the model. */
