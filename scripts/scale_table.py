@@ -45,9 +45,20 @@ def record(folder, run):
             "verify_ms": m["combined"]["verify_ms_per_query"], "train_s": t["train_ms"] / 1000,
             "bytes_per_keypoint": db["heap_bytes_per_keypoint"] if db.get("heap_bytes_per_keypoint", -1) >= 0 else None,
             "keypoints": db.get("keypoints"), "peak_gb": peak_gb(os.path.join(folder, run + ".err")),
-            "model": {"mb": model["bytes"] / 2 ** 20, "save_s": model["save_ms"] / 1000,
-                      "load_s": model["load_ms"] / 1000, "add_view_ms": model["add_view_ms"],
-                      "rebuilds": bool(model["add_view_needs_train"])} if model.get("save_ms", -1) >= 0 else None}
+            "model": model_record(model) if model.get("save_ms", -1) >= 0 else None}
+
+
+def model_record(model):
+    """The --model-file figures of a run; those of the mapped load when the tool measured it."""
+    r = {"mb": model["bytes"] / 2 ** 20, "save_s": model["save_ms"] / 1000, "load_s": model["load_ms"] / 1000,
+         "add_view_ms": model["add_view_ms"], "rebuilds": bool(model["add_view_needs_train"])}
+    if "mapped" in model:
+        r.update({"mapped": model["mapped"], "load_heap_mb": model["load_heap_bytes"] / 2 ** 20,
+                  "load_mapped_s": model["load_mapped_ms"] / 1000,
+                  "load_mapped_heap_mb": model["load_mapped_heap_bytes"] / 2 ** 20,
+                  "add_view_mapped_ms": model["add_view_mapped_ms"], "match_queries": model["match_queries"],
+                  "match_loaded_ms": model["match_loaded_ms"], "match_mapped_ms": model["match_mapped_ms"]})
+    return r
 
 
 def sharding(measured):
@@ -111,6 +122,24 @@ def persistence(measured):
         m = r["model"]
         lines.append(f"| {r['set']} | {r['views']} | {r['index']} | {m['mb']:.0f} | {m['save_s']:.1f} | "
                      f"{m['load_s']:.1f} | {m['add_view_ms']:.1f} | {'yes' if m['rebuilds'] else 'no'} |")
+    mapped = [r for r in rows if r["model"].get("mapped") is not None]
+    if not mapped:
+        return lines
+    lines += ["", "The same model loaded again with its index mapped (`HoughRecognizer::load()` with `mapIndex`), "
+              "in the same run: load time and the heap each load added (a mapped inverted file's lists are pages "
+              "of the data file, not heap), matching the first test images against each loaded model, one query at "
+              "a time on every core (the model read whole first; the data file was just written, so its pages were "
+              "in the page cache; the table above times each query on one core, two queries at once), and one more "
+              "view added to the mapped one, which first copies the lists into memory.", "",
+              "| set | views | index | mapped | load s: whole / mapped | load heap MB: whole / mapped | "
+              "match ms: whole / mapped (queries) | add a view to the mapped ms |",
+              "|---|---|---|---|---|---|---|---|"]
+    for r in mapped:
+        m = r["model"]
+        lines.append(f"| {r['set']} | {r['views']} | {r['index']} | {'yes' if m['mapped'] else 'no'} | "
+                     f"{m['load_s']:.2f} / {m['load_mapped_s']:.2f} | {m['load_heap_mb']:.0f} / "
+                     f"{m['load_mapped_heap_mb']:.0f} | {m['match_loaded_ms']:.1f} / {m['match_mapped_ms']:.1f} "
+                     f"({m['match_queries']}) | {m['add_view_mapped_ms']:.0f} |")
     return lines
 
 

@@ -47,7 +47,8 @@ const char* kKeys =
     "they are added (train_ms: their additions) }"
     "{labels-per-keypoint | 0 | matches kept per query keypoint (ViewDatabase::setLabelsPerKeypoint; 0: default) }"
     "{knn            | 0    | neighbours fetched per query keypoint (ViewDatabase::setKnn; 0: default) }"
-    "{model-file     |      | also time save() to this file, load() and one more view (summary.json: model) }"
+    "{model-file     |      | also time save() to this file, load() (read whole, and with the index mapped), "
+    "matching 50 test images against each, and one more view (summary.json: model) }"
     "{feature-cache  |      | a folder for the features of the distractor and index training images: read from "
     "there when it holds them for the same image bytes and detector settings, else extracted and written there }";
 
@@ -681,6 +682,12 @@ struct Prepared
     // --model-file: save(), its files' bytes, load(), and one more view made searchable (-1: not measured).
     double saveMs = -1, modelBytes = -1, loadMs = -1, addViewMs = -1;
     bool addViewNeedsTrain = false;  // the database rebuilt itself for that view
+    // The same, loaded with mapIndex: whether it mapped, load() and its heap, and one more view.
+    bool mapped = false;
+    double loadMappedMs = -1, addViewMappedMs = -1;
+    // The heap each load() added, and matching the first test images against each loaded model.
+    double loadHeapBytes = -1, loadMappedHeapBytes = -1, matchLoadedMs = -1, matchMappedMs = -1;
+    int matchQueries = 0;
 };
 
 double fileBytes(const std::string& path)
@@ -689,11 +696,23 @@ double fileBytes(const std::string& path)
     return f ? (double)f.tellg() : 0.;
 }
 
+/** Matching `queries` against `rec`'s database, in ms per query. */
+double matchMs(const cv::Ptr<cv::HoughRecognizer>& rec, const std::vector<Features>& queries)
+{
+    std::vector<cv::DMatch> matches;
+    const double t0 = nowMs();
+    for (const Features& q : queries)
+        rec->getDatabase()->match(q.descriptors, matches);
+    return (nowMs() - t0) / std::max<size_t>(queries.size(), 1);
+}
+
 /** What persistence and growth cost at this size: `rec` saved to `path` (the model and the
 data file beside it), loaded into a fresh recognizer, and `extra` added to that one as a new
-view, timed until it is searchable (with train() when adding leaves the database untrained). */
+view, timed until it is searchable (with train() when adding leaves the database untrained).
+Then the same with the index mapped (load() with mapIndex), and the first `queries` matched
+against each loaded model (read whole first), with the heap each load added. */
 void measureModel(const std::string& path, const cv::Ptr<cv::HoughRecognizer>& rec, const Features& extra,
-                  Prepared& p)
+                  const std::vector<Features>& queries, Prepared& p)
 {
     double t0 = nowMs();
     rec->save(path);
@@ -703,9 +722,26 @@ void measureModel(const std::string& path, const cv::Ptr<cv::HoughRecognizer>& r
     p.modelBytes = fileBytes(path);
     for (const cv::String& f : dataFiles)
         p.modelBytes += fileBytes(f);
+    double heap = heapInUse();
     t0 = nowMs();
     const cv::Ptr<cv::HoughRecognizer> back = cv::HoughRecognizer::load(path);
     p.loadMs = nowMs() - t0;
+    p.loadHeapBytes = heapInUse() - heap;
+    heap = heapInUse();
+    t0 = nowMs();
+    const cv::Ptr<cv::HoughRecognizer> mapped = cv::HoughRecognizer::load(path, cv::Ptr<cv::Feature2D>(),
+                                                                         cv::Ptr<cv::DescriptorMatcher>(), "", true);
+    p.loadMappedMs = nowMs() - t0;
+    p.loadMappedHeapBytes = heapInUse() - heap;
+    p.mapped = mapped->getDatabase()->isIndexMapped();
+    p.matchQueries = (int)queries.size();
+    p.matchLoadedMs = matchMs(back, queries);
+    p.matchMappedMs = matchMs(mapped, queries);
+    t0 = nowMs();
+    mapped->addViewFeatures(extra.keypoints, extra.descriptors, "one more view", extra.size);
+    if (!mapped->getDatabase()->isTrained())
+        mapped->train();
+    p.addViewMappedMs = nowMs() - t0;
     t0 = nowMs();
     back->addViewFeatures(extra.keypoints, extra.descriptors, "one more view", extra.size);
     p.addViewNeedsTrain = !back->getDatabase()->isTrained();
@@ -807,7 +843,9 @@ Prepared prepare(const Options& o, const TestSet& t, const cv::Ptr<cv::HoughReco
         p.matchMs[i] = nowMs() - t0;
     });
     if (!o.modelFile.empty() && t.nTest > 0)
-        measureModel(o.modelFile, rec, p.testF[0], p);
+        measureModel(o.modelFile, rec, p.testF[0],
+                     std::vector<Features>(p.testF.begin(), p.testF.begin() + std::min<size_t>(p.testF.size(), 50)),
+                     p);
     return p;
 }
 
@@ -1287,7 +1325,12 @@ void writeOutputs(const Options& o, const TestSet& t, const Folds& folds, const 
        << ", \"cached\": " << (p.cachedIndex ? "true" : "false") << "},\n";
     js << "  \"model\": {\"save_ms\": " << jsonNumber(p.saveMs) << ", \"bytes\": " << (long long)p.modelBytes
        << ", \"load_ms\": " << jsonNumber(p.loadMs) << ", \"add_view_ms\": " << jsonNumber(p.addViewMs)
-       << ", \"add_view_needs_train\": " << (p.addViewNeedsTrain ? "true" : "false") << "},\n";
+       << ", \"add_view_needs_train\": " << (p.addViewNeedsTrain ? "true" : "false")
+       << ", \"load_heap_bytes\": " << jsonNumber(p.loadHeapBytes) << ", \"mapped\": " << (p.mapped ? "true" : "false")
+       << ", \"load_mapped_ms\": " << jsonNumber(p.loadMappedMs) << ", \"load_mapped_heap_bytes\": "
+       << jsonNumber(p.loadMappedHeapBytes) << ", \"add_view_mapped_ms\": " << jsonNumber(p.addViewMappedMs)
+       << ", \"match_queries\": " << p.matchQueries << ", \"match_loaded_ms\": " << jsonNumber(p.matchLoadedMs)
+       << ", \"match_mapped_ms\": " << jsonNumber(p.matchMappedMs) << "},\n";
     if (comb != results.end())
     {
         writeCalibration(js, comb->held, o.costRatio);
