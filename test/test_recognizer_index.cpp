@@ -255,7 +255,8 @@ TEST(Recog3D_HoughRecognizer, model_keeps_its_views_and_index_beside_it)
 // load() with mapIndex maps an inverted file's lists from the data file: the detections of the
 // model read whole; saved again, it writes the bytes it maps; a view added copies the lists into
 // memory. A damaged views part is refused, damaged lists give a cv::Exception, a cut file too,
-// and a model without the checksum of its views part is read whole.
+// and a model without the checksum of its views part is read whole. ORB's binary inverted file
+// maps too.
 TEST(Recog3D_HoughRecognizer, saved_inverted_file_loads_memory_mapped)
 {
     if (!faissRefusedUnlessBuilt())
@@ -317,6 +318,20 @@ TEST(Recog3D_HoughRecognizer, saved_inverted_file_loads_memory_mapped)
     EXPECT_FALSE(whole->getDatabase()->isIndexMapped());
     whole->recognize(scene.query, got);
     expectSameDetections(expected, got, "read whole");
+    // Binary descriptors: FAISS's binary inverted file maps too.
+    Ptr<HoughRecognizer> orb = HoughRecognizer::create(ORB::create(1500));
+    orb->getDatabase()->setIndex("BIVF4");
+    orb->getDatabase()->setIndexParameters("nprobe=4");
+    orb->addView(scene.objects[0], "first");
+    orb->addView(scene.distractor, "distractor");
+    orb->train();
+    orb->recognize(scene.query, expected);
+    ASSERT_FALSE(expected.empty());
+    orb->save(again);
+    Ptr<HoughRecognizer> orbMapped = HoughRecognizer::load(again, ORB::create(1500), Ptr<DescriptorMatcher>(), "", true);
+    EXPECT_TRUE(orbMapped->getDatabase()->isIndexMapped());
+    orbMapped->recognize(scene.query, got);
+    expectSameDetections(expected, got, "binary, mapped");
     for (const std::string& p : { path, again })
     {
         for (const String& f : dataFilesOf(p))
