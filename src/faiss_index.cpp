@@ -309,6 +309,15 @@ void checkType(int type)
     CV_Check(type, type == CV_32F || type == CV_8U, "ViewDatabase: FAISS indexes take CV_32F or CV_8U descriptors");
 }
 
+//! Throws unless an index read from a model has the views' width: `cols` floats, or `cols` bytes of a binary index.
+void checkDimensions(int dims, int cols, bool binary)
+{
+    const int expected = binary ? cols * 8 : cols;
+    if (dims != expected)
+        CV_Error_(Error::StsParseError, ("ViewDatabase: the stored FAISS index has %d %s, the views %d", dims,
+                                         binary ? "bits" : "dimensions", expected));
+}
+
 } // namespace
 
 bool haveFaiss()
@@ -349,17 +358,13 @@ std::unique_ptr<DescriptorIndex> readFaissIndex(std::vector<uchar> bytes, const 
     if (type == CV_32F)
     {
         std::unique_ptr<faiss::Index> index(callFaiss("read", [&] { return faiss::read_index(&reader, flags); }));
-        if (index->d != cols)
-            CV_Error_(Error::StsParseError, ("ViewDatabase: the stored FAISS index has %d dimensions, the views %d",
-                                             (int)index->d, cols));
+        checkDimensions((int)index->d, cols, false);
         return std::unique_ptr<DescriptorIndex>(
             new FaissIndex(index.release(), 0, description, searchParameters, cols));
     }
     std::unique_ptr<faiss::IndexBinary> index(
         callFaiss("read", [&] { return faiss::read_index_binary(&reader, flags); }));
-    if (index->d != cols * 8)
-        CV_Error_(Error::StsParseError, ("ViewDatabase: the stored FAISS index has %d bits, the views %d",
-                                         (int)index->d, cols * 8));
+    checkDimensions((int)index->d, cols, true);
     return std::unique_ptr<DescriptorIndex>(new FaissIndex(0, index.release(), description, searchParameters, cols));
 }
 
@@ -394,10 +399,7 @@ std::unique_ptr<DescriptorIndex> mapFaissIndex(const String& path, size_t offset
     const long end = std::ftell(file.get());
     if (std::fseek(file.get(), 0, SEEK_END) != 0 || std::ftell(file.get()) != end)
         CV_Error_(Error::StsParseError, ("ViewDatabase: %s holds more than its index", path.c_str()));
-    const int dims = (int)(floats ? floats->d : binary->d), expected = floats ? cols : cols * 8;
-    if (dims != expected)
-        CV_Error_(Error::StsParseError, ("ViewDatabase: the stored FAISS index has %d dimensions, the views %d", dims,
-                                         expected));
+    checkDimensions((int)(floats ? floats->d : binary->d), cols, !floats);
     return std::unique_ptr<DescriptorIndex>(
         new FaissIndex(floats.release(), binary.release(), description, searchParameters, cols, offset));
 }

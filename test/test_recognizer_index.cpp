@@ -252,6 +252,12 @@ TEST(Recog3D_HoughRecognizer, model_keeps_its_views_and_index_beside_it)
     }
 }
 
+//! load() of `path` with its FAISS index mapped.
+Ptr<HoughRecognizer> loadMapped(const std::string& path, const Ptr<Feature2D>& features = Ptr<Feature2D>())
+{
+    return HoughRecognizer::load(path, features, Ptr<DescriptorMatcher>(), "", true);
+}
+
 // load() with mapIndex maps an inverted file's lists from the data file: the detections of the
 // model read whole; saved again, it writes the bytes it maps; a view added copies the lists into
 // memory. A damaged views part is refused, damaged lists give a cv::Exception, a cut file too,
@@ -275,7 +281,7 @@ TEST(Recog3D_HoughRecognizer, saved_inverted_file_loads_memory_mapped)
     const std::string path = cv::tempfile(".yml"), again = cv::tempfile(".yml");
     rec->save(path);
     EXPECT_FALSE(HoughRecognizer::load(path)->getDatabase()->isIndexMapped());
-    Ptr<HoughRecognizer> mapped = HoughRecognizer::load(path, Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), "", true);
+    Ptr<HoughRecognizer> mapped = loadMapped(path);
     ASSERT_TRUE(mapped->getDatabase()->isIndexMapped());
     mapped->recognize(scene.query, got);
     expectSameDetections(expected, got, "mapped");
@@ -299,13 +305,13 @@ TEST(Recog3D_HoughRecognizer, saved_inverted_file_loads_memory_mapped)
         std::ofstream(data, std::ios::binary | std::ios::trunc) << damaged;
     };
     rewrite(100, 1, (char)(text[100] ^ 0x5a));
-    EXPECT_THROW(HoughRecognizer::load(path, Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), "", true), cv::Exception);
+    EXPECT_THROW(loadMapped(path), cv::Exception);
     rewrite(text.size() - 64, 64, (char)0x7f);
-    Ptr<HoughRecognizer> damaged = HoughRecognizer::load(path, Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), "", true);
+    Ptr<HoughRecognizer> damaged = loadMapped(path);
     EXPECT_THROW(damaged->recognize(scene.query, got), cv::Exception);
     damaged.release();
     std::ofstream(data, std::ios::binary | std::ios::trunc) << text.substr(0, text.size() - 100);
-    EXPECT_THROW(HoughRecognizer::load(path, Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), "", true), cv::Exception);
+    EXPECT_THROW(loadMapped(path), cv::Exception);
     std::ofstream(data, std::ios::binary | std::ios::trunc) << text;
     // Without the views part's checksum (as a model written before it): read whole.
     std::string model = fileText(path);
@@ -314,7 +320,7 @@ TEST(Recog3D_HoughRecognizer, saved_inverted_file_loads_memory_mapped)
     const size_t line = model.rfind('\n', key) + 1;
     model.erase(line, model.find('\n', key) + 1 - line);
     std::ofstream(path, std::ios::trunc) << model;
-    Ptr<HoughRecognizer> whole = HoughRecognizer::load(path, Ptr<Feature2D>(), Ptr<DescriptorMatcher>(), "", true);
+    Ptr<HoughRecognizer> whole = loadMapped(path);
     EXPECT_FALSE(whole->getDatabase()->isIndexMapped());
     whole->recognize(scene.query, got);
     expectSameDetections(expected, got, "read whole");
@@ -328,7 +334,7 @@ TEST(Recog3D_HoughRecognizer, saved_inverted_file_loads_memory_mapped)
     orb->recognize(scene.query, expected);
     ASSERT_FALSE(expected.empty());
     orb->save(again);
-    Ptr<HoughRecognizer> orbMapped = HoughRecognizer::load(again, ORB::create(1500), Ptr<DescriptorMatcher>(), "", true);
+    Ptr<HoughRecognizer> orbMapped = loadMapped(again, ORB::create(1500));
     EXPECT_TRUE(orbMapped->getDatabase()->isIndexMapped());
     orbMapped->recognize(scene.query, got);
     expectSameDetections(expected, got, "binary, mapped");

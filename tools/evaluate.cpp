@@ -706,6 +706,18 @@ double matchMs(const cv::Ptr<cv::HoughRecognizer>& rec, const std::vector<Featur
     return (nowMs() - t0) / std::max<size_t>(queries.size(), 1);
 }
 
+/** Adds `extra` to `rec` as a new view and makes it searchable (train() when adding left the
+database untrained); returns the ms it took, and in `trained` whether train() was needed. */
+double addViewMs(const cv::Ptr<cv::HoughRecognizer>& rec, const Features& extra, bool& trained)
+{
+    const double t0 = nowMs();
+    rec->addViewFeatures(extra.keypoints, extra.descriptors, "one more view", extra.size);
+    trained = !rec->getDatabase()->isTrained();
+    if (trained)
+        rec->train();
+    return nowMs() - t0;
+}
+
 /** What persistence and growth cost at this size: `rec` saved to `path` (the model and the
 data file beside it), loaded into a fresh recognizer, and `extra` added to that one as a new
 view, timed until it is searchable (with train() when adding leaves the database untrained).
@@ -737,17 +749,9 @@ void measureModel(const std::string& path, const cv::Ptr<cv::HoughRecognizer>& r
     p.matchQueries = (int)queries.size();
     p.matchLoadedMs = matchMs(back, queries);
     p.matchMappedMs = matchMs(mapped, queries);
-    t0 = nowMs();
-    mapped->addViewFeatures(extra.keypoints, extra.descriptors, "one more view", extra.size);
-    if (!mapped->getDatabase()->isTrained())
-        mapped->train();
-    p.addViewMappedMs = nowMs() - t0;
-    t0 = nowMs();
-    back->addViewFeatures(extra.keypoints, extra.descriptors, "one more view", extra.size);
-    p.addViewNeedsTrain = !back->getDatabase()->isTrained();
-    if (p.addViewNeedsTrain)
-        back->train();
-    p.addViewMs = nowMs() - t0;
+    bool mappedTrained = false;
+    p.addViewMappedMs = addViewMs(mapped, extra, mappedTrained);
+    p.addViewMs = addViewMs(back, extra, p.addViewNeedsTrain);
 }
 
 //! Extracts every image's features, trains `rec` on the training views and matches the test images.
