@@ -288,11 +288,7 @@ TEST(Recog3D_HoughRecognizer, bad_input)
 
     // Corrupt, truncated and wrong-version model files, the views' features inside the model.
     const std::string path = cv::tempfile(".yml");
-    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
-    fs << rec->getDefaultName() << "{";
-    rec->write(fs);
-    fs << "}";
-    const std::string text = fs.releaseAndGetString();
+    const std::string text = modelString(rec);
     auto loadText = [&](const std::string& t) {
         {
             std::ofstream out(path);
@@ -507,7 +503,7 @@ TEST(Recog3D_HoughRecognizer, affine_tolerances_are_the_hough_bins)
     EXPECT_LT(score(rec), atDefault);
     rec->getHough()->setOrientationBin(30);
 
-    std::string model = savedModel(rec);
+    std::string model = modelString(rec);
     const size_t affine = model.find("affine:");
     const size_t line = model.find("maxIterations:", affine);
     ASSERT_NE(std::string::npos, line);
@@ -634,7 +630,7 @@ TEST(Recog3D_HoughRecognizer, binary_descriptors_end_to_end)
         const std::string path = cv::tempfile(".yml");
         rec->save(path);
         const Ptr<HoughRecognizer> back = HoughRecognizer::load(path, features);
-        std::remove(path.c_str());
+        removeModel(path);
         const Mat stored = back->getDatabase()->getViewDescriptors(0);
         ASSERT_EQ(CV_8U, stored.type()) << name;
         EXPECT_EQ(0., cv::norm(stored, rec->getDatabase()->getViewDescriptors(0), NORM_INF)) << name;

@@ -13,16 +13,6 @@ namespace opencv_test { namespace {
 
 using namespace recog3d_test;
 
-//! The model file that Algorithm::save() would write, as a string.
-String modelString(const Ptr<Algorithm>& a)
-{
-    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
-    fs << a->getDefaultName() << "{";
-    a->write(fs);
-    fs << "}";
-    return fs.releaseAndGetString();
-}
-
 //! `text` with the first occurrence (the last when `last`) of `from` replaced by `to`.
 String replaced(const String& text, const String& from, const String& to, bool last = false)
 {

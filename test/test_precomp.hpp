@@ -78,6 +78,17 @@ inline bool setFaissIndex(cv::ViewDatabase& db, const cv::String& description)
     }
 }
 
+/** The model file that Algorithm::save() would write, as YAML text: a recognizer's views and
+index inside it (HoughRecognizer::save() puts them in a data file beside the model). */
+inline std::string modelString(const cv::Ptr<cv::Algorithm>& a)
+{
+    cv::FileStorage fs(".yml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY);
+    fs << a->getDefaultName() << "{";
+    a->write(fs);
+    fs << "}";
+    return fs.releaseAndGetString();
+}
+
 //! What from->write() stores, as in-memory YAML text.
 template <typename T> inline std::string yamlOf(const cv::Ptr<T>& from)
 {

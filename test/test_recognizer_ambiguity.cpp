@@ -67,7 +67,7 @@ TEST(Recog3D_HoughRecognizer, siblings_sharing_a_logo)
             if (distinctiveness > 0)
             {
                 // The training-side ratio is stored with the model, and the loaded model finds the same.
-                Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(savedModel(rec));
+                Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(modelString(rec));
                 EXPECT_EQ(distinctiveness, back->getDatabase()->getDistinctiveness());
                 for (const Mat& query : { queryA, queryC })
                 {
@@ -136,7 +136,7 @@ TEST(Recog3D_HoughRecognizer, object_level_ratio_test_leaves_a_contested_region_
 
     // The ratio is stored with the model; a format-3 model (without it) loads with the test off.
     rec->setAmbiguityRatio(0.8);
-    const std::string model = savedModel(rec);
+    const std::string model = modelString(rec);
     EXPECT_EQ(0.8, HoughRecognizer::loadFromString(model)->getAmbiguityRatio());
     EXPECT_EQ(0., HoughRecognizer::loadFromString(olderModel(model, 3, "ambiguityRatio"))->getAmbiguityRatio());
 }

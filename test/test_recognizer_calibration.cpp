@@ -272,7 +272,7 @@ TEST(Recog3D_HoughRecognizer, recognize_applies_the_calibrated_classifier)
     EXPECT_EQ(1., after[0].probability);
     EXPECT_EQ(before[0].transform, after[0].transform);
     // Kept through save and load.
-    Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(savedModel(rec));
+    Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(modelString(rec));
     EXPECT_EQ(COMBINED_H1_INLIERS, back->getOperatingClassifier());
     EXPECT_EQ(rec->getOperatingThreshold(), back->getOperatingThreshold());
     std::vector<Detection> loaded;
@@ -281,7 +281,7 @@ TEST(Recog3D_HoughRecognizer, recognize_applies_the_calibrated_classifier)
     ASSERT_FALSE(loaded.empty());
     EXPECT_EQ(after[0].probability, loaded[0].probability);
     // A model of the previous format has a threshold on the tiers only, and loads with it.
-    const std::string model = savedModel(rec);
+    const std::string model = modelString(rec);
     Ptr<HoughRecognizer> older = HoughRecognizer::loadFromString(olderModel(model, 4, "operatingClassifier"));
     EXPECT_EQ(COMBINED_TIERED, older->getOperatingClassifier());
     // Probabilities that fall as the score rises, or are not in [0, 1], are refused.

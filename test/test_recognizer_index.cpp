@@ -81,14 +81,6 @@ TEST(Recog3D_HoughRecognizer, faiss_index_gives_the_detections_of_exact_search)
     EXPECT_EQ((std::vector<String>{ "first" }), labelsOf(grown));
 }
 
-//! The data files beside the model `path` (<name>.<token>.data).
-std::vector<String> dataFilesOf(const std::string& path)
-{
-    std::vector<String> found;
-    glob(path + ".*.data", found, false);
-    return found;
-}
-
 //! The text of the model file `path`.
 std::string fileText(const std::string& path)
 {
@@ -163,9 +155,7 @@ TEST(Recog3D_HoughRecognizer, index_trained_apart_goes_with_the_saved_model)
     text.insert(size + 6, "1");
     std::ofstream(path, std::ios::trunc) << text;
     EXPECT_THROW(HoughRecognizer::load(path), cv::Exception);
-    for (const String& f : dataFilesOf(path))
-        std::remove(f.c_str());
-    std::remove(path.c_str());
+    removeModel(path);
 }
 
 // save() puts the views' keypoints and descriptors, and a FAISS index, in a data file beside
@@ -243,11 +233,7 @@ TEST(Recog3D_HoughRecognizer, model_keeps_its_views_and_index_beside_it)
             std::remove(path.c_str());
         }
         // Written into one FileStorage (Algorithm::write()), the model holds its views and index itself.
-        FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
-        fs << rec->getDefaultName() << "{";
-        rec->write(fs);
-        fs << "}";
-        HoughRecognizer::loadFromString(fs.releaseAndGetString())->recognize(scene.query, got);
+        HoughRecognizer::loadFromString(modelString(rec))->recognize(scene.query, got);
         expectSameDetections(expected, got, engine + " in memory");
     }
 }
@@ -338,12 +324,8 @@ TEST(Recog3D_HoughRecognizer, saved_inverted_file_loads_memory_mapped)
     EXPECT_TRUE(orbMapped->getDatabase()->isIndexMapped());
     orbMapped->recognize(scene.query, got);
     expectSameDetections(expected, got, "binary, mapped");
-    for (const std::string& p : { path, again })
-    {
-        for (const String& f : dataFilesOf(p))
-            std::remove(f.c_str());
-        std::remove(p.c_str());
-    }
+    removeModel(path);
+    removeModel(again);
 }
 
 // The kd-tree's trees are saved in the data file when they index exactly the views saved, and
@@ -384,8 +366,7 @@ TEST(Recog3D_HoughRecognizer, model_keeps_its_kd_trees_while_they_fit_its_views)
         lying.replace(at, stored.size(), removed ? "kdTrees: 1" : "kdTrees: 0");
         std::ofstream(path) << lying;
         EXPECT_THROW(HoughRecognizer::load(path), cv::Exception) << stored;
-        std::remove(dataFilesOf(path)[0].c_str());
-        std::remove(path.c_str());
+        removeModel(path);
     }
 }
 
@@ -399,11 +380,7 @@ TEST(Recog3D_HoughRecognizer, model_with_a_faiss_index_file_of_format_5_loads)
     Ptr<HoughRecognizer> rec = twoObjectRecognizer(scene, Ptr<DescriptorMatcher>(), "Flat");
     std::vector<Detection> expected, got;
     rec->recognize(scene.query, expected);
-    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
-    fs << rec->getDefaultName() << "{";
-    rec->write(fs);
-    fs << "}";
-    std::string text = fs.releaseAndGetString();
+    std::string text = modelString(rec);
     // The index's bytes move from the model to the file.
     std::vector<uchar> bytes;
     {
@@ -429,8 +406,7 @@ TEST(Recog3D_HoughRecognizer, model_with_a_faiss_index_file_of_format_5_loads)
     back->save(path);
     EXPECT_EQ(1u, dataFilesOf(path).size());
     EXPECT_FALSE(utils::fs::exists(file));
-    std::remove(dataFilesOf(path)[0].c_str());
-    std::remove(path.c_str());
+    removeModel(path);
 }
 
 // A save that fails after writing the data file (its target is a folder, which the written
@@ -449,8 +425,7 @@ TEST(Recog3D_HoughRecognizer, failed_save_removes_its_data_file)
     EXPECT_EQ(before, dataFilesOf(path));
     EXPECT_EQ(3, HoughRecognizer::load(path)->getDatabase()->getNumViews());
     utils::fs::remove_all(folder);
-    std::remove(before[0].c_str());
-    std::remove(path.c_str());
+    removeModel(path);
 }
 
 // A model whose database names a FAISS engine but holds no index (its views keep their
@@ -463,11 +438,7 @@ TEST(Recog3D_HoughRecognizer, model_naming_a_faiss_engine)
     Ptr<HoughRecognizer> rec = HoughRecognizer::create();
     rec->addView(imread(boxPath, IMREAD_GRAYSCALE), "box");
     rec->train();
-    FileStorage fs(".yml", FileStorage::WRITE | FileStorage::MEMORY);
-    fs << rec->getDefaultName() << "{";
-    rec->write(fs);
-    fs << "}";
-    std::string text = fs.releaseAndGetString();
+    std::string text = modelString(rec);
     const std::string kdTree = "indexDescription: \"\"";
     const size_t at = text.find(kdTree);
     ASSERT_NE(std::string::npos, at) << text.substr(0, 2000);

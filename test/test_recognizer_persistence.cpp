@@ -37,7 +37,7 @@ TEST(Recog3D_HoughRecognizer, persistence_round_trip_is_exact)
             back->recognize(scene, got);
             expectSameDetections(expected, got, std::string(ext) + (loader ? " load()" : " Algorithm::load()"));
         }
-        std::remove(path.c_str());
+        removeModel(path);
     }
 }
 
@@ -59,7 +59,7 @@ TEST(Recog3D_HoughRecognizer, calibration_survives_save_and_load)
     // No candidate below the box's: the threshold is the box's score, nothing below what was seen.
     EXPECT_EQ(expected[0].score, threshold);
 
-    const std::string model = savedModel(rec);
+    const std::string model = modelString(rec);
     Ptr<HoughRecognizer> back = HoughRecognizer::loadFromString(model);
     EXPECT_EQ(threshold, back->getOperatingThreshold());
     EXPECT_EQ(RECOG3D_COMBINED, back->getMethod());
@@ -127,7 +127,7 @@ TEST(Recog3D_HoughRecognizer, failed_save_leaves_the_previous_model)
     sift->fail = false;
     rec->save(path);
     EXPECT_EQ(2, HoughRecognizer::load(path)->getDatabase()->getNumViews());
-    std::remove(path.c_str());
+    removeModel(path);
     // A target that cannot be replaced (a directory), and a directory that does not exist.
     EXPECT_THROW(rec->save(dir), cv::Exception);
     EXPECT_THROW(rec->save(dir + "/no such directory/model.yml"), cv::Exception);
@@ -165,7 +165,7 @@ TEST(Recog3D_HoughRecognizer, full_model_round_trip_keeps_geometry_and_pose)
         const std::string path = cv::tempfile(".yml.gz");
         rec->save(path);
         const Ptr<HoughRecognizer> back = HoughRecognizer::load(path, SIFT::create(0, 4, 0.035));
-        std::remove(path.c_str());
+        removeModel(path);
         EXPECT_EQ(0.78, back->getDatabase()->getRatio());
         EXPECT_EQ(150000, back->getHough()->getMaxBinsPerView());
         EXPECT_EQ(12, back->getAffineVerifier()->getMaxIterations());
@@ -184,7 +184,7 @@ TEST(Recog3D_HoughRecognizer, full_model_round_trip_keeps_geometry_and_pose)
         viewOnly->save(viewOnlyPath);
         got.clear();
         HoughRecognizer::load(viewOnlyPath, SIFT::create(0, 4, 0.035))->recognize(box.query.image, got);
-        std::remove(viewOnlyPath.c_str());
+        removeModel(viewOnlyPath);
         ASSERT_FALSE(got.empty());
         EXPECT_TRUE(got[0].geometry.hasPose) << "method " << method;
     }

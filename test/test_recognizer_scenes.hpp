@@ -154,16 +154,20 @@ struct BoxPair
     }
 };
 
-//! What rec->save() writes, as text.
-inline std::string savedModel(const Ptr<HoughRecognizer>& rec)
+//! The data files beside the model `path` that save() wrote (<name>.<token>.data).
+inline std::vector<String> dataFilesOf(const std::string& path)
 {
-    const std::string path = cv::tempfile(".yml");
-    rec->save(path);
-    std::ifstream in(path);
-    const std::string model((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    in.close();
+    std::vector<String> found;
+    glob(path + ".*.data", found, false);
+    return found;
+}
+
+//! Removes the model file `path` and the data files beside it.
+inline void removeModel(const std::string& path)
+{
+    for (const String& f : dataFilesOf(path))
+        std::remove(f.c_str());
     std::remove(path.c_str());
-    return model;
 }
 
 /** `model` (a saved recognizer) as an older build wrote it: the recognizer's format version set

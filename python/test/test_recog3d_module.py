@@ -60,14 +60,20 @@ def same_detections(a, b):
 
 def run_cli(*args):
     """example_recog3d_recognize with `args`; returns its JSON detections of the first query."""
-    out = os.path.join(tempfile.mkdtemp(), "d.json")
     exe = os.path.join(os.environ.get("RECOG3D_BIN", "build/bin"), "example_recog3d_recognize")
-    subprocess.run([exe, f"--json={out}", *args], check=True, capture_output=True)
-    with open(out) as f:
-        return json.load(f)["queries"][0]["detections"]
+    with tempfile.TemporaryDirectory() as folder:
+        out = os.path.join(folder, "d.json")
+        subprocess.run([exe, f"--json={out}", *args], check=True, capture_output=True)
+        with open(out) as f:
+            return json.load(f)["queries"][0]["detections"]
 
 
 class ModuleTest(unittest.TestCase):
+    def setUp(self):
+        scratch = tempfile.TemporaryDirectory()  # a folder for the test's files, removed after it
+        self.addCleanup(scratch.cleanup)
+        self.folder = scratch.name
+
     def test_readme_example(self):
         # The README's Python example, as written: box found in box_in_scene.png, nothing in aloeL.jpg.
         needs("box.png", "box_in_scene.png", "aloeL.jpg")
@@ -77,7 +83,7 @@ class ModuleTest(unittest.TestCase):
         self.assertEqual(1, len(blocks), "the README has one Python example")
         ns = {}
         cwd = os.getcwd()
-        os.chdir(tempfile.mkdtemp())
+        os.chdir(self.folder)
         try:
             exec(blocks[0], ns)
         finally:
@@ -94,7 +100,7 @@ class ModuleTest(unittest.TestCase):
     def test_models_cross_between_python_and_cpp(self):
         needs("box.png", "box_in_scene.png")
         scene = os.path.join(DATA, "box_in_scene.png")
-        folder = tempfile.mkdtemp()
+        folder = self.folder
         rec = box_recognizer()
         ours = rec.recognize(grey("box_in_scene.png"))
         rec.save(os.path.join(folder, "from_python.yml"))
@@ -160,7 +166,7 @@ class ModuleTest(unittest.TestCase):
         with self.assertRaisesRegex(ValueError, "detector"):
             recog3d.HoughRecognizer.create("SURF")
         with self.assertRaises(recog3d.error):
-            recog3d.HoughRecognizer.load(os.path.join(tempfile.mkdtemp(), "missing.yml"))
+            recog3d.HoughRecognizer.load(os.path.join(self.folder, "missing.yml"))
         with self.assertRaises(recog3d.error):
             rec.setMethod(7)
         # The recognizer still works after every refusal.
@@ -183,7 +189,7 @@ class ModuleTest(unittest.TestCase):
         self.assertEqual([], [d.label for d in rec.recognize(grey("box_in_scene.png"))])
         rec.addView(grey("box.png"), "box")  # no train(): the index grows
         self.assertEqual("box", rec.recognize(grey("box_in_scene.png"))[0].label)
-        path = os.path.join(tempfile.mkdtemp(), "m.yml.gz")
+        path = os.path.join(self.folder, "m.yml.gz")
         rec.save(path)
         self.assertEqual(1, len(glob.glob(path + ".*.data")))  # the views and the index, beside the model
         back = recog3d.HoughRecognizer.load(path)
@@ -211,7 +217,7 @@ class ModuleTest(unittest.TestCase):
         self.assertEqual("box", rec.recognize(grey("box_in_scene.png"))[0].label)
         with self.assertRaises(recog3d.error):
             rec.trainIndex(np.ascontiguousarray(sample[:, :64]))
-        path = os.path.join(tempfile.mkdtemp(), "m.yml")
+        path = os.path.join(self.folder, "m.yml")
         rec.save(path)
         mapped = recog3d.HoughRecognizer.load(path, map_index=True)  # the inverted file's lists mapped
         self.assertTrue(mapped.isIndexMapped())
@@ -226,7 +232,7 @@ class ModuleTest(unittest.TestCase):
             rec.setLabelsPerKeypoint(0)
         rec.setLabelsPerKeypoint(8)
         self.assertEqual("box", rec.recognize(grey("box_in_scene.png"))[0].label)
-        path = os.path.join(tempfile.mkdtemp(), "m.yml")
+        path = os.path.join(self.folder, "m.yml")
         rec.save(path)
         self.assertEqual(8, recog3d.HoughRecognizer.load(path).getLabelsPerKeypoint())
 
