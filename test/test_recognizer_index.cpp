@@ -81,10 +81,10 @@ TEST(Recog3D_HoughRecognizer, faiss_index_gives_the_detections_of_exact_search)
     EXPECT_EQ((std::vector<String>{ "first" }), labelsOf(grown));
 }
 
-//! The text of the model file `path`.
+//! The bytes of the file `path` (a model's text, or its data file).
 std::string fileText(const std::string& path)
 {
-    std::ifstream in(path);
+    std::ifstream in(path, std::ios::binary);
     return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
@@ -105,9 +105,7 @@ bool swapFirstTwoValues(std::string& text, const std::string& key)
 //! Changes one byte in the middle of `path`, or cuts the file at its middle.
 void damageFile(const String& path, bool cut)
 {
-    std::ifstream in(path, std::ios::binary);
-    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    in.close();
+    std::string bytes = fileText(path);
     if (cut)
         bytes.resize(bytes.size() / 2);
     else
