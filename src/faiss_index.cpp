@@ -14,7 +14,10 @@
 #include <faiss/IndexBinary.h>
 #include <faiss/IndexBinaryHNSW.h>
 #include <faiss/IndexBinaryIVF.h>
+#include <faiss/IndexFlat.h>
+#include <faiss/IndexHNSW.h>
 #include <faiss/IndexIVF.h>
+#include <faiss/IndexPreTransform.h>
 #include <faiss/impl/FaissException.h>
 #include <faiss/impl/io.h>
 #include <faiss/index_factory.h>
@@ -26,9 +29,12 @@
 #endif
 #endif
 
+#include <opencv2/core/hal/hal.hpp>
+
 #include <cctype>
 #include <cstdio>
 #include <sstream>
+#include <typeinfo>
 
 namespace cv {
 namespace recog3d {
@@ -79,6 +85,63 @@ void setBinaryParameters(faiss::IndexBinary* index, const String& parameters)
     }
 }
 
+/** An IndexFlatL2 whose distances to one vector are OpenCV's (cv::hal::normL2Sqr_, SIMD), where
+FAISS's own are its scalar fallback in a build for the x86-64 baseline, such as Debian's: 49 ns
+against 10 ns a 128-float distance, and in a search of an `IVF32768_HNSW32,PQ32np` among 10^4
+views, 22% of the time went to it (doc/notes.md). Those distances are the ones an HNSW graph
+over it computes, so this serves as the graph's storage. It is written as the IndexFlatL2 it is. */
+struct OpenCVFlatL2 : faiss::IndexFlatL2
+{
+    explicit OpenCVFlatL2(faiss::IndexFlat& from) : faiss::IndexFlatL2(from.d)
+    {
+        codes.swap(from.codes);
+        ntotal = from.ntotal;
+    }
+
+    struct Distances : faiss::FlatCodesDistanceComputer
+    {
+        Distances(const float* rows, int d) : FlatCodesDistanceComputer((const uint8_t*)rows, d * sizeof(float)), d_(d)
+        {
+        }
+        void set_query(const float* x) override { query_ = x; }
+        float distance_to_code(const uint8_t* code) override
+        {
+            return hal::normL2Sqr_(query_, (const float*)code, d_);
+        }
+        float symmetric_dis(idx_t i, idx_t j) override
+        {
+            const float* rows = (const float*)codes;
+            return hal::normL2Sqr_(rows + i * d_, rows + j * d_, d_);
+        }
+
+    private:
+        const float* query_ = nullptr;
+        int d_;
+    };
+
+    faiss::FlatCodesDistanceComputer* get_FlatCodesDistanceComputer() const override
+    {
+        return new Distances(get_xb(), (int)d);
+    }
+};
+
+//! Gives the HNSW graph of `index` (the index itself, or an inverted file's quantiser) OpenCVFlatL2 storage.
+void useOpenCVDistances(faiss::Index* index)
+{
+    if (faiss::IndexPreTransform* transformed = dynamic_cast<faiss::IndexPreTransform*>(index))
+        index = transformed->index;
+    if (faiss::IndexIVF* ivf = dynamic_cast<faiss::IndexIVF*>(index))
+        index = ivf->quantizer;
+    faiss::IndexHNSW* hnsw = dynamic_cast<faiss::IndexHNSW*>(index);
+    // The factory's graph stores an IndexFlat, one read back an IndexFlatL2.
+    if (!hnsw || !hnsw->own_fields || !hnsw->storage || hnsw->storage->metric_type != faiss::METRIC_L2 ||
+        (typeid(*hnsw->storage) != typeid(faiss::IndexFlat) && typeid(*hnsw->storage) != typeid(faiss::IndexFlatL2)))
+        return;
+    faiss::IndexFlat* flat = static_cast<faiss::IndexFlat*>(hnsw->storage);
+    hnsw->storage = new OpenCVFlatL2(*flat);
+    delete flat;
+}
+
 /** Where `description` names an inverted file without its list count ("IVF,PQ32", "IVF_HNSW32,PQ32",
 "BIVF"), the position just after that "IVF"; npos when it names none. */
 size_t openListCount(const String& description)
@@ -123,6 +186,8 @@ public:
                const String& searchParameters, int cols, size_t mappedFrom = 0)
         : floats_(floats), binary_(binary), cols_(cols), mappedFrom_(mappedFrom)
     {
+        if (floats_)
+            useOpenCVDistances(floats_.get());
         description_ = withListCount(description, invertedLists() ? (int)invertedLists()->nlist : 0);
         // A mapped index's pages come in as the search touches them; FAISS's prefetch would start
         // threads of its own at each search, beside the blocks of forRowBlocks().
@@ -335,6 +400,7 @@ std::unique_ptr<DescriptorIndex> createFaissIndex(const String& descriptionIn, c
     {
         std::unique_ptr<faiss::Index> index(
             callFaiss("index_factory", [&] { return faiss::index_factory(cols, description.c_str()); }));
+        useOpenCVDistances(index.get());  // before training, which searches the quantiser too
         if (!index->is_trained)
             callFaiss("training", [&] { index->train(sample.rows, sample.ptr<float>()); });
         return std::unique_ptr<DescriptorIndex>(

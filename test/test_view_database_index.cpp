@@ -6,6 +6,8 @@
 #include "test_precomp.hpp"
 #include "test_synthetic.hpp"
 
+#include <opencv2/core/hal/hal.hpp>
+
 namespace opencv_test { namespace {
 
 using namespace recog3d_test;
@@ -298,6 +300,11 @@ TEST(Recog3D_ViewDatabaseIndex, stored_index_is_read_back_and_checked)
     views.addTo(*db);
     db->train();
     const std::vector<DMatch> expected = matchesOf(*db, views.query);
+    // The graph's distances are OpenCV's (hal::normL2Sqr_), not FAISS's scalar ones.
+    for (const DMatch& m : expected)
+        ASSERT_EQ(std::sqrt(hal::normL2Sqr_(views.query.ptr<float>(m.queryIdx),
+                                            views.descriptors[m.imgIdx].ptr<float>(m.trainIdx), 128)),
+                  m.distance);
     const std::string text = yamlOf(db);
     EXPECT_NE(std::string::npos, text.find("indexData"));
     Ptr<ViewDatabase> back = readYaml(text, ViewDatabase::create());
