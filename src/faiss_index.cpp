@@ -90,7 +90,7 @@ FAISS's own are its scalar fallback in a build for the x86-64 baseline, such as 
 against 10 ns a 128-float distance, and in a search of an `IVF32768_HNSW32,PQ32np` among 10^4
 views, 22% of the time went to it (doc/notes.md). Those distances are the ones an HNSW graph
 over it computes, so this serves as the graph's storage. It is written as the IndexFlatL2 it is. */
-struct OpenCVFlatL2 : faiss::IndexFlatL2
+struct OpenCVFlatL2 CV_FINAL : faiss::IndexFlatL2
 {
     explicit OpenCVFlatL2(faiss::IndexFlat& from) : faiss::IndexFlatL2(from.d)
     {
@@ -98,17 +98,17 @@ struct OpenCVFlatL2 : faiss::IndexFlatL2
         ntotal = from.ntotal;
     }
 
-    struct Distances : faiss::FlatCodesDistanceComputer
+    struct Distances CV_FINAL : faiss::FlatCodesDistanceComputer
     {
         Distances(const float* rows, int d) : FlatCodesDistanceComputer((const uint8_t*)rows, d * sizeof(float)), d_(d)
         {
         }
-        void set_query(const float* x) override { query_ = x; }
-        float distance_to_code(const uint8_t* code) override
+        void set_query(const float* x) CV_OVERRIDE { query_ = x; }
+        float distance_to_code(const uint8_t* code) CV_OVERRIDE
         {
             return hal::normL2Sqr_(query_, (const float*)code, d_);
         }
-        float symmetric_dis(idx_t i, idx_t j) override
+        float symmetric_dis(idx_t i, idx_t j) CV_OVERRIDE
         {
             const float* rows = (const float*)codes;
             return hal::normL2Sqr_(rows + i * d_, rows + j * d_, d_);
@@ -119,19 +119,20 @@ struct OpenCVFlatL2 : faiss::IndexFlatL2
         int d_;
     };
 
-    faiss::FlatCodesDistanceComputer* get_FlatCodesDistanceComputer() const override
+    faiss::FlatCodesDistanceComputer* get_FlatCodesDistanceComputer() const CV_OVERRIDE
     {
         return new Distances(get_xb(), (int)d);
     }
 };
 
-//! Gives the HNSW graph of `index` (the index itself, or an inverted file's quantiser) OpenCVFlatL2 storage.
+/** Gives the HNSW graph of `index` (the index itself, under a pre-transform or not, or an inverted
+file's quantiser) OpenCVFlatL2 storage; other indexes are left as they are. */
 void useOpenCVDistances(faiss::Index* index)
 {
-    if (faiss::IndexPreTransform* transformed = dynamic_cast<faiss::IndexPreTransform*>(index))
-        index = transformed->index;
-    if (faiss::IndexIVF* ivf = dynamic_cast<faiss::IndexIVF*>(index))
+    if (faiss::IndexIVF* ivf = faiss::ivflib::try_extract_index_ivf(index))
         index = ivf->quantizer;
+    else if (faiss::IndexPreTransform* transformed = dynamic_cast<faiss::IndexPreTransform*>(index))
+        index = transformed->index;
     faiss::IndexHNSW* hnsw = dynamic_cast<faiss::IndexHNSW*>(index);
     // The factory's graph stores an IndexFlat, one read back an IndexFlatL2.
     if (!hnsw || !hnsw->own_fields || !hnsw->storage || hnsw->storage->metric_type != faiss::METRIC_L2 ||
