@@ -187,6 +187,8 @@ def main(folder, out, sizes):
     with open(RECORDS, "w") as f:
         json.dump(records, f, indent=1, sort_keys=True)
         f.write("\n")
+    for r in records.values():
+        r.setdefault("ratio", 0.8)  # runs of a tool that did not report it had Lowe's 0.8
     measured = []  # runs that report their database, with labels 1: (run, record)
     for name in SETS:
         found = {r["distractors"] for r in records.values() if r["set"] == name}
@@ -198,10 +200,10 @@ def main(folder, out, sizes):
                 run = prefix + engine
                 r = records[run]
                 per_kp = r["bytes_per_keypoint"]
-                if per_kp is not None and r["labels"] == 1 and r.get("ratio", 0.8) == 0.8:
+                if per_kp is not None and r["labels"] == 1 and r["ratio"] == 0.8:
                     measured.append((run, r))
                 lines.append(
-                    f"| {name} | {n} | {r['views']} | {r['index']} | {r['labels']} | {r.get('ratio', 0.8):g} | "
+                    f"| {name} | {n} | {r['views']} | {r['index']} | {r['labels']} | {r['ratio']:g} | "
                     f"{r['combined_accuracy']:.3f} | "
                     f"{r['combined_tpr']:.3f} | {r['lowe_accuracy']:.3f} | {r['opencv_magsac_accuracy']:.3f} | "
                     f"{r['extract_ms']:.1f} | {r['match_ms']:.1f} | {r['verify_ms']:.2f} | {r['train_s']:.1f} | "
